@@ -1,0 +1,48 @@
+cmake_minimum_required(VERSION 3.25)
+project(digihyd VERSION 0.1.0 LANGUAGES CXX)
+
+option(DIGIHYD_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(DIGIHYD_BUILD_BENCH "Build the Google Benchmark programs" ON)
+option(DIGIHYD_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(DIGIHYD_WERROR "Treat warnings as errors" OFF)
+
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+if(DIGIHYD_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+list(APPEND CMAKE_MODULE_PATH ${PROJECT_SOURCE_DIR}/cmake)
+include(DigihydHelpers)
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(yaml-cpp REQUIRED)
+find_package(fmt REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(Ceres 2.1 REQUIRED)
+
+# Dependencies point one way: core <- plant, valvebank <- mbdc <- sim <- calibration, cli.
+add_subdirectory(core)
+add_subdirectory(plant)
+add_subdirectory(valvebank)
+add_subdirectory(mbdc)
+add_subdirectory(sim)
+add_subdirectory(calibration)
+add_subdirectory(cli)
+
+if(DIGIHYD_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  include(GoogleTest)
+  add_subdirectory(tests)
+endif()
+
+if(DIGIHYD_BUILD_BENCH)
+  find_package(benchmark REQUIRED)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,56 @@
+#pragma once
+// One interface for every controller (controllers.md): P, MBC, MBDC, ...
+//
+// A controller is configured once at construction (all memory allocated there); Step()
+// allocates nothing and takes bounded time. It sees measurements and the reference only,
+// never the plant state: that seam lets the same code run in the simulator, the benchmarks
+// and on a rig.
+
+#include <cstdint>
+#include <string_view>
+
+#include "core/lift_profile.h"
+
+namespace digihyd {
+
+struct Measurements {
+  double time_s = 0.0;
+  double crank_deg = 0.0;
+  double rpm = 900.0;
+  double position_m = 0.0;     // actuator position (LVDT)
+  double p_supply_pa = 0.0;
+  double p_a_pa = 0.0;
+  double p_tank_pa = 0.0;
+  double spool_position = 0.0;  // optional; valid when has_spool_position
+  bool has_spool_position = false;
+};
+
+// What the controller is asked to track at this step (already advanced for delay
+// compensation and, with ILC, learned). Velocity and acceleration are analytic.
+struct ReferenceSample {
+  double target_m = 0.0;          // the profile itself (for metrics, start boost)
+  double position_m = 0.0;        // reference fed to the controller
+  double velocity_m_s = 0.0;
+  double accel_m_s2 = 0.0;
+  ProfilePhase phase = ProfilePhase::kClosed;  // phase of the (advanced) reference
+  double max_lift_m = 0.017;      // event lift (adaptive tables are keyed by it)
+};
+
+// Output of one step. Proportional valve: spool demand in [-1, 1]. Banks: one on/off code
+// per edge, bit i = valve i (bank order) commanded open.
+struct ValveCommand {
+  double spool_demand = 0.0;
+  std::uint32_t supply_code = 0;  // P->A
+  std::uint32_t tank_code = 0;    // A->T
+};
+
+class Controller {
+ public:
+  virtual ~Controller() = default;
+  virtual std::string_view Name() const = 0;
+  // Back to the state right after construction (no allocation).
+  virtual void Reset() = 0;
+  virtual void Step(const Measurements& m, const ReferenceSample& ref, ValveCommand* out) = 0;
+};
+
+}  // namespace digihyd

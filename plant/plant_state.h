@@ -1,0 +1,79 @@
+#pragma once
+// State and input values of the actuator plant. The plant model (ActuatorPlant) is immutable;
+// everything that changes lives here.
+
+#include <Eigen/Core>
+
+namespace digihyd {
+
+// Layout of the state vector. Mechanical and hydraulic states first, then the energy
+// accumulators integrated alongside (metrics.md, "Energy"), all in SI units.
+enum StateIndex : int {
+  kYa = 0,     // actuator position [m] (LVDT)
+  kVa,         // actuator velocity [m/s]
+  kYv,         // valve-train (yoke + GEVs) position [m]
+  kVv,         // valve-train velocity [m/s]
+  kPa,         // chamber A pressure [Pa]
+  kPb,         // chamber B pressure [Pa] (== p_rail unless the dynamic option is on)
+  kPrail,      // supply rail pressure [Pa]
+  kPtank,      // tank node pressure [Pa]
+  kSpoolX,     // proportional valve spool position [-1, 1]
+  kSpoolV,     // spool velocity [1/s]
+  // Energy accumulators [J], each the time integral of a power.
+  kEPump,          // p_pump * Q_pump
+  kEInA,           // p_A * Q_in (hydraulic energy into chamber A)
+  kEOutA,          // p_A * Q_out
+  kELossSupplyEdge,  // dp * Q across the P->A edge
+  kELossTankEdge,    // dp * Q across the A->T edge
+  kELossPipes,       // Darcy-Weisbach losses
+  kELossRelief,      // relief valve
+  kEReservoir,       // p_atm * Q_return: energy carried into the reservoir
+  kEFriction,        // friction dissipation of both bodies
+  kEContactDamping,  // damping losses in all contacts
+  kEGasWork,         // work done against the gas force
+  kECompression,     // integral of p * C * dp/dt over all hydraulic nodes (stored)
+  kECavitation,      // work on vapour at the cavitation floor
+  kStateSize
+};
+
+template <typename T>
+using StateVectorT = Eigen::Matrix<T, kStateSize, 1>;
+using StateVector = StateVectorT<double>;
+
+// Inputs held over one integration step. Bank edge conductances are linear in time within
+// the step (valve ramps are piecewise linear), evaluated at stage times.
+struct PlantInput {
+  double t0_s = 0.0;              // time at which the values below hold
+  double spool_demand = 0.0;      // proportional valve demand in [-1, 1]
+  bool spool_powered = true;      // unpowered: the spool goes to A->T
+  // On/off banks: sum of K_i * x_i on each edge [m^3/s/sqrt(Pa)] and its rate of change.
+  double k_supply_edge = 0.0;
+  double dk_supply_edge_dt = 0.0;
+  double k_tank_edge = 0.0;
+  double dk_tank_edge_dt = 0.0;
+  // Laminar leakage conductance of closed valves [m^3/s/Pa].
+  double leak_supply_edge = 0.0;
+  double leak_tank_edge = 0.0;
+  // Engine: crank angle at t0 and its rate.
+  double theta0_deg = 0.0;
+  double crank_rate_deg_s = 5400.0;
+};
+
+// Derived quantities at one state, for traces, metrics and events.
+struct PlantOutputs {
+  double q_supply_edge_m3s = 0.0;  // P->A flow, positive into A
+  double q_tank_edge_m3s = 0.0;    // A->T flow, positive out of A
+  double q_pump_m3s = 0.0;
+  double q_relief_m3s = 0.0;
+  double q_return_m3s = 0.0;       // tank node -> reservoir
+  double p_pump_pa = 0.0;
+  double p_cyl_pa = 0.0;
+  double f_gas_n = 0.0;            // closing direction positive
+  double f_contact_n = 0.0;        // actuator -> yoke
+  double f_seat_n = 0.0;
+  bool actuator_yoke_contact = true;
+  bool valve_seated = true;
+  double stored_energy_j = 0.0;    // kinetic + spring + contact elastic (mechanical)
+};
+
+}  // namespace digihyd
