@@ -1,0 +1,1 @@
+# The digihyd program (placeholder).
