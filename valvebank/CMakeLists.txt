@@ -1,4 +1,10 @@
-# Placeholder until the folder gets its sources.
-add_library(digihyd_valvebank INTERFACE)
-add_library(digihyd::valvebank ALIAS digihyd_valvebank)
-target_include_directories(digihyd_valvebank INTERFACE ${PROJECT_SOURCE_DIR})
+# On/off valves, digital flow control units (valve banks), codings and flow-state tables
+# (valve-banks.md).
+digihyd_add_library(valvebank
+  SOURCES
+    on_off_valve.cpp
+    coding.cpp
+    flow_state_table.cpp
+    valve_bank.cpp
+    bank_config.cpp
+  DEPS digihyd::core)
