@@ -81,15 +81,15 @@ ValveBankParams LoadValveBankSection(const ConfigNode& bank, const ValveBankPara
                                    std::to_string(ratings_lpm.size()));
     }
     if (has_count && ratings_lpm.size() != static_cast<std::size_t>(coding.count)) {
-      bank.Fail("ratings_lpm", "count: " + std::to_string(coding.count) + " ratings, got " +
-                                   std::to_string(ratings_lpm.size()));
+      bank.Fail("ratings_lpm", "one rating per valve (count: " + std::to_string(coding.count) +
+                                   "), got " + std::to_string(ratings_lpm.size()) + " ratings");
     }
     coding.count = static_cast<int>(ratings_lpm.size());
     coding.custom_ratings_m3s.clear();
     for (double q : ratings_lpm) coding.custom_ratings_m3s.push_back(units::Lpm(q));
   } else {
     if (has_ratings) {
-      bank.Fail("ratings_lpm", "ratings_lpm only with coding: custom (coding is " +
+      bank.Fail("ratings_lpm", "no ratings_lpm unless coding: custom (coding is " +
                                    std::string(CodingSchemeName(coding.scheme)) + ")");
     }
     coding.custom_ratings_m3s.clear();
@@ -142,7 +142,7 @@ ValveBanksConfig LoadValveBanksFromValvesSection(const ConfigNode& valves) {
     const int valve = f.Integer("valve", 1, INT_MIN, INT_MAX);
     if (valve < 1 || valve > n) {
       f.Fail("valve", "a 1-based valve index of the " + std::string(supply ? "supply" : "tank") +
-                          " bank, 1.." + std::to_string(n) + "; got " + std::to_string(valve));
+                          " bank (1.." + std::to_string(n) + ")");
     }
     if (!f.Has("kind")) f.Fail("kind", "stuck_closed, stuck_open or degraded");
     ScheduledValveFault fault;
@@ -154,7 +154,7 @@ ValveBanksConfig LoadValveBanksFromValvesSection(const ConfigNode& valves) {
       fault.factor = f.Number("factor", 1.0, Range::NonNegative());
     } else if (f.Has("factor")) {
       f.Number("factor", 1.0);
-      f.Fail("factor", "factor only with kind: degraded");
+      f.Fail("factor", "no factor unless kind: degraded");
     }
     fault.at_s = f.Number("at_s", 0.0, Range::NonNegative());
     bank.scheduled_faults.push_back(fault);
