@@ -1,4 +1,8 @@
-# Placeholder until the folder gets its sources.
-add_library(digihyd_plant INTERFACE)
-add_library(digihyd::plant ALIAS digihyd_plant)
-target_include_directories(digihyd_plant INTERFACE ${PROJECT_SOURCE_DIR})
+# Nonlinear EHVA plant, integrator and configuration loader; linear analysis (helper "linear").
+digihyd_add_library(plant
+  SOURCES
+    actuator_plant.cpp
+    integrator.cpp
+    plant_config.cpp
+    plant_params.cpp
+  DEPS digihyd::core Eigen3::Eigen)

@@ -9,20 +9,20 @@ namespace digihyd {
 // Layout of the state vector. Mechanical and hydraulic states first, then the energy
 // accumulators integrated alongside (metrics.md, "Energy"), all in SI units.
 enum StateIndex : int {
-  kYa = 0,     // actuator position [m] (LVDT)
-  kVa,         // actuator velocity [m/s]
-  kYv,         // valve-train (yoke + GEVs) position [m]
-  kVv,         // valve-train velocity [m/s]
-  kPa,         // chamber A pressure [Pa]
-  kPb,         // chamber B pressure [Pa] (== p_rail unless the dynamic option is on)
-  kPrail,      // supply rail pressure [Pa]
-  kPtank,      // tank node pressure [Pa]
-  kSpoolX,     // proportional valve spool position [-1, 1]
-  kSpoolV,     // spool velocity [1/s]
+  kYa = 0,  // actuator position [m] (LVDT)
+  kVa,      // actuator velocity [m/s]
+  kYv,      // valve-train (yoke + GEVs) position [m]
+  kVv,      // valve-train velocity [m/s]
+  kPa,      // chamber A pressure [Pa]
+  kPb,      // chamber B pressure [Pa] (== p_rail unless the dynamic option is on)
+  kPrail,   // supply rail pressure [Pa]
+  kPtank,   // tank node pressure [Pa]
+  kSpoolX,  // proportional valve spool position [-1, 1]
+  kSpoolV,  // spool velocity [1/s]
   // Energy accumulators [J], each the time integral of a power.
-  kEPump,          // p_pump * Q_pump
-  kEInA,           // p_A * Q_in (hydraulic energy into chamber A)
-  kEOutA,          // p_A * Q_out
+  kEPump,            // p_pump * Q_pump
+  kEInA,             // p_A * Q_in (hydraulic energy into chamber A)
+  kEOutA,            // p_A * Q_out
   kELossSupplyEdge,  // dp * Q across the P->A edge
   kELossTankEdge,    // dp * Q across the A->T edge
   kELossPipes,       // Darcy-Weisbach losses
@@ -43,9 +43,9 @@ using StateVector = StateVectorT<double>;
 // Inputs held over one integration step. Bank edge conductances are linear in time within
 // the step (valve ramps are piecewise linear), evaluated at stage times.
 struct PlantInput {
-  double t0_s = 0.0;              // time at which the values below hold
-  double spool_demand = 0.0;      // proportional valve demand in [-1, 1]
-  bool spool_powered = true;      // unpowered: the spool goes to A->T
+  double t0_s = 0.0;          // time at which the values below hold
+  double spool_demand = 0.0;  // proportional valve demand in [-1, 1]
+  bool spool_powered = true;  // unpowered: the spool goes to A->T
   // On/off banks: sum of K_i * x_i on each edge [m^3/s/sqrt(Pa)] and its rate of change.
   double k_supply_edge = 0.0;
   double dk_supply_edge_dt = 0.0;
@@ -65,15 +65,21 @@ struct PlantOutputs {
   double q_tank_edge_m3s = 0.0;    // A->T flow, positive out of A
   double q_pump_m3s = 0.0;
   double q_relief_m3s = 0.0;
-  double q_return_m3s = 0.0;       // tank node -> reservoir
+  double q_return_m3s = 0.0;  // tank node -> reservoir
   double p_pump_pa = 0.0;
   double p_cyl_pa = 0.0;
-  double f_gas_n = 0.0;            // closing direction positive
-  double f_contact_n = 0.0;        // actuator -> yoke
+  double f_gas_n = 0.0;      // closing direction positive
+  double f_contact_n = 0.0;  // actuator -> yoke
   double f_seat_n = 0.0;
   bool actuator_yoke_contact = true;
   bool valve_seated = true;
-  double stored_energy_j = 0.0;    // kinetic + spring + contact elastic (mechanical)
+  double stored_energy_j = 0.0;  // kinetic + spring + contact elastic (mechanical)
+  // Added by the plant implementation:
+  double actuator_yoke_gap_m = 0.0;    // y_v + lash - y_a (> 0: separated)
+  bool chamber_a_cavitating = false;   // p_A at the vapour floor
+  double f_friction_actuator_n = 0.0;  // lumped mode: the whole body's friction
+  double f_friction_valve_train_n = 0.0;
+  double spool_x = 0.0;  // proportional spool position used, in [-1, 1]
 };
 
 }  // namespace digihyd

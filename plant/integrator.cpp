@@ -1,0 +1,161 @@
+#include "plant/integrator.h"
+
+#include <cmath>
+#include <sstream>
+
+#include "core/config.h"
+
+namespace digihyd {
+
+namespace {
+
+constexpr int kPressureStates[] = {kPa, kPb, kPrail, kPtank};
+
+}  // namespace
+
+Rk4Integrator::Rk4Integrator(const ActuatorPlant& plant, double step_s)
+    : plant_(plant), step_s_(step_s), max_pressure_pa_(2.0 * plant.HighestSupplyPressurePa()) {
+  if (!(step_s > 0.0) || !std::isfinite(step_s)) {
+    throw InputError("plant integrator: step must be > 0 s");
+  }
+}
+
+IntegrationReport Rk4Integrator::Step(double t, double h, const PlantInput& u,
+                                      StateVector* x) const {
+  StateVector k1, k2, k3, k4, stage;
+  const StateVector& x0 = *x;
+  plant_.Derivative(t, x0, u, &k1);
+  stage = x0 + (0.5 * h) * k1;
+  plant_.Derivative(t + 0.5 * h, stage, u, &k2);
+  stage = x0 + (0.5 * h) * k2;
+  plant_.Derivative(t + 0.5 * h, stage, u, &k3);
+  stage = x0 + h * k3;
+  plant_.Derivative(t + h, stage, u, &k4);
+  StateVector next = x0 + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+
+  // Vapour floor: a stage may overshoot below p_min; the node pressure never does.
+  const double floor = plant_.FloorPressurePa();
+  for (int i : kPressureStates) {
+    if (next[i] < floor) next[i] = floor;
+  }
+  if (plant_.params().chamber_b.mode == ChamberBMode::kRail) next[kPb] = next[kPrail];
+  // Spool stops.
+  if (next[kSpoolX] > 1.0) {
+    next[kSpoolX] = 1.0;
+    next[kSpoolV] = std::min(next[kSpoolV], 0.0);
+  } else if (next[kSpoolX] < -1.0) {
+    next[kSpoolX] = -1.0;
+    next[kSpoolV] = std::max(next[kSpoolV], 0.0);
+  }
+
+  IntegrationReport report;
+  report.t_s = t + h;
+  for (int i = 0; i < kStateSize; ++i) {
+    if (!std::isfinite(next[i])) {
+      report.status = IntegrationStatus::kNonFinite;
+      report.state_index = i;
+      report.value = next[i];
+      report.state = next;
+      return report;
+    }
+  }
+  for (int i : kPressureStates) {
+    if (next[i] > max_pressure_pa_) {
+      report.status = IntegrationStatus::kOverPressure;
+      report.state_index = i;
+      report.value = next[i];
+      report.state = next;
+      return report;
+    }
+  }
+  *x = next;
+  return report;
+}
+
+IntegrationReport Rk4Integrator::Advance(double t, double t_end, const PlantInput& u,
+                                         StateVector* x) const {
+  IntegrationReport report;
+  report.t_s = t;
+  const double span = t_end - t;
+  if (!(span > 0.0)) return report;
+  const long n = std::max(1L, static_cast<long>(std::ceil(span / step_s_ - 1e-9)));
+  const double h = span / static_cast<double>(n);
+  for (long i = 0; i < n; ++i) {
+    report = Step(t + static_cast<double>(i) * h, h, u, x);
+    if (!report.ok()) return report;
+  }
+  report.t_s = t_end;
+  return report;
+}
+
+const char* StateName(int index) {
+  switch (index) {
+    case kYa:
+      return "y_a_m";
+    case kVa:
+      return "v_a_m_s";
+    case kYv:
+      return "y_v_m";
+    case kVv:
+      return "v_v_m_s";
+    case kPa:
+      return "p_a_pa";
+    case kPb:
+      return "p_b_pa";
+    case kPrail:
+      return "p_rail_pa";
+    case kPtank:
+      return "p_tank_pa";
+    case kSpoolX:
+      return "spool_x";
+    case kSpoolV:
+      return "spool_v_1_s";
+    case kEPump:
+      return "e_pump_j";
+    case kEInA:
+      return "e_in_a_j";
+    case kEOutA:
+      return "e_out_a_j";
+    case kELossSupplyEdge:
+      return "e_loss_supply_edge_j";
+    case kELossTankEdge:
+      return "e_loss_tank_edge_j";
+    case kELossPipes:
+      return "e_loss_pipes_j";
+    case kELossRelief:
+      return "e_loss_relief_j";
+    case kEReservoir:
+      return "e_reservoir_j";
+    case kEFriction:
+      return "e_friction_j";
+    case kEContactDamping:
+      return "e_contact_damping_j";
+    case kEGasWork:
+      return "e_gas_work_j";
+    case kECompression:
+      return "e_compression_j";
+    case kECavitation:
+      return "e_cavitation_j";
+    default:
+      return "unknown";
+  }
+}
+
+std::string DescribeDivergence(const IntegrationReport& report, double crank_angle_deg,
+                               double max_pressure_pa) {
+  std::ostringstream os;
+  os.precision(6);
+  os << "plant diverged at t = " << report.t_s << " s (crank angle " << crank_angle_deg
+     << " deg): " << StateName(report.state_index) << " = " << report.value;
+  if (report.status == IntegrationStatus::kNonFinite) {
+    os << " is not finite";
+  } else if (report.status == IntegrationStatus::kOverPressure) {
+    os << " Pa is above " << max_pressure_pa << " Pa (twice the supply pressure)";
+  }
+  os << "; state:";
+  for (int i = 0; i < kSpoolV + 1; ++i) os << " " << StateName(i) << "=" << report.state[i];
+  os << " (a smaller plant step, or check the valve sizes and pressures)";
+  return os.str();
+}
+
+}  // namespace digihyd

@@ -1,0 +1,71 @@
+#pragma once
+// Fixed-step classical Runge-Kutta (RK4) for the actuator plant (ehva-model.md §11).
+//
+// Why RK4 at 10 us is enough here:
+//  - Contacts: 1e8 N/m on the 0.5 kg actuator gives omega = 1.4e4 rad/s, omega*h = 0.14 at
+//    h = 10 us; RK4's imaginary-axis stability limit is 2.83. The progressive damping (5e4 N s/m
+//    on 0.5 kg) adds a real eigenvalue of about -r/m = -1e5 1/s, lambda*h = 1.0 (two contacts on
+//    the actuator at once: 2.0), inside the real-axis limit of -2.79.
+//  - Chamber A closed: omega = sqrt(B A_A^2 / (V_A0 m_a)) = 5e3 rad/s, omega*h = 0.05.
+//  - Chamber A through a wide-open edge near zero pressure drop (the orifice's laminar
+//    transition): lambda = K g'(0) B / V_A0 = 1.0e5 1/s, lambda*h = 1.0. Tank node through its
+//    return line (laminar): lambda*h ~ 0.8. Rail and accumulator are slow (~150 1/s).
+//  - Stick-slip holding: 1/tau = 1e4 1/s; spool: 2*pi*200 rad/s.
+//  - Between events the right-hand side is smooth; contact onsets are C0 (progressive damping),
+//    so a fixed step loses no stability there, only local order, which the step-halving and
+//    tight-reference tests bound.
+// An adaptive stiff solver (SUNDIALS) is not needed for this stiffness; the tests compare the
+// default step with RK4 at 0.5 us as the tight reference.
+//
+// After each step the node pressures are clamped to the vapour floor and the spool to its
+// stops; a non-finite state or a pressure above twice the supply pressure is reported as
+// divergence. Step() and Advance() allocate nothing.
+
+#include <string>
+
+#include "plant/actuator_plant.h"
+#include "plant/plant_state.h"
+
+namespace digihyd {
+
+inline constexpr double kDefaultPlantStepS = 10e-6;
+
+enum class IntegrationStatus { kOk, kNonFinite, kOverPressure };
+
+struct IntegrationReport {
+  IntegrationStatus status = IntegrationStatus::kOk;
+  double t_s = 0.0;                         // time of the offending state (end of the failing step)
+  int state_index = -1;                     // first offending entry of the state (StateIndex)
+  double value = 0.0;                       // its value
+  StateVector state = StateVector::Zero();  // the offending state (x keeps the last good one)
+  bool ok() const { return status == IntegrationStatus::kOk; }
+};
+
+class Rk4Integrator {
+ public:
+  explicit Rk4Integrator(const ActuatorPlant& plant, double step_s = kDefaultPlantStepS);
+
+  double step_s() const { return step_s_; }
+  const ActuatorPlant& plant() const { return plant_; }
+
+  // One RK4 step of size h from (t, *x). Inputs are held (bank conductances ramp linearly in
+  // time as PlantInput describes). On divergence *x keeps its value from before the step.
+  IntegrationReport Step(double t, double h, const PlantInput& u, StateVector* x) const;
+
+  // Integrates from t to t_end in equal steps of at most step_s().
+  IntegrationReport Advance(double t, double t_end, const PlantInput& u, StateVector* x) const;
+
+ private:
+  const ActuatorPlant& plant_;
+  double step_s_;
+  double max_pressure_pa_;
+};
+
+// Name of a state entry ("y_a_m", "p_a_pa", ...).
+const char* StateName(int index);
+
+// "plant diverged at t = ... s (crank angle ... deg): p_A = ... is above ...; state: ..."
+std::string DescribeDivergence(const IntegrationReport& report, double crank_angle_deg,
+                               double max_pressure_pa);
+
+}  // namespace digihyd

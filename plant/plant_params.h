@@ -1,0 +1,158 @@
+#pragma once
+// Parameters of the nonlinear EHVA plant (ehva-model.md §1-6). Plain structs, SI units with the
+// unit in the name; the defaults are the "w20-exhaust" set of §6. Where the spec is silent the
+// value chosen here is marked "(assumed)".
+
+#include <string>
+
+#include "core/units.h"
+
+namespace digihyd {
+
+// Friction on one body (ehva-model.md §2): Karnopp stick-slip with a small velocity band.
+//   |v| >= stick band:  F = F_c*sign(v) + b*v
+//   |v| <  stick band:  stuck if |F_applied| < F_s: F = F_applied + m*v/tau (holds the body and
+//                       drives v to 0 with the time constant tau, see ActuatorPlant);
+//                       else breakaway: F = F_s*sign(F_applied) + b*v.
+struct FrictionParams {
+  double stiction_n = 0.0;
+  double coulomb_n = 0.0;
+  double viscous_n_s_per_m = 0.0;
+  // Half-width of the stick band. It must exceed the velocity change of one step under the
+  // decelerating friction (F_c/m * h = 1.5e-3 m/s for the actuator at 10 us) so that a body
+  // that stops lands inside the band instead of jumping across it.
+  double stick_velocity_m_s = 5e-3;  // (assumed)
+};
+
+struct BodyParams {
+  double actuator_mass_kg = 0.5;     // m_a
+  double valve_train_mass_kg = 2.2;  // m_v: yoke 0.6 + 2 GEVs 0.8 (1/3 spring mass included)
+  FrictionParams actuator_friction{500.0, 75.0, 100.0, 5e-3};
+  // The spec lists stiction and viscous only for the valve train: Coulomb = 0.
+  FrictionParams valve_train_friction{60.0, 0.0, 65.0, 5e-3};
+  // Time constant with which a stuck body's residual velocity is driven to zero. 1e-4 s is
+  // 10 steps of 10 us (lambda*h = 0.1, far inside RK4's stability region). (assumed)
+  double stick_restoring_time_s = 1e-4;
+};
+
+// Elastic contact with progressive damping (§2), used by every contact:
+//   F_c = k_c*x + r_c*(1 - exp(-3*x/e_c))*v_c  for x > 0, else 0;  F_c >= 0 (never pulls).
+struct ContactParams {
+  double stiffness_n_per_m = 1e8;
+  double damping_n_s_per_m = 5e4;
+  double full_damping_penetration_m = 1e-5;  // e_c = 0.01 mm
+};
+
+struct GeometryParams {
+  double area_a_m2 = 7.07e-4;  // A_A, upper piston D 30 mm
+  double area_b_m2 = 9.1e-5;   // A_B, lower annulus
+  // V_A0: chamber, drillings and the 0.2 m x 10 mm line (so the control-valve-to-actuator
+  // pipe volume is already in here and is not added again).
+  double dead_volume_a_m3 = 4.7e-5;
+  double stroke_max_m = 0.020;      // actuator outer stop
+  double max_valve_lift_m = 0.017;  // design GEV lift (reference, §8)
+  double lash_m = 0.0;              // actuator-yoke lash (option 1 mm)
+};
+
+struct SpringParams {
+  double stiffness_n_per_m = 1.2e5;  // 2 x 60 N/mm
+  double preload_n = 2000.0;         // 2 x 1000 N
+};
+
+// Gas force F_gas = (p_cyl - p_port) * A_poppet * n (§4).
+struct GasLoadParams {
+  double poppet_diameter_m = 0.0555;  // exhaust; intake 57.7 mm
+  int valve_count = 2;
+  double PoppetAreaM2() const { return 0.25 * units::kPi * poppet_diameter_m * poppet_diameter_m; }
+};
+
+struct OilParams {
+  double density_kg_m3 = 850.0;
+  double viscosity_pa_s = 0.040;          // 40 cP at 40 C
+  double bulk_modulus_pa = 1.2e9;         // effective (0.1 % air)
+  double vapour_pressure_pa = 1e3;        // p_min, cavitation floor (absolute)
+  double orifice_transition_pa = 0.05e6;  // dp_t of the orifice law
+};
+
+// Lumped pipe: Darcy-Weisbach loss, volume added to the adjacent node.
+struct PipeParams {
+  double diameter_m = 0.019;
+  double length_m = 2.0;
+  double relative_roughness = 1e-5;
+  double AreaM2() const { return 0.25 * units::kPi * diameter_m * diameter_m; }
+  double VolumeM3() const { return AreaM2() * length_m; }
+};
+
+struct PipesParams {
+  PipeParams actuator_line{0.010, 0.2, 1e-5};  // control valve <-> chamber A
+  PipeParams pump_line{0.019, 2.0, 1e-5};      // pump -> manifold (rail); volume -> rail node
+  PipeParams tank_line{0.019, 2.0, 1e-5};      // control valve T -> reservoir; volume -> tank node
+};
+
+// Pressure-compensated pump, rail with accumulator, relief valve (§3).
+struct SupplyParams {
+  double set_pressure_pa = 25e6;
+  double pump_max_flow_m3s = units::Lpm(40.0);
+  // Q = Q_max below p_set - band, falling linearly to 0 at p_set (so the unloaded rail rests at
+  // the set pressure). The compensator senses the rail (manifold) pressure.
+  double compensator_band_pa = 0.5e6;
+  double rail_volume_m3 = 0.1e-3;            // manifold drillings, without the pump line (assumed)
+  double accumulator_volume_m3 = 0.35e-3;    // V_0 (gas volume at precharge)
+  double accumulator_precharge_ratio = 0.8;  // p_0 = ratio * p_set
+  double accumulator_polytropic_exponent = 1.4;
+  double relief_crack_offset_pa = 2e6;  // cracks at p_set + 2 MPa
+  // Relief flow rises linearly from the crack pressure: rating flow at crack + overpressure.
+  double relief_rating_flow_m3s = units::Lpm(80.0);  // (assumed)
+  double relief_rating_overpressure_pa = 1e6;        // (assumed)
+  double reservoir_pressure_pa = units::kAtmosphericPa;
+  double tank_node_volume_m3 = 0.05e-3;  // valve T port and drillings, plus the tank line (assumed)
+  double PrechargePressurePa() const { return accumulator_precharge_ratio * set_pressure_pa; }
+  double ReliefCrackPressurePa() const { return set_pressure_pa + relief_crack_offset_pa; }
+};
+
+enum class ChamberBMode { kRail, kDynamic };
+
+struct ChamberBParams {
+  ChamberBMode mode = ChamberBMode::kRail;
+  // Dynamic option: V_B = V_B0 + A_B*(stroke_max - y_a), and a line to the rail. The defaults
+  // keep the B node time constant (line resistance x capacitance, ~1e-5 s) resolvable at a
+  // 10 us step; a shorter, wider line needs a smaller step. (assumed)
+  double dead_volume_m3 = 2e-5;
+  PipeParams line{0.006, 0.5, 1e-5};
+};
+
+enum class PlantMode { kTwoBody, kLumped };
+enum class ValveKind { kProportional, kBanks };
+
+// Voice-coil 4/3 proportional valve used 3-way (§6). Spool x in [-1, 1]: x > 0 opens P->A,
+// x < 0 opens A->T (zero lap). Second order: x'' = w^2 (u - x) - 2 d w x', saturated at +-1.
+struct ProportionalValveParams {
+  double rating_flow_m3s = units::Lpm(100.0);  // per control edge ...
+  double rating_dp_pa = 3.5e6;                 // ... at this pressure drop
+  double natural_frequency_hz = 200.0;
+  double damping_ratio = 0.5;
+  double zero_offset = 0.0;        // spool zero offset: opening uses x + zero_offset
+  double FlowCoefficient() const;  // K = Q_N / sqrt(dp_N)
+};
+
+struct PlantParams {
+  PlantMode mode = PlantMode::kTwoBody;
+  ValveKind valve_kind = ValveKind::kProportional;
+  BodyParams bodies;
+  ContactParams contact;
+  GeometryParams geometry;
+  SpringParams springs;
+  GasLoadParams gas;
+  OilParams oil;
+  PipesParams pipes;
+  SupplyParams supply;
+  ChamberBParams chamber_b;
+  ProportionalValveParams proportional_valve;
+
+  // Returns false and says why (first problem found) for a non-physical set: non-positive
+  // masses, areas, volumes, stiffnesses, negative friction, stiction below Coulomb, lash out
+  // of the stroke, precharge at or above the set pressure, ...
+  bool Validate(std::string* why) const;
+};
+
+}  // namespace digihyd
