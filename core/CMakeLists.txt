@@ -1,4 +1,5 @@
-# Placeholder until the folder gets its sources.
-add_library(digihyd_core INTERFACE)
-add_library(digihyd::core ALIAS digihyd_core)
-target_include_directories(digihyd_core INTERFACE ${PROJECT_SOURCE_DIR})
+digihyd_add_library(core
+  SOURCES config.cpp csv.cpp crank_angle.cpp lift_profile.cpp cylinder_pressure.cpp gnuplot.cpp
+  DEPS Eigen3::Eigen fmt::fmt)
+# yaml-cpp stays an implementation detail: no public header includes it.
+target_link_libraries(digihyd_core PRIVATE yaml-cpp)

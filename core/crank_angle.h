@@ -18,8 +18,8 @@ double WrapCrankAngleDeg(double theta_deg);
 struct CrankClock {
   double rpm = 900.0;
   double theta0_deg = 0.0;
-  double AngleDeg(double t_s) const;        // unwrapped
-  double WrappedAngleDeg(double t_s) const;  // in [0, 720)
+  double AngleDeg(double t_s) const;            // unwrapped
+  double WrappedAngleDeg(double t_s) const;     // in [0, 720)
   double TimeAtAngleS(double theta_deg) const;  // unwrapped angle -> time
 };
 
@@ -32,11 +32,16 @@ struct EngineGeometry {
   double safety_zone_m = 0.001;
 };
 
-// Piston distance below TDC [m] at crank angle theta (TDC at 0 and 360 deg).
+// Throws InputError unless bore, stroke > 0, rod > stroke / 2, clearance and safety zone >= 0.
+void ValidateEngineGeometry(const EngineGeometry& g);
+
+// Piston distance below TDC [m] at crank angle theta (TDC at 0 and 360 deg), crank-slider:
+//   x = r (1 - cos theta) + l - sqrt(l^2 - r^2 sin^2 theta),  r = stroke / 2, l = rod length.
 double PistonDistanceFromTdcM(const EngineGeometry& g, double theta_deg);
 // The piston curve in valve-lift coordinates: clearance_TDC + piston distance from TDC.
 double PistonCurveM(const EngineGeometry& g, double theta_deg);
-// Cylinder volume above the piston [m^3] for a compression ratio (used by the gas curve).
+// Cylinder volume above the piston [m^3] for a compression ratio (used by the gas curve):
+//   V = V_d / (cr - 1) + (pi/4) bore^2 x(theta). Throws InputError unless cr > 1.
 double CylinderVolumeM3(const EngineGeometry& g, double compression_ratio, double theta_deg);
 
 }  // namespace digihyd
