@@ -3,6 +3,7 @@ digihyd_add_library(plant
   SOURCES
     actuator_plant.cpp
     integrator.cpp
+    linear_analysis.cpp
     plant_config.cpp
     plant_params.cpp
   DEPS digihyd::core Eigen3::Eigen)
