@@ -48,7 +48,8 @@ struct GeneratedCylinderPressureParams {
 class CylinderPressureTable {
  public:
   // theta strictly increasing within [0, 720]; interpolation wraps periodically. A single point
-  // is a constant pressure. Throws InputError for bad input (sizes, order, p <= 0).
+  // is a constant pressure. Throws InputError for bad input (sizes, order, p < 0; 0 is allowed so
+  // that NoLoad(0) can stand as a placeholder).
   CylinderPressureTable(std::vector<double> theta_deg, std::vector<double> p_cyl_pa,
                         double port_pressure_pa);
   // Throws InputError for inconsistent parameters (see the header comment for the order of the

@@ -130,7 +130,7 @@ TEST(CylinderPressureTest, TableValidation) {
   EXPECT_THROW(CylinderPressureTable({0.0, 0.0}, {1e5, 1e5}, 1e5), InputError);
   EXPECT_THROW(CylinderPressureTable({0.0, 800.0}, {1e5, 1e5}, 1e5), InputError);
   EXPECT_THROW(CylinderPressureTable({0.0, 10.0}, {1e5, -1.0}, 1e5), InputError);
-  EXPECT_THROW(CylinderPressureTable({0.0, 10.0}, {1e5, 1e5}, 0.0), InputError);
+  EXPECT_THROW(CylinderPressureTable({0.0, 10.0}, {1e5, 1e5}, -1.0), InputError);
   EXPECT_THROW(CylinderPressureTable({}, {}, 1e5), InputError);
 }
 
