@@ -1,4 +1,5 @@
-# Placeholder until the folder gets its sources.
-add_library(digihyd_calibration INTERFACE)
-add_library(digihyd::calibration ALIAS digihyd_calibration)
-target_include_directories(digihyd_calibration INTERFACE ${PROJECT_SOURCE_DIR})
+# Rig logs, rig-log synthesis and the Ceres valve-bank fit (issue 4).
+digihyd_add_library(calibration
+  SOURCES
+    rig_log.cpp
+  DEPS digihyd::core digihyd::plant digihyd::valvebank Ceres::ceres Eigen3::Eigen)
