@@ -1,4 +1,13 @@
-# Placeholder until the folder gets its sources.
-add_library(digihyd_mbdc INTERFACE)
-add_library(digihyd::mbdc ALIAS digihyd_mbdc)
-target_include_directories(digihyd_mbdc INTERFACE ${PROJECT_SOURCE_DIR})
+# Controllers (controllers.md): reference generation and delay compensation, P, MBC (proportional
+# valve), MBDC (valve banks), and the controller section loader / factory.
+digihyd_add_library(mbdc
+  SOURCES
+    reference_generator.cpp
+    delay_compensation.cpp
+    p_controller.cpp
+    velocity_request.cpp
+    mbc_controller.cpp
+    mbdc_controller.cpp
+    computation_delay.cpp
+    controller_config.cpp
+  DEPS digihyd::core digihyd::valvebank)

@@ -17,7 +17,7 @@ struct Measurements {
   double time_s = 0.0;
   double crank_deg = 0.0;
   double rpm = 900.0;
-  double position_m = 0.0;     // actuator position (LVDT)
+  double position_m = 0.0;  // actuator position (LVDT)
   double p_supply_pa = 0.0;
   double p_a_pa = 0.0;
   double p_tank_pa = 0.0;
@@ -28,12 +28,12 @@ struct Measurements {
 // What the controller is asked to track at this step (already advanced for delay
 // compensation and, with ILC, learned). Velocity and acceleration are analytic.
 struct ReferenceSample {
-  double target_m = 0.0;          // the profile itself (for metrics, start boost)
-  double position_m = 0.0;        // reference fed to the controller
+  double target_m = 0.0;    // the profile itself (for metrics, start boost)
+  double position_m = 0.0;  // reference fed to the controller
   double velocity_m_s = 0.0;
   double accel_m_s2 = 0.0;
   ProfilePhase phase = ProfilePhase::kClosed;  // phase of the (advanced) reference
-  double max_lift_m = 0.017;      // event lift (adaptive tables are keyed by it)
+  double max_lift_m = 0.017;                   // event lift (adaptive tables are keyed by it)
 };
 
 // Output of one step. Proportional valve: spool demand in [-1, 1]. Banks: one on/off code

@@ -1,0 +1,26 @@
+#pragma once
+// Computation delay of one sample (controllers.md: "a computation delay of one sample").
+// Wraps a controller: the command computed at step k is output at step k+1, as on a target
+// that writes its outputs at the start of the next period. The first output after
+// construction or Reset() is the all-closed command (spool 0, codes 0).
+
+#include <memory>
+
+#include "mbdc/controller.h"
+
+namespace digihyd {
+
+class ComputationDelayController final : public Controller {
+ public:
+  explicit ComputationDelayController(std::unique_ptr<Controller> inner);
+  std::string_view Name() const override { return inner_->Name(); }
+  void Reset() override;
+  void Step(const Measurements& m, const ReferenceSample& ref, ValveCommand* out) override;
+  Controller& inner() { return *inner_; }
+
+ private:
+  std::unique_ptr<Controller> inner_;
+  ValveCommand held_{};
+};
+
+}  // namespace digihyd

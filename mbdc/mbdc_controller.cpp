@@ -1,0 +1,526 @@
+#include "mbdc/mbdc_controller.h"
+
+#include <algorithm>
+#include <bit>
+#include <cmath>
+#include <limits>
+#include <span>
+#include <string>
+
+#include "core/config.h"
+#include "core/orifice.h"
+
+namespace digihyd {
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+// Time at which SetSettledCode() puts its commands: far enough back for every valve to rest.
+constexpr double kSettledCommandTimeS = -1.0e3;
+
+[[noreturn]] void Bad(const std::string& what) { throw InputError("MBDC controller: " + what); }
+
+void CheckFiniteAtLeast(double v, double min, bool exclusive, const std::string& name) {
+  if (!std::isfinite(v) || v < min || (exclusive && v == min)) {
+    Bad(name + " must be a finite value " + (exclusive ? "> " : ">= ") + std::to_string(min) +
+        ", got " + std::to_string(v));
+  }
+}
+
+const MbdcParams& Validated(const MbdcParams& p) {
+  CheckFiniteAtLeast(p.weights.velocity, 0.0, false, "weights.velocity");
+  CheckFiniteAtLeast(p.weights.cross_flow, 0.0, false, "weights.cross_flow");
+  CheckFiniteAtLeast(p.weights.switching, 0.0, false, "weights.switching");
+  CheckFiniteAtLeast(p.weights.pressure, 0.0, false, "weights.pressure");
+  if (p.weights.velocity + p.weights.cross_flow + p.weights.switching + p.weights.pressure == 0.0) {
+    Bad("at least one cost weight must be > 0");
+  }
+  CheckFiniteAtLeast(p.velocity_scale_m_s, 0.0, true, "velocity scale");
+  CheckFiniteAtLeast(p.pressure_scale_pa, 0.0, true, "pressure scale");
+  CheckFiniteAtLeast(p.area_a_m2, 0.0, true, "A_A");
+  CheckFiniteAtLeast(p.transition_dp_pa, 0.0, true, "transition dp");
+  CheckFiniteAtLeast(p.period_s, 0.0, true, "control period");
+  CheckFiniteAtLeast(p.command_latency_s, 0.0, false, "command latency");
+  CheckFiniteAtLeast(p.min_on_s, 0.0, false, "minimum on time");
+  CheckFiniteAtLeast(p.min_off_s, 0.0, false, "minimum off time");
+  CheckFiniteAtLeast(p.pressure_ref_pa, 0.0, false, "pressure reference");
+  CheckFiniteAtLeast(p.chamber_capacitance_m3_per_pa, 0.0, true, "chamber capacitance");
+  if (!std::isfinite(p.prediction_lead_s)) Bad("prediction lead must be finite");
+  if (p.search == MbdcSearch::kSorted && (p.weights.switching > 0.0 || p.weights.pressure > 0.0)) {
+    Bad("search 'sorted' uses the velocity term only: set the switching and pressure weights "
+        "to 0, or use exhaustive, crossfree or neighbourhood");
+  }
+  return p;
+}
+
+bool IsStuck(ValveFault f) { return f == ValveFault::kStuckClosed || f == ValveFault::kStuckOpen; }
+
+// Mean of K_eff * x(t) over [a, b] (Simpson between the kinks: exact for linear ramps).
+double MeanConductance(const OnOffValve& v, const OnOffValveState& s, double a, double b) {
+  double sum = 0.0;
+  double t0 = a;
+  double c0 = v.Conductance(t0, s);
+  for (int k = 0; k < 8 && t0 < b; ++k) {
+    double t1 = std::min(b, v.NextKinkTime(t0, s));
+    if (!(t1 > t0)) t1 = b;
+    const double cm = v.Conductance(0.5 * (t0 + t1), s);
+    const double c1 = v.Conductance(t1, s);
+    sum += (t1 - t0) * (c0 + 4.0 * cm + c1) / 6.0;
+    t0 = t1;
+    c0 = c1;
+  }
+  if (t0 < b) sum += (b - t0) * c0;
+  return sum / (b - a);
+}
+
+}  // namespace
+
+std::string_view MbdcSearchName(MbdcSearch search) {
+  switch (search) {
+    case MbdcSearch::kExhaustive:
+      return "exhaustive";
+    case MbdcSearch::kCrossFree:
+      return "crossfree";
+    case MbdcSearch::kSorted:
+      return "sorted";
+    case MbdcSearch::kNeighbourhood:
+      return "neighbourhood";
+  }
+  return "?";
+}
+
+MbdcController::MbdcController(const MbdcParams& params, const ValveBank& supply_bank,
+                               const ValveBank& tank_bank)
+    : params_(Validated(params)),
+      bank_p_(supply_bank),
+      bank_t_(tank_bank),
+      n_p_(supply_bank.valve_count()),
+      n_t_(tank_bank.valve_count()),
+      table_gains_(params_.gain_rows),
+      boost_(params_.start_boost_lift_m) {
+  const int n = n_p_ + n_t_;
+  if (params_.hamming_distance < 1 || params_.hamming_distance > n) {
+    Bad("hamming_distance must be in 1 .. nP+nT = " + std::to_string(n) + ", got " +
+        std::to_string(params_.hamming_distance));
+  }
+  double longest_response = 0.0;
+  for (const ValveBank* b : {&bank_p_, &bank_t_}) {
+    for (int i = 0; i < b->valve_count(); ++i) {
+      longest_response = std::max(
+          {longest_response, b->valve(i).ResponseTimeOnS(), b->valve(i).ResponseTimeOffS()});
+    }
+  }
+  lead_s_ = params_.prediction_lead_s < 0.0 ? longest_response : params_.prediction_lead_s;
+  settled_prediction_ = lead_s_ >= longest_response;
+
+  const double vs = params_.velocity_scale_m_s;
+  const double qs = params_.area_a_m2 * vs;
+  wv_ = params_.weights.velocity / (vs * vs);
+  wx_ = params_.weights.cross_flow / (qs * qs);
+  ws_ = params_.weights.switching;
+  const double ps = params_.pressure_scale_pa;
+  wp_ = params_.weights.pressure / (ps * ps);
+
+  // Neighbourhood: every XOR mask of weight 1 .. d over the nP + nT bits.
+  const std::uint32_t all = (1u << n) - 1u;
+  for (int w = 1; w <= params_.hamming_distance; ++w) {
+    for (std::uint32_t mask = 1; mask <= all; ++mask) {
+      if (std::popcount(mask) == w) flips_.push_back(mask);
+    }
+  }
+
+  const std::size_t cp = 1u << n_p_, ct = 1u << n_t_;
+  s_.q_p.assign(cp, 0.0);
+  s_.q_t.assign(ct, 0.0);
+  s_.sw_p.assign(cp, 0.0);
+  s_.sw_t.assign(ct, 0.0);
+  s_.open_p.assign(cp, 0);
+  s_.open_t.assign(ct, 0);
+  for (std::uint32_t c = 0; c < cp; ++c) s_.open_p[c] = static_cast<std::uint8_t>(std::popcount(c));
+  for (std::uint32_t c = 0; c < ct; ++c) s_.open_t[c] = static_cast<std::uint8_t>(std::popcount(c));
+  s_.inv_area = 1.0 / params_.area_a_m2;
+  Reset();
+}
+
+void MbdcController::Reset() {
+  state_p_ = bank_p_.InitialState();
+  state_t_ = bank_t_.InitialState();
+  prev_p_ = prev_t_ = 0;
+  last_time_s_ = 0.0;
+  boost_.Reset();
+  last_v_req_ = 0.0;
+  last_evaluated_ = 0;
+  RefreshFaultData();
+}
+
+void MbdcController::RefreshFaultData() {
+  bank_p_.TableCoefficients(state_p_, &k_open_p_, &k_closed_p_);
+  bank_t_.TableCoefficients(state_t_, &k_open_t_, &k_closed_t_);
+  // Merge only exactly equal flows, so that the sorted search sees what exhaustive sees.
+  table_p_.Rebuild(std::span<const double>(k_open_p_.data(), n_p_),
+                   std::span<const double>(k_closed_p_.data(), n_p_), 0.0);
+  table_t_.Rebuild(std::span<const double>(k_open_t_.data(), n_t_),
+                   std::span<const double>(k_closed_t_.data(), n_t_), 0.0);
+  stuck_p_ = stuck_t_ = 0;
+  for (int i = 0; i < n_p_; ++i) {
+    if (IsStuck(state_p_.valves[i].fault)) stuck_p_ |= 1u << i;
+  }
+  for (int i = 0; i < n_t_; ++i) {
+    if (IsStuck(state_t_.valves[i].fault)) stuck_t_ |= 1u << i;
+  }
+}
+
+void MbdcController::SetValveFault(ValveEdge edge, int index, ValveFault fault, double factor) {
+  if (edge == ValveEdge::kSupply) {
+    bank_p_.SetFault(index, fault, factor, last_time_s_, &state_p_);
+  } else {
+    bank_t_.SetFault(index, fault, factor, last_time_s_, &state_t_);
+  }
+  RefreshFaultData();
+}
+
+void MbdcController::SetSettledCode(std::uint32_t supply_code, std::uint32_t tank_code) {
+  auto settle = [](const ValveBank& bank, std::uint32_t code, ValveBankState* state) {
+    const ValveBankState old = *state;
+    *state = bank.InitialState();
+    bank.ApplyCode(code, kSettledCommandTimeS, state);
+    for (int i = 0; i < bank.valve_count(); ++i) {
+      const OnOffValveState& v = old.valves[i];
+      if (v.fault != ValveFault::kHealthy) {
+        bank.SetFault(i, v.fault, v.degrade_factor, kSettledCommandTimeS, state);
+      }
+    }
+  };
+  settle(bank_p_, supply_code, &state_p_);
+  settle(bank_t_, tank_code, &state_t_);
+  prev_p_ = supply_code;
+  prev_t_ = tank_code;
+}
+
+void MbdcController::Prepare(const MbdcSearchInput& in) const {
+  Scratch& s = s_;
+  const double t_apply = in.time_s + params_.command_latency_s;
+  s.v_req = in.v_req_m_s;
+  s.v_ref = in.v_ref_m_s;
+  s.p_a = in.p_a_pa;
+  s.g_p = OrificeG(in.p_supply_pa - in.p_a_pa, params_.transition_dp_pa);
+  s.g_t = OrificeG(in.p_a_pa - in.p_tank_pa, params_.transition_dp_pa);
+
+  bool any_held = false;
+  auto edge = [&](const ValveBank& bank, const ValveBankState& st, std::uint32_t stuck,
+                  const std::array<double, kMaxBankValves>& k_open,
+                  const std::array<double, kMaxBankValves>& k_closed, int n,
+                  std::array<double, kMaxBankValves>* k_on,
+                  std::array<double, kMaxBankValves>* k_off, std::uint32_t* base,
+                  std::uint32_t* free_bits) {
+    std::uint32_t fixed_mask = 0, fixed_value = 0;
+    for (int i = 0; i < n; ++i) {
+      const std::uint32_t bit = 1u << i;
+      if (stuck & bit) continue;
+      const OnOffValveState& v = st.valves[i];
+      const double since = t_apply - v.last_edge_s;
+      const bool held = v.commanded_open ? (params_.min_on_s > 0.0 && since < params_.min_on_s)
+                                         : (params_.min_off_s > 0.0 && since < params_.min_off_s);
+      if (held) {
+        fixed_mask |= bit;
+        if (v.commanded_open) fixed_value |= bit;
+      }
+    }
+    any_held = any_held || fixed_mask != 0;
+    *base = fixed_value;
+    *free_bits = ((1u << n) - 1u) & ~stuck & ~fixed_mask;
+    if (settled_prediction_) {
+      *k_on = k_open;
+      *k_off = k_closed;
+      return;
+    }
+    const double a = t_apply + lead_s_;
+    const double b = a + params_.period_s;
+    for (int i = 0; i < n; ++i) {
+      const OnOffValve& valve = bank.valve(i);
+      OnOffValveState on = st.valves[i];
+      OnOffValveState off = st.valves[i];
+      valve.Command(true, t_apply, &on);
+      valve.Command(false, t_apply, &off);
+      (*k_on)[i] = MeanConductance(valve, on, a, b);
+      (*k_off)[i] = MeanConductance(valve, off, a, b);
+    }
+  };
+  edge(bank_p_, state_p_, stuck_p_, k_open_p_, k_closed_p_, n_p_, &s.k_on_p, &s.k_off_p, &s.base_p,
+       &s.free_p);
+  edge(bank_t_, state_t_, stuck_t_, k_open_t_, k_closed_t_, n_t_, &s.k_on_t, &s.k_off_t, &s.base_t,
+       &s.free_t);
+  s.tables_valid = settled_prediction_ && !any_held;
+
+  auto flows = [&](const FlowStateTable& table, const std::array<double, kMaxBankValves>& k_on,
+                   const std::array<double, kMaxBankValves>& k_off, int n, double g,
+                   std::uint32_t prev, std::vector<double>* q, std::vector<double>* sw) {
+    const std::uint32_t count = 1u << n;
+    if (settled_prediction_) {
+      // The table's own K_sum: the sorted search and exhaustive see identical numbers.
+      for (std::uint32_t c = 0; c < count; ++c) (*q)[c] = table.KSum(c) * g;
+    } else {
+      double q0 = 0.0;
+      for (int i = 0; i < n; ++i) q0 += k_off[i];
+      (*q)[0] = q0 * g;
+      for (std::uint32_t c = 1; c < count; ++c) {
+        const int i = std::countr_zero(c);
+        (*q)[c] = (*q)[c & (c - 1)] + (k_on[i] - k_off[i]) * g;
+      }
+    }
+    for (std::uint32_t c = 0; c < count; ++c) {
+      (*sw)[c] = ws_ * static_cast<double>(std::popcount(c ^ prev));
+    }
+  };
+  flows(table_p_, s.k_on_p, s.k_off_p, n_p_, s.g_p, prev_p_, &s.q_p, &s.sw_p);
+  flows(table_t_, s.k_on_t, s.k_off_t, n_t_, s.g_t, prev_t_, &s.q_t, &s.sw_t);
+  s.evaluated = 0;
+}
+
+double MbdcController::CostOf(std::uint32_t cp, std::uint32_t ct) const {
+  const Scratch& s = s_;
+  const double qp = s.q_p[cp], qt = s.q_t[ct];
+  const double q = qp - qt;
+  const double e = s.v_req - q * s.inv_area;
+  double j = wv_ * e * e;
+  const double x = std::min(qp, qt);
+  if (x > 0.0) j += wx_ * x * x;
+  // Same association as the exhaustive inner loop: ties must compare equal in every mode.
+  j += s.sw_p[cp];
+  j += s.sw_t[ct];
+  if (wp_ > 0.0) {
+    const double dp = s.p_a +
+                      (q - params_.area_a_m2 * s.v_ref) * params_.period_s /
+                          params_.chamber_capacitance_m3_per_pa -
+                      params_.pressure_ref_pa;
+    j += wp_ * dp * dp;
+  }
+  return j;
+}
+
+namespace {
+
+// Best-so-far with the common tie-break: lower J, then fewer open valves, then lower
+// combined code.
+struct Best {
+  double j = kInf;
+  std::uint32_t cp = 0, ct = 0;
+  int open = 1 << 20;
+  std::uint32_t combined = ~0u;
+  void Offer(double jj, std::uint32_t p, std::uint32_t t, int open_valves, int n_p) {
+    if (jj > j) return;
+    const std::uint32_t comb = p | (t << n_p);
+    if (jj == j && (open_valves > open || (open_valves == open && comb >= combined))) return;
+    j = jj;
+    cp = p;
+    ct = t;
+    open = open_valves;
+    combined = comb;
+  }
+};
+
+}  // namespace
+
+void MbdcController::Exhaustive(std::uint32_t* cp, std::uint32_t* ct) const {
+  const Scratch& s = s_;
+  Best best;
+  int evaluated = 0;
+  const bool pressure_term = wp_ > 0.0;
+  for (std::uint32_t subt = s.free_t;; subt = (subt - 1) & s.free_t) {
+    const std::uint32_t t = s.base_t | subt;
+    const double qt = s.q_t[t];
+    const double swt = s.sw_t[t];
+    for (std::uint32_t subp = s.free_p;; subp = (subp - 1) & s.free_p) {
+      const std::uint32_t p = s.base_p | subp;
+      double j;
+      if (pressure_term) {
+        j = CostOf(p, t);
+      } else {
+        const double qp = s.q_p[p];
+        const double e = s.v_req - (qp - qt) * s.inv_area;
+        const double x = std::max(0.0, std::min(qp, qt));
+        j = wv_ * e * e + wx_ * x * x + s.sw_p[p] + swt;
+      }
+      ++evaluated;
+      if (j <= best.j) best.Offer(j, p, t, s.open_p[p] + s.open_t[t], n_p_);
+      if (subp == 0) break;
+    }
+    if (subt == 0) break;
+  }
+  s_.evaluated += evaluated;
+  *cp = best.cp;
+  *ct = best.ct;
+}
+
+void MbdcController::CrossFree(std::uint32_t* cp, std::uint32_t* ct) const {
+  const Scratch& s = s_;
+  Best best;
+  int evaluated = 0;
+  for (std::uint32_t subp = s.free_p;; subp = (subp - 1) & s.free_p) {
+    const std::uint32_t p = s.base_p | subp;
+    best.Offer(CostOf(p, s.base_t), p, s.base_t, s.open_p[p] + s.open_t[s.base_t], n_p_);
+    ++evaluated;
+    if (subp == 0) break;
+  }
+  for (std::uint32_t subt = s.free_t; subt != 0; subt = (subt - 1) & s.free_t) {
+    const std::uint32_t t = s.base_t | subt;
+    best.Offer(CostOf(s.base_p, t), s.base_p, t, s.open_p[s.base_p] + s.open_t[t], n_p_);
+    ++evaluated;
+  }
+  s_.evaluated += evaluated;
+  *cp = best.cp;
+  *ct = best.ct;
+}
+
+void MbdcController::Sorted(std::uint32_t* cp, std::uint32_t* ct) const {
+  const Scratch& s = s_;
+  if (!s.tables_valid) {
+    if (wx_ > 0.0) {
+      CrossFree(cp, ct);
+    } else {
+      Exhaustive(cp, ct);
+    }
+    return;
+  }
+  Best best;
+  int evaluated = 0;
+  const double area = params_.area_a_m2;
+  // The best codes of one edge for a target K: the entries around floor and ceil (two more
+  // than strictly needed, so that rounding in the last bit cannot hide the optimum).
+  auto offer_edge = [&](const FlowStateTable& table, double k_target, bool supply_side,
+                        std::uint32_t other) {
+    const auto entries = table.entries();
+    const int last = static_cast<int>(entries.size()) - 1;
+    const int lo = std::max(0, table.FloorIndex(k_target) - 1);
+    const int hi = std::min(last, table.CeilIndex(k_target) + 1);
+    for (int k = lo; k <= hi; ++k) {
+      const std::uint32_t code = entries[k].code;
+      if (supply_side) {
+        if (code & ~s.free_p) continue;
+        best.Offer(CostOf(code, other), code, other, s.open_p[code] + s.open_t[other], n_p_);
+      } else {
+        if (code & ~s.free_t) continue;
+        best.Offer(CostOf(other, code), other, code, s.open_p[other] + s.open_t[code], n_p_);
+      }
+      ++evaluated;
+    }
+  };
+  // Edge flow K * g must equal A v + (other edge's flow): K* = target / g (g = 0: code 0).
+  auto k_target = [](double flow, double g) { return g != 0.0 ? flow / g : 0.0; };
+  if (wx_ > 0.0) {
+    // Cross-flow-free codes: P with T closed, T with P closed.
+    offer_edge(table_p_, k_target(area * s.v_req + s.q_t[0], s.g_p), true, 0u);
+    offer_edge(table_t_, k_target(s.q_p[0] - area * s.v_req, s.g_t), false, 0u);
+  } else {
+    for (std::uint32_t t = s.free_t;; t = (t - 1) & s.free_t) {
+      offer_edge(table_p_, k_target(area * s.v_req + s.q_t[t], s.g_p), true, t);
+      if (t == 0) break;
+    }
+  }
+  s_.evaluated += evaluated;
+  *cp = best.cp;
+  *ct = best.ct;
+}
+
+void MbdcController::Neighbourhood(std::uint32_t* cp, std::uint32_t* ct) const {
+  const Scratch& s = s_;
+  const std::uint32_t mask_p = (1u << n_p_) - 1u;
+  const std::uint32_t free_comb = s.free_p | (s.free_t << n_p_);
+  const std::uint32_t prev = (prev_p_ & ~stuck_p_) | ((prev_t_ & ~stuck_t_) << n_p_);
+  Best best;
+  int evaluated = 1;
+  {
+    const std::uint32_t p = prev & mask_p, t = prev >> n_p_;
+    best.Offer(CostOf(p, t), p, t, s.open_p[p] + s.open_t[t], n_p_);
+  }
+  for (const std::uint32_t flip : flips_) {
+    if (flip & ~free_comb) continue;
+    const std::uint32_t c = prev ^ flip;
+    const std::uint32_t p = c & mask_p, t = c >> n_p_;
+    const double j = CostOf(p, t);
+    ++evaluated;
+    if (j <= best.j) best.Offer(j, p, t, s.open_p[p] + s.open_t[t], n_p_);
+  }
+  s_.evaluated += evaluated;
+  *cp = best.cp;
+  *ct = best.ct;
+}
+
+void MbdcController::RunSearch(MbdcSearch mode, std::uint32_t* cp, std::uint32_t* ct) const {
+  switch (mode) {
+    case MbdcSearch::kExhaustive:
+      Exhaustive(cp, ct);
+      break;
+    case MbdcSearch::kCrossFree:
+      CrossFree(cp, ct);
+      break;
+    case MbdcSearch::kSorted:
+      Sorted(cp, ct);
+      break;
+    case MbdcSearch::kNeighbourhood:
+      Neighbourhood(cp, ct);
+      break;
+  }
+  last_evaluated_ = s_.evaluated;
+}
+
+void MbdcController::Search(const MbdcSearchInput& in, MbdcSearch mode, std::uint32_t* supply_code,
+                            std::uint32_t* tank_code) const {
+  Prepare(in);
+  RunSearch(mode, supply_code, tank_code);
+}
+
+MbdcCost MbdcController::Cost(const MbdcSearchInput& in, std::uint32_t cp, std::uint32_t ct) const {
+  Prepare(in);
+  const Scratch& s = s_;
+  MbdcCost c;
+  const double qp = s.q_p.at(cp), qt = s.q_t.at(ct);
+  const double q = qp - qt;
+  const double e = s.v_req - q * s.inv_area;
+  c.velocity = wv_ * e * e;
+  const double x = std::max(0.0, std::min(qp, qt));
+  c.cross_flow = wx_ * x * x;
+  c.switching = s.sw_p.at(cp) + s.sw_t.at(ct);
+  const double dp =
+      s.p_a +
+      (q - params_.area_a_m2 * s.v_ref) * params_.period_s / params_.chamber_capacitance_m3_per_pa -
+      params_.pressure_ref_pa;
+  c.pressure = wp_ * dp * dp;
+  c.total = CostOf(cp, ct);
+  return c;
+}
+
+double MbdcController::PredictedFlow(const MbdcSearchInput& in, std::uint32_t cp,
+                                     std::uint32_t ct) const {
+  Prepare(in);
+  return s_.q_p.at(cp) - s_.q_t.at(ct);
+}
+
+void MbdcController::Step(const Measurements& m, const ReferenceSample& ref, ValveCommand* out) {
+  ModelBasedGains g;
+  table_gains_.Lookup(ref.max_lift_m, m.rpm, &g);
+  double v_req = VelocityRequest(g, ref, m.position_m);
+  v_req = boost_.Apply(v_req, g.start_velocity_m_s, ref.phase, m.position_m);
+  last_v_req_ = v_req;
+
+  MbdcSearchInput in;
+  in.time_s = m.time_s;
+  in.v_req_m_s = v_req;
+  in.v_ref_m_s = ref.velocity_m_s;
+  in.p_supply_pa = m.p_supply_pa;
+  in.p_a_pa = m.p_a_pa;
+  in.p_tank_pa = m.p_tank_pa;
+  std::uint32_t cp = 0, ct = 0;
+  Search(in, params_.search, &cp, &ct);
+
+  const double t_apply = m.time_s + params_.command_latency_s;
+  bank_p_.ApplyCode(cp, t_apply, &state_p_);
+  bank_t_.ApplyCode(ct, t_apply, &state_t_);
+  prev_p_ = cp;
+  prev_t_ = ct;
+  last_time_s_ = t_apply;
+  out->spool_demand = 0.0;
+  out->supply_code = cp;
+  out->tank_code = ct;
+}
+
+}  // namespace digihyd
