@@ -2,34 +2,16 @@
 
 #include <gtest/gtest.h>
 
+#include "tests/valvebank/allocation_counter.h"
+
 #include <algorithm>
-#include <atomic>
 #include <bit>
 #include <cmath>
-#include <cstdlib>
 #include <map>
-#include <new>
 #include <numeric>
 #include <random>
 
 #include "valvebank/coding.h"
-
-// Counts heap allocations while armed (malloc/free based, so delete -> free is matched).
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-#endif
-// Proves Rebuild() allocates nothing.
-namespace {
-std::atomic<bool> g_count_allocations{false};
-std::atomic<long> g_allocations{0};
-}  // namespace
-void* operator new(std::size_t n) {
-  if (g_count_allocations.load()) ++g_allocations;
-  if (void* p = std::malloc(n == 0 ? 1 : n)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 
 namespace digihyd {
 namespace {
@@ -198,17 +180,26 @@ TEST(FlowStateTableTest, NearestFloorAndCeilAgreeWithLinearScan) {
   EXPECT_EQ(b.NearestIndex(2.5 * kK1), 2);
 }
 
+void* volatile g_escape = nullptr;
+
+TEST(FlowStateTableTest, AllocationCounterSeesAllocations) {
+  testing_alloc::Window window;
+  std::vector<double>* v = new std::vector<double>(100);
+  g_escape = v;
+  const long n = window.Stop();
+  delete v;
+  EXPECT_GE(n, 2);
+}
+
 TEST(FlowStateTableTest, RebuildAllocatesNothing) {
   FlowStateTable t(Ks(CodingScheme::kBinary, 8));
   const std::array<double, 8> k_open{1e-7, 2e-7, 3e-7, 5e-7, 8e-7, 13e-7, 21e-7, 34e-7};
   const std::array<double, 8> k_closed{0, 0, 3e-7, 0, 0, 0, 0, 0};
-  g_allocations = 0;
-  g_count_allocations = true;
+  testing_alloc::Window window;
   t.Rebuild(k_open, k_closed);
   const int states = t.distinct_state_count();
   const int nearest = t.NearestIndex(1e-6);
-  g_count_allocations = false;
-  EXPECT_EQ(g_allocations.load(), 0);
+  EXPECT_EQ(window.Stop(), 0);
   EXPECT_GT(states, 1);
   EXPECT_GE(nearest, 0);
 }

@@ -2,33 +2,15 @@
 
 #include <gtest/gtest.h>
 
-#include <atomic>
+#include "tests/valvebank/allocation_counter.h"
+
 #include <bit>
 #include <cmath>
-#include <cstdlib>
 #include <limits>
-#include <new>
 #include <random>
 
 #include "core/config.h"
 #include "core/units.h"
-
-// Counts heap allocations while armed (malloc/free based, so delete -> free is matched).
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-#endif
-// Proves the per-step functions allocate nothing.
-namespace {
-std::atomic<bool> g_count_allocations{false};
-std::atomic<long> g_allocations{0};
-}  // namespace
-void* operator new(std::size_t n) {
-  if (g_count_allocations.load()) ++g_allocations;
-  if (void* p = std::malloc(n == 0 ? 1 : n)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 
 namespace digihyd {
 namespace {
@@ -216,8 +198,7 @@ TEST(ValveBankTest, PerStepFunctionsAllocateNothing) {
   FlowStateTable table;
   BankEdgeValues e;
   double sum = 0.0;
-  g_allocations = 0;
-  g_count_allocations = true;
+  testing_alloc::Window window;
   for (int step = 0; step < 100; ++step) {
     const double t = step * 0.2e-3;
     bank.ApplyScheduledFaults(t, &s);
@@ -227,8 +208,7 @@ TEST(ValveBankTest, PerStepFunctionsAllocateNothing) {
     sum += e.k_sum + bank.NextKinkTime(t, s);
   }
   bank.BuildFlowTable(s, &table);
-  g_count_allocations = false;
-  EXPECT_EQ(g_allocations.load(), 0);
+  EXPECT_EQ(window.Stop(), 0);
   EXPECT_GT(sum, 0.0);
   EXPECT_EQ(table.distinct_state_count(), 128);
 }
