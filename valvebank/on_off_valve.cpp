@@ -79,12 +79,14 @@ void OnOffValve::MotionAt(bool toward_open, double t0, double x0, double t, doub
     *rate = 0.0;
     return;
   }
-  const double tau = (t - t0) / duration;
-  if (tau >= 1.0) {
+  // The same expression as MotionEnd(), so that at the kink time NextKinkTime() reports the
+  // motion has ended exactly (rate 0), whatever the rounding.
+  if (t >= t0 + duration) {
     *x = target;
     *rate = 0.0;
     return;
   }
+  const double tau = std::min((t - t0) / duration, 1.0);
   if (params_.ramp == ValveRamp::kLinear) {
     *x = x0 + stroke * tau;
     *rate = stroke / duration;

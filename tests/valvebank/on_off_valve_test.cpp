@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <limits>
+#include <random>
 
 #include "core/config.h"
 #include "core/units.h"
@@ -210,6 +211,42 @@ TEST(OnOffValveTest, NextKinkTimeListsMotionStartsAndEnds) {
   // Between kinks a linear ramp is exactly linear.
   const double a = 0.95e-3, b = 1.3e-3;
   EXPECT_NEAR(v.Opening(0.5 * (a + b), r), 0.5 * (v.Opening(a, r) + v.Opening(b, r)), 1e-12);
+}
+
+// Walking the kinks of a random command sequence: between kinks a linear ramp is exactly
+// linear, the right derivative at a kink predicts the next one, and after the last kink the
+// valve rests at the commanded end. Awkward times make rounding at the kinks matter.
+TEST(OnOffValveTest, KinksSplitRandomCommandSequencesIntoLinearPieces) {
+  const OnOffValve v(AsymmetricParams());
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> gap(0.013e-3, 1.7e-3);
+  for (int trial = 0; trial < 50; ++trial) {
+    OnOffValveState s;
+    double t = 0.0137 * trial;
+    for (int k = 0; k < 6; ++k) {
+      v.Command(rng() % 2 == 0, t, &s);
+      const double t_next_command = t + gap(rng);
+      double a = t;
+      while (true) {
+        const double b = std::min(v.NextKinkTime(a, s), t_next_command);
+        ASSERT_GT(b, a);
+        double xa = 0.0, ra = 0.0;
+        v.OpeningAndRate(a, s, &xa, &ra);
+        EXPECT_NEAR(xa + ra * (b - a), v.Opening(b, s), 1e-9) << "trial " << trial;
+        if (b >= t_next_command) break;
+        a = b;
+      }
+      t = t_next_command;
+    }
+    // Let it settle: after the last kink it rests at the commanded end with zero rate.
+    double a = t;
+    for (double next = v.NextKinkTime(a, s); next < std::numeric_limits<double>::infinity();
+         next = v.NextKinkTime(a, s)) {
+      a = next;
+    }
+    EXPECT_DOUBLE_EQ(v.OpeningRate(a, s), 0.0);
+    EXPECT_DOUBLE_EQ(v.Opening(a, s), s.commanded_open ? 1.0 : 0.0);
+  }
 }
 
 TEST(OnOffValveTest, StuckClosedStuckOpenAndDegradedChangeTheConductance) {
