@@ -504,7 +504,18 @@ LinearModelParams LoadLinearModelParams(const ConfigNode& s) {
                pos);
   p.spool_damping_ratio = s.Number("spool_damping_ratio", p.spool_damping_ratio, pos);
   p.equilibrium_position_m =
-      units::Mm(s.Number("equilibrium_lift_mm", units::ToMm(p.equilibrium_position_m)));
+      units::Mm(s.Number("equilibrium_lift_mm", units::ToMm(p.equilibrium_position_m), nonneg));
+  // The operating point must exist: the P->A edge can only hold the body if p_Ae < p_P.
+  const double p_ae = (p.spring_preload_n + p.spring_rate_n_per_m * p.equilibrium_position_m +
+                       p.supply_pressure_pa * p.area_b_m2) /
+                      p.area_a_m2;
+  if (!(p_ae < p.supply_pressure_pa)) {
+    s.Fail("spring_preload_n",
+           "forces with an equilibrium below the supply pressure: p_Ae = (F_pre + k_s*y_e + "
+           "p_P*A_B)/A_A = " +
+               std::to_string(units::ToMPa(p_ae)) + " MPa is not below p_P = " +
+               std::to_string(units::ToMPa(p.supply_pressure_pa)) + " MPa");
+  }
   return p;
 }
 

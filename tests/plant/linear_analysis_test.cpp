@@ -303,6 +303,17 @@ TEST(LinearAnalysisTest, ConfigErrorsNameTheKey) {
     }
   }
   {
+    const ConfigNode root =
+        ConfigNode::FromString("linear:\n  mass_kg: 2\n  spring_preload_n: 30000\n", "eq.yaml");
+    try {
+      LoadLinearModelParams(root.Section("linear"));
+      FAIL() << "no equilibrium accepted";
+    } catch (const ConfigError& e) {
+      EXPECT_EQ(e.line(), 3);
+      EXPECT_EQ(e.key(), "linear.spring_preload_n");
+    }
+  }
+  {
     const ConfigNode root = ConfigNode::FromString("linear:\n  mass_kg: -1\n", "neg.yaml");
     EXPECT_THROW(LoadLinearModelParams(root.Section("linear")), ConfigError);
   }
