@@ -1,3 +1,5 @@
-foreach(name reference_generator delay_compensation p_controller controller_config)
+# One test file per source file of mbdc/.
+foreach(name reference_generator delay_compensation p_controller velocity_request mbc_controller
+             mbdc_controller computation_delay controller_config)
   digihyd_add_test(mbdc_${name}_test SOURCES ${name}_test.cpp DEPS digihyd::mbdc)
 endforeach()

@@ -1,0 +1,432 @@
+#include "mbdc/mbdc_controller.h"
+
+#include <bit>
+#include <cmath>
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "core/config.h"
+#include "core/orifice.h"
+
+namespace digihyd {
+namespace {
+
+ValveBank Bank(int n, double q1_lpm, CodingScheme scheme = CodingScheme::kBinary) {
+  BankCoding c;
+  c.scheme = scheme;
+  c.count = n;
+  c.first_rating_m3s = units::Lpm(q1_lpm);
+  return ValveBank(MakeValveBankParams(c, OnOffValveParams{}));
+}
+
+struct Rig {
+  ValveBank supply, tank;
+  MbdcController controller;
+  Rig(const MbdcParams& p, int n_p, int n_t)
+      : supply(Bank(n_p, 2.5)), tank(Bank(n_t, 4.5)), controller(p, supply, tank) {}
+};
+
+// Random operating point: pressures with at least 1 MPa across each edge.
+MbdcSearchInput RandomInput(std::mt19937& rng) {
+  std::uniform_real_distribution<double> ps(20e6, 30e6), pt(0.1e6, 1.0e6), f(0.0, 1.0),
+      v(-4.0, 4.0);
+  MbdcSearchInput in;
+  in.time_s = 0.0;
+  in.p_supply_pa = ps(rng);
+  in.p_tank_pa = pt(rng);
+  in.p_a_pa = in.p_tank_pa + 1e6 + f(rng) * (in.p_supply_pa - in.p_tank_pa - 2e6);
+  in.v_req_m_s = v(rng);
+  in.v_ref_m_s = v(rng);
+  return in;
+}
+
+// Exhaustive must be the true minimum of J (checked against Cost() code by code, with the
+// documented tie-break), and the faster mode must pick the same code.
+void CheckModeAgainstExhaustive(const MbdcParams& params, MbdcSearch mode, int trials,
+                                unsigned seed) {
+  std::mt19937 rng(seed);
+  for (int n = 2; n <= 5; ++n) {
+    Rig rig(params, n, n);
+    MbdcController& c = rig.controller;
+    std::uniform_int_distribution<std::uint32_t> code(0, (1u << n) - 1);
+    for (int i = 0; i < trials; ++i) {
+      c.SetSettledCode(code(rng), code(rng));
+      const MbdcSearchInput in = RandomInput(rng);
+      std::uint32_t ep, et, fp, ft;
+      c.Search(in, MbdcSearch::kExhaustive, &ep, &et);
+      ASSERT_EQ(c.last_evaluated_codes(), 1 << (2 * n));
+      if (i < 20) {  // brute-force check of exhaustive itself (slow path)
+        const double j_best = c.Cost(in, ep, et).total;
+        for (std::uint32_t p = 0; p < (1u << n); ++p) {
+          for (std::uint32_t t = 0; t < (1u << n); ++t) {
+            ASSERT_LE(j_best, c.Cost(in, p, t).total);
+          }
+        }
+      }
+      c.Search(in, mode, &fp, &ft);
+      ASSERT_EQ(fp, ep) << MbdcSearchName(mode) << " n=" << n << " trial " << i
+                        << " v_req=" << in.v_req_m_s;
+      ASSERT_EQ(ft, et) << MbdcSearchName(mode) << " n=" << n << " trial " << i;
+    }
+  }
+}
+
+TEST(MbdcSearchProperty, CrossFreeEqualsExhaustiveWhenCrossFlowWeightIsLarge) {
+  MbdcParams p;
+  p.weights.cross_flow = 1e6;
+  CheckModeAgainstExhaustive(p, MbdcSearch::kCrossFree, 1500, 1);
+  p.weights.pressure = 0.1;  // other terms active too
+  p.weights.switching = 0.5;
+  CheckModeAgainstExhaustive(p, MbdcSearch::kCrossFree, 500, 2);
+}
+
+TEST(MbdcSearchProperty, CrossFreeEvaluatesTwoPowersMinusOne) {
+  Rig rig(MbdcParams{}, 4, 3);
+  std::uint32_t p, t;
+  rig.controller.Search(MbdcSearchInput{}, MbdcSearch::kCrossFree, &p, &t);
+  EXPECT_EQ(rig.controller.last_evaluated_codes(), 16 + 8 - 1);
+}
+
+TEST(MbdcSearchProperty, SortedEqualsExhaustiveWithOnlyTheVelocityTerm) {
+  MbdcParams p;
+  p.search = MbdcSearch::kSorted;
+  p.weights = {1.0, 0.0, 0.0, 0.0};
+  CheckModeAgainstExhaustive(p, MbdcSearch::kSorted, 1500, 3);
+}
+
+TEST(MbdcSearchProperty, SortedCrossFreeEqualsExhaustiveWithVelocityAndLargeCrossFlow) {
+  MbdcParams p;
+  p.search = MbdcSearch::kSorted;
+  p.weights = {1.0, 1e6, 0.0, 0.0};
+  CheckModeAgainstExhaustive(p, MbdcSearch::kSorted, 1500, 4);
+}
+
+TEST(MbdcSearchProperty, FullNeighbourhoodEqualsExhaustive) {
+  for (int n = 2; n <= 5; ++n) {
+    MbdcParams p;
+    p.weights.pressure = 0.2;
+    p.hamming_distance = 2 * n;
+    std::mt19937 rng(5 + n);
+    Rig rig(p, n, n);
+    std::uniform_int_distribution<std::uint32_t> code(0, (1u << n) - 1);
+    for (int i = 0; i < 800; ++i) {
+      rig.controller.SetSettledCode(code(rng), code(rng));
+      const MbdcSearchInput in = RandomInput(rng);
+      std::uint32_t ep, et, np, nt;
+      rig.controller.Search(in, MbdcSearch::kExhaustive, &ep, &et);
+      rig.controller.Search(in, MbdcSearch::kNeighbourhood, &np, &nt);
+      ASSERT_EQ(rig.controller.last_evaluated_codes(), 1 << (2 * n));
+      ASSERT_EQ(np, ep);
+      ASSERT_EQ(nt, et);
+    }
+  }
+}
+
+TEST(MbdcSearchProperty, NeighbourhoodStaysWithinTheDistance) {
+  MbdcParams p;
+  p.hamming_distance = 1;
+  Rig rig(p, 3, 3);
+  std::mt19937 rng(9);
+  for (int i = 0; i < 500; ++i) {
+    const std::uint32_t pp = rng() & 7u, pt = rng() & 7u;
+    rig.controller.SetSettledCode(pp, pt);
+    std::uint32_t np, nt;
+    rig.controller.Search(RandomInput(rng), MbdcSearch::kNeighbourhood, &np, &nt);
+    ASSERT_LE(std::popcount(np ^ pp) + std::popcount(nt ^ pt), 1);
+    ASSERT_EQ(rig.controller.last_evaluated_codes(), 1 + 6);
+  }
+}
+
+// Physics of the choice: the chosen code's flow is the nearest the banks can give.
+TEST(MbdcControllerTest, ChosenFlowTracksTheRequestWithinHalfAStep) {
+  MbdcParams p;
+  Rig rig(p, 3, 3);
+  const double area = p.area_a_m2;
+  MbdcSearchInput in;
+  in.p_supply_pa = 25e6;
+  in.p_a_pa = 8e6;
+  in.p_tank_pa = 0.3e6;
+  const double g_p = OrificeG(17e6, p.transition_dp_pa);
+  const double g_t = OrificeG(7.7e6, p.transition_dp_pa);
+  const double k1_p = rig.supply.valve(0).NominalFlowCoefficient();
+  const double k1_t = rig.tank.valve(0).NominalFlowCoefficient();
+  double last_flow = -INFINITY;
+  for (double v = -3.0; v <= 3.0; v += 0.01) {
+    in.v_req_m_s = v;
+    std::uint32_t cp, ct;
+    rig.controller.Search(in, MbdcSearch::kExhaustive, &cp, &ct);
+    ASSERT_TRUE(cp == 0 || ct == 0) << "cross-flow at v=" << v;
+    const double q = rig.controller.PredictedFlow(in, cp, ct);
+    ASSERT_GE(q, last_flow - 1e-12) << "flow not monotone in the request";
+    last_flow = q;
+    const double q_max = 7 * k1_p * g_p, q_min = -7 * k1_t * g_t;
+    const double q_req = std::clamp(area * v, q_min, q_max);
+    const double half_step = 0.5 * (q_req >= 0 ? k1_p * g_p : k1_t * g_t);
+    // The switching weight may cost a little more than half a step.
+    ASSERT_LE(std::abs(q - q_req), half_step * 1.05 + 1e-12) << "v=" << v;
+  }
+  in.v_req_m_s = 0.0;
+  std::uint32_t cp, ct;
+  rig.controller.Search(in, MbdcSearch::kExhaustive, &cp, &ct);
+  EXPECT_EQ(cp, 0u);
+  EXPECT_EQ(ct, 0u);
+}
+
+TEST(MbdcControllerTest, SwitchingWeightPrefersTheCurrentCodeOnNearTies) {
+  MbdcParams p;
+  p.weights.switching = 5.0;  // a switch costs like 0.22 m/s of velocity error
+  Rig rig(p, 3, 3);
+  MbdcSearchInput in;
+  const double g_p = OrificeG(in.p_supply_pa - in.p_a_pa, p.transition_dp_pa);
+  const double k1 = rig.supply.valve(0).NominalFlowCoefficient();
+  // Request 3.4 units: nearest is 3 (0b011), but 0b011 is three switches away from 0b100
+  // (4 units), so from 0b100 the controller stays there; from 0b011 it stays at 0b011.
+  in.v_req_m_s = 3.4 * k1 * g_p / p.area_a_m2;
+  rig.controller.SetSettledCode(0b100, 0);
+  std::uint32_t cp, ct;
+  rig.controller.Search(in, MbdcSearch::kExhaustive, &cp, &ct);
+  EXPECT_EQ(cp, 0b100u);
+  rig.controller.SetSettledCode(0b011, 0);
+  rig.controller.Search(in, MbdcSearch::kExhaustive, &cp, &ct);
+  EXPECT_EQ(cp, 0b011u);
+}
+
+TEST(MbdcControllerTest, StuckClosedValveIsNeverReliedOnAndOthersProduceTheFlow) {
+  // Fibonacci 1, 2, 3: the 3-unit flow is valve 2 alone or valves 0 + 1.
+  const ValveBank supply = Bank(3, 2.5, CodingScheme::kFibonacci);
+  const ValveBank tank = Bank(3, 4.5);
+  MbdcParams p;
+  MbdcController c(p, supply, tank);
+  MbdcSearchInput in;
+  const double g_p = OrificeG(in.p_supply_pa - in.p_a_pa, p.transition_dp_pa);
+  const double k1 = supply.valve(0).NominalFlowCoefficient();
+  in.v_req_m_s = 3.0 * k1 * g_p / p.area_a_m2;
+  std::uint32_t cp, ct;
+  c.Search(in, MbdcSearch::kExhaustive, &cp, &ct);
+  EXPECT_EQ(cp, 0b100u);  // fewest valves
+  c.SetValveFault(ValveEdge::kSupply, 2, ValveFault::kStuckClosed);
+  for (MbdcSearch mode :
+       {MbdcSearch::kExhaustive, MbdcSearch::kCrossFree, MbdcSearch::kNeighbourhood}) {
+    c.SetSettledCode(0, 0);
+    c.Search(in, mode, &cp, &ct);
+    EXPECT_EQ(cp, 0b011u) << MbdcSearchName(mode);
+    EXPECT_NEAR(c.PredictedFlow(in, cp, ct), 3.0 * k1 * g_p, 1e-12 * k1 * g_p);
+  }
+  // Over a sweep of requests the stuck valve is never commanded.
+  for (double v = 0.0; v < 4.0; v += 0.05) {
+    in.v_req_m_s = v;
+    c.Search(in, MbdcSearch::kExhaustive, &cp, &ct);
+    ASSERT_EQ(cp & 0b100u, 0u);
+  }
+  // The faulty table: code 0b100 now carries no flow.
+  EXPECT_EQ(c.table(ValveEdge::kSupply).KSum(0b100), 0.0);
+  // Cleared: back to the healthy choice.
+  c.SetValveFault(ValveEdge::kSupply, 2, ValveFault::kHealthy);
+  in.v_req_m_s = 3.0 * k1 * g_p / p.area_a_m2;
+  c.Search(in, MbdcSearch::kExhaustive, &cp, &ct);
+  EXPECT_EQ(cp, 0b100u);
+}
+
+TEST(MbdcControllerTest, StuckOpenAndDegradedValvesEnterThePrediction) {
+  Rig rig(MbdcParams{}, 3, 3);
+  MbdcController& c = rig.controller;
+  MbdcSearchInput in;
+  const double g_t = OrificeG(in.p_a_pa - in.p_tank_pa, 0.05e6);
+  const double k1_t = rig.tank.valve(0).NominalFlowCoefficient();
+  c.SetValveFault(ValveEdge::kTank, 1, ValveFault::kStuckOpen);
+  // With all commands closed the stuck-open tank valve still drains chamber A.
+  EXPECT_NEAR(c.PredictedFlow(in, 0, 0), -2.0 * k1_t * g_t, 1e-12 * k1_t * g_t);
+  std::uint32_t cp, ct;
+  for (double v = -3.0; v < 3.0; v += 0.1) {
+    in.v_req_m_s = v;
+    c.Search(in, MbdcSearch::kExhaustive, &cp, &ct);
+    ASSERT_EQ(ct & 0b010u, 0u);  // never commanded
+  }
+  c.SetValveFault(ValveEdge::kTank, 1, ValveFault::kHealthy);
+  c.SetValveFault(ValveEdge::kSupply, 0, ValveFault::kDegraded, 0.5);
+  const double g_p = OrificeG(in.p_supply_pa - in.p_a_pa, 0.05e6);
+  const double k1_p = rig.supply.valve(0).NominalFlowCoefficient();
+  EXPECT_NEAR(c.PredictedFlow(in, 0b001, 0), 0.5 * k1_p * g_p, 1e-12 * k1_p * g_p);
+  EXPECT_THROW(c.SetValveFault(ValveEdge::kSupply, 7, ValveFault::kStuckClosed), std::out_of_range);
+}
+
+// Drives Step() with a random request sequence and records every command edge per valve.
+TEST(MbdcControllerTest, MinimumOnAndOffTimesAreRespected) {
+  MbdcParams p;
+  p.min_on_s = 1.0e-3;
+  p.min_off_s = 0.6e-3;
+  p.start_boost_lift_m = 0.0;
+  Rig rig(p, 3, 3);
+  std::mt19937 rng(21);
+  std::uniform_real_distribution<double> v(-3.0, 3.0);
+  std::array<double, 6> last_edge;
+  last_edge.fill(-1.0);
+  std::array<bool, 6> state{};
+  int edges = 0;
+  Measurements m;
+  m.p_supply_pa = 25e6;
+  m.p_a_pa = 8e6;
+  m.p_tank_pa = 0.3e6;
+  ReferenceSample r;
+  r.phase = ProfilePhase::kDwell;
+  for (int k = 0; k < 3000; ++k) {
+    m.time_s = k * p.period_s;
+    r.velocity_m_s = v(rng);  // white request: the search wants to switch all the time
+    ValveCommand out;
+    rig.controller.Step(m, r, &out);
+    const std::uint32_t code = out.supply_code | (out.tank_code << 3);
+    for (int i = 0; i < 6; ++i) {
+      const bool open = (code >> i) & 1u;
+      if (open != state[i]) {
+        if (last_edge[i] >= 0.0) {
+          const double held = m.time_s - last_edge[i];
+          ASSERT_GE(held + 1e-12, state[i] ? p.min_on_s : p.min_off_s)
+              << "valve " << i << " at t=" << m.time_s;
+        }
+        state[i] = open;
+        last_edge[i] = m.time_s;
+        ++edges;
+      }
+    }
+  }
+  EXPECT_GT(edges, 300);  // the constraint binds, not a controller that never switches
+  // Without the constraint, the same requests make far more edges.
+  MbdcParams free = p;
+  free.min_on_s = free.min_off_s = 0.0;
+  Rig rig_free(free, 3, 3);
+  rng.seed(21);
+  int free_edges = 0;
+  std::uint32_t prev = 0;
+  for (int k = 0; k < 3000; ++k) {
+    m.time_s = k * p.period_s;
+    r.velocity_m_s = v(rng);
+    ValveCommand out;
+    rig_free.controller.Step(m, r, &out);
+    const std::uint32_t code = out.supply_code | (out.tank_code << 3);
+    free_edges += std::popcount(code ^ prev);
+    prev = code;
+  }
+  EXPECT_GT(free_edges, edges * 3 / 2);
+}
+
+TEST(MbdcControllerTest, ShortPredictionLeadSeesTheValveDelays) {
+  // Valves: 0.5 ms delay + 0.5 ms linear transition each way.
+  MbdcParams p;
+  p.prediction_lead_s = 0.0;  // window [t, t + T]: inside the delay
+  Rig rig(p, 3, 3);
+  MbdcController& c = rig.controller;
+  EXPECT_DOUBLE_EQ(c.prediction_lead_s(), 0.0);
+  MbdcSearchInput in;
+  const double g_p = OrificeG(in.p_supply_pa - in.p_a_pa, p.transition_dp_pa);
+  const double k1 = rig.supply.valve(0).NominalFlowCoefficient();
+  // A valve commanded now does not move within the next period ...
+  EXPECT_NEAR(c.PredictedFlow(in, 0b001, 0), 0.0, 1e-15);
+  // ... and one that has been open for long keeps flowing over it even if commanded off.
+  c.SetSettledCode(0b001, 0);
+  EXPECT_NEAR(c.PredictedFlow(in, 0, 0), k1 * g_p, 1e-12 * k1 * g_p);
+
+  // Lead 0.6 ms: a fresh command is 20 % .. 60 % open over [0.6, 0.8] ms, mean 40 %.
+  p.prediction_lead_s = 0.6e-3;
+  Rig rig2(p, 3, 3);
+  EXPECT_NEAR(rig2.controller.PredictedFlow(in, 0b001, 0), 0.4 * k1 * g_p, 1e-12 * k1 * g_p);
+  // The model follows the controller's own commands: after Step() at t = 0, the valves it
+  // opened are 60 % .. 100 % open over [0.8, 1.0] ms as seen from t = 0.2 ms (mean 80 %).
+  Measurements m;
+  m.p_supply_pa = in.p_supply_pa;
+  m.p_a_pa = in.p_a_pa;
+  m.p_tank_pa = in.p_tank_pa;
+  ReferenceSample r;
+  r.phase = ProfilePhase::kDwell;
+  r.velocity_m_s = 2.0 * k1 * g_p / p.area_a_m2;
+  ValveCommand out;
+  rig2.controller.Step(m, r, &out);
+  const std::uint32_t first = out.supply_code;
+  ASSERT_NE(first, 0u);
+  const double k_first = rig2.controller.table(ValveEdge::kSupply).KSum(first);
+  in.time_s = 0.2e-3;
+  EXPECT_NEAR(rig2.controller.PredictedFlow(in, first, 0), 0.8 * k_first * g_p,
+              1e-9 * k_first * g_p);
+  // The default lead is the full response (1 ms): the settled flow of the code.
+  Rig rig3(MbdcParams{}, 3, 3);
+  EXPECT_DOUBLE_EQ(rig3.controller.prediction_lead_s(), 1.0e-3);
+  EXPECT_NEAR(rig3.controller.PredictedFlow(in, first, 0), k_first * g_p, 1e-12 * k_first * g_p);
+}
+
+TEST(MbdcControllerTest, StartBoostForcesTheStartVelocity) {
+  MbdcParams p;
+  Rig rig(p, 3, 3);
+  Measurements m;
+  m.rpm = 820.0;
+  m.p_supply_pa = 25e6;
+  m.p_a_pa = 3e6;
+  m.p_tank_pa = 0.3e6;
+  ReferenceSample r;
+  r.max_lift_m = 0.017;
+  r.phase = ProfilePhase::kOpening;
+  r.velocity_m_s = 0.05;
+  ValveCommand out;
+  rig.controller.Step(m, r, &out);
+  EXPECT_TRUE(rig.controller.start_boost_active());
+  EXPECT_DOUBLE_EQ(rig.controller.last_velocity_request_m_s(), 1.2);
+  MbdcSearchInput in;
+  in.p_supply_pa = m.p_supply_pa;
+  in.p_a_pa = m.p_a_pa;
+  in.p_tank_pa = m.p_tank_pa;
+  const double v_out =
+      rig.controller.PredictedFlow(in, out.supply_code, out.tank_code) / p.area_a_m2;
+  const double lsb = rig.supply.valve(0).NominalFlowCoefficient() *
+                     OrificeG(22e6, p.transition_dp_pa) / p.area_a_m2;
+  EXPECT_NEAR(v_out, 1.2, 0.5 * lsb + 1e-9);
+  // Past the threshold: back to the small feedforward request.
+  m.position_m = 2e-3;
+  r.position_m = 2e-3;
+  rig.controller.Step(m, r, &out);
+  EXPECT_FALSE(rig.controller.start_boost_active());
+  EXPECT_NEAR(rig.controller.last_velocity_request_m_s(), 0.86 * 0.05, 1e-12);
+}
+
+TEST(MbdcControllerTest, RejectsBadParams) {
+  const ValveBank s = Bank(3, 2.5), t = Bank(3, 4.5);
+  auto with = [](auto f) {
+    MbdcParams p;
+    f(p);
+    return p;
+  };
+  EXPECT_THROW(MbdcController(with([](auto& p) { p.weights.switching = -1; }), s, t), InputError);
+  EXPECT_THROW(MbdcController(with([](auto& p) { p.weights = {0, 0, 0, 0}; }), s, t), InputError);
+  EXPECT_THROW(MbdcController(with([](auto& p) { p.hamming_distance = 7; }), s, t), InputError);
+  EXPECT_THROW(MbdcController(with([](auto& p) { p.search = MbdcSearch::kSorted; }), s, t),
+               InputError);  // default switching weight > 0
+  EXPECT_THROW(MbdcController(with([](auto& p) { p.period_s = 0; }), s, t), InputError);
+  EXPECT_THROW(MbdcController(with([](auto& p) { p.min_on_s = -1e-3; }), s, t), InputError);
+}
+
+}  // namespace
+}  // namespace digihyd
+
+namespace digihyd {
+namespace {
+
+// Negative control for the property tests: when cross-flow is allowed (w_x = 0), exhaustive
+// finds overlapping codes with a finer net flow, which the cross-flow-free set cannot match.
+TEST(MbdcSearchProperty, CrossFreeDiffersWhenCrossFlowIsAllowed) {
+  MbdcParams p;
+  p.weights = {1.0, 0.0, 0.0, 0.0};
+  Rig rig(p, 3, 3);
+  std::mt19937 rng(17);
+  int differ = 0, overlapping = 0;
+  for (int i = 0; i < 500; ++i) {
+    const MbdcSearchInput in = RandomInput(rng);
+    std::uint32_t ep, et, cp, ct;
+    rig.controller.Search(in, MbdcSearch::kExhaustive, &ep, &et);
+    rig.controller.Search(in, MbdcSearch::kCrossFree, &cp, &ct);
+    differ += (ep != cp || et != ct);
+    overlapping += (ep != 0 && et != 0);
+  }
+  EXPECT_GT(differ, 50);
+  EXPECT_GT(overlapping, 50);
+}
+
+}  // namespace
+}  // namespace digihyd
