@@ -55,6 +55,8 @@ enum class Dimension {
   kDensity,
   kPower,
   kEnergy,
+  kFlowPerPressure,
+  kInverseLength,
 };
 
 std::string_view DimensionName(Dimension d) {
@@ -99,6 +101,10 @@ std::string_view DimensionName(Dimension d) {
       return "power";
     case Dimension::kEnergy:
       return "energy";
+    case Dimension::kFlowPerPressure:
+      return "flow-per-pressure";
+    case Dimension::kInverseLength:
+      return "per-length";
   }
   return "?";
 }
@@ -131,7 +137,14 @@ constexpr UnitDef kUnits[] = {
     {"kn", "kN", Dimension::kForce, 1e3, 0.0, "2 kN"},
     {"n_m", "N/m", Dimension::kStiffness, 1.0, 0.0, "60 N/mm"},
     {"n_mm", "N/mm", Dimension::kStiffness, 1e3, 0.0, "60 N/mm"},
+    {"n_per_m", "N/m", Dimension::kStiffness, 1.0, 0.0, "60 N/mm"},
+    {"n_per_mm", "N/mm", Dimension::kStiffness, 1e3, 0.0, "60 N/mm"},
     {"n_s_m", "N/(m/s)", Dimension::kDamping, 1.0, 0.0, "100 N/(m/s)"},
+    {"n_s_per_m", "N/(m/s)", Dimension::kDamping, 1.0, 0.0, "100 N/(m/s)"},
+    {"lpm_per_mpa", "L/min/MPa", Dimension::kFlowPerPressure, 1e-3 / 60.0 / 1e6, 0.0,
+     "0.01 L/min/MPa"},
+    {"per_m", "1/m", Dimension::kInverseLength, 1.0, 0.0, "50 1/m"},
+    {"per_mm", "1/mm", Dimension::kInverseLength, 1e3, 0.0, "50 1/m"},
     {"lpm", "L/min", Dimension::kFlow, 1e-3 / 60.0, 0.0, "40 L/min"},
     {"l_min", "L/min", Dimension::kFlow, 1e-3 / 60.0, 0.0, "40 L/min"},
     {"m3_s", "m^3/s", Dimension::kFlow, 1.0, 0.0, "40 L/min"},
@@ -170,13 +183,38 @@ struct UnitAlias {
   std::string_view suffix;
 };
 constexpr UnitAlias kAliases[] = {
-    {"micron", "um"},     {"sec", "s"},       {"n/m", "n_m"},     {"n/mm", "n_mm"},
-    {"n/(m/s)", "n_s_m"}, {"ns/m", "n_s_m"},  {"n/m/s", "n_s_m"}, {"l/min", "lpm"},
-    {"liter/min", "lpm"}, {"m3/s", "m3_s"},   {"liter", "l"},     {"litre", "l"},
-    {"ml", "cm3"},        {"cc", "cm3"},      {"1/min", "rpm"},   {"r/min", "rpm"},
-    {"rev/min", "rpm"},   {"degca", "deg"},   {"degrees", "deg"}, {"m/s", "m_s"},
-    {"mm/s", "mm_s"},     {"m/s2", "m_s2"},   {"pas", "pa_s"},    {"mpas", "cp"},
-    {"m2/s", "m2_s"},     {"mm2/s", "mm2_s"}, {"c", "degc"},      {"kg/m3", "kg_m3"},
+    {"micron", "um"},
+    {"sec", "s"},
+    {"n/m", "n_m"},
+    {"n/mm", "n_mm"},
+    {"n/(m/s)", "n_s_m"},
+    {"ns/m", "n_s_m"},
+    {"n/m/s", "n_s_m"},
+    {"l/min", "lpm"},
+    {"liter/min", "lpm"},
+    {"m3/s", "m3_s"},
+    {"liter", "l"},
+    {"litre", "l"},
+    {"ml", "cm3"},
+    {"cc", "cm3"},
+    {"1/min", "rpm"},
+    {"r/min", "rpm"},
+    {"rev/min", "rpm"},
+    {"degca", "deg"},
+    {"degrees", "deg"},
+    {"m/s", "m_s"},
+    {"mm/s", "mm_s"},
+    {"m/s2", "m_s2"},
+    {"pas", "pa_s"},
+    {"mpas", "cp"},
+    {"m2/s", "m2_s"},
+    {"mm2/s", "mm2_s"},
+    {"c", "degc"},
+    {"kg/m3", "kg_m3"},
+    {"l/min/mpa", "lpm_per_mpa"},
+    {"lpm/mpa", "lpm_per_mpa"},
+    {"1/m", "per_m"},
+    {"1/mm", "per_mm"},
 };
 
 const UnitDef* FindUnitBySuffix(std::string_view suffix) {
@@ -790,7 +828,7 @@ void ConfigNode::Finish() const {
 std::string_view UnitSuffixOfKey(std::string_view key) {
   if (key == "rpm") return key;  // the one unit that is a whole key
   // Longest tail of '_'-separated tokens that names a unit, with at least one token before it.
-  for (int tokens = 3; tokens >= 1; --tokens) {
+  for (int tokens = 4; tokens >= 1; --tokens) {
     std::size_t pos = key.size();
     bool ok = true;
     for (int t = 0; t < tokens; ++t) {

@@ -80,6 +80,14 @@ TEST(ConfigTest, UnitSuffixOfKey) {
   EXPECT_EQ(UnitSuffixOfKey("stroke_m"), "m");
   EXPECT_EQ(UnitSuffixOfKey("step_us"), "us");
   EXPECT_EQ(UnitSuffixOfKey("rpm"), "rpm");
+  // "_per_" spellings are one unit, not their last token.
+  EXPECT_EQ(UnitSuffixOfKey("contact_damping_n_s_per_m"), "n_s_per_m");
+  EXPECT_EQ(UnitSuffixOfKey("contact_stiffness_n_per_m"), "n_per_m");
+  EXPECT_EQ(UnitSuffixOfKey("spring_stiffness_n_per_mm"), "n_per_mm");
+  EXPECT_EQ(UnitSuffixOfKey("leakage_lpm_per_mpa"), "lpm_per_mpa");
+  EXPECT_EQ(UnitSuffixOfKey("kp_open_per_m"), "per_m");
+  EXPECT_NEAR(ConvertUnit(60.0, "N/mm", "n_per_m"), 6e4, 1e-9);
+  EXPECT_THROW(ConvertUnit(2.0, "bar", "lpm_per_mpa"), std::invalid_argument);
   EXPECT_EQ(UnitSuffixOfKey("polytropic_exponent"), "");
   EXPECT_EQ(UnitSuffixOfKey("count"), "");
   EXPECT_EQ(UnitSuffixOfKey("m"), "");  // a bare token is a name, not a unit
