@@ -8,6 +8,13 @@
 //
 // Derivatives are analytic (polynomial) or from the interpolant (table), never differentiated
 // online from measurements. Rates are per degree; multiply by 6*rpm for per second.
+// Ramp of duration D and height h: lift = h s(tau), rate = h s'(tau) / D, accel = h s''(tau) / D^2,
+// tau = (theta - start) / D; the peak rate is 1.875 h / D (17 mm over 80 deg: 0.398 mm/deg =
+// 2.15 m/s at 900 rpm), the peak acceleration 5.774 h / D^2 (447 m/s^2 at 900 rpm).
+// Event angles may run past 720 (close_end 370, or an event through 0: 650..910); the phase is
+// found from theta - open_start wrapped into [0, 720). A table's phase uses the event angles
+// found from its points. Linear tables report the chord slope as rate and 0 as acceleration.
+// Monotone cubic tables never leave [min, max] of the two neighbouring points (no overshoot).
 
 #include <string>
 #include <vector>
