@@ -1,4 +1,9 @@
-# Placeholder until the folder gets its sources.
-add_library(digihyd_sim INTERFACE)
-add_library(digihyd::sim ALIAS digihyd_sim)
-target_include_directories(digihyd_sim INTERFACE ${PROJECT_SOURCE_DIR})
+digihyd_add_library(sim
+  SOURCES
+    closed_loop.cpp
+    cycle_metrics.cpp
+    run_config.cpp
+    run_output.cpp
+  DEPS
+    digihyd::core digihyd::plant digihyd::valvebank digihyd::mbdc
+    fmt::fmt nlohmann_json::nlohmann_json)

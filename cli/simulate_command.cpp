@@ -1,0 +1,65 @@
+#include "cli/simulate_command.h"
+
+#include <cmath>
+#include <cstdio>
+
+#include <fmt/format.h>
+
+#include "sim/closed_loop.h"
+#include "sim/run_config.h"
+#include "sim/run_output.h"
+
+namespace digihyd {
+
+namespace {
+
+std::string Mm(double m) { return std::isfinite(m) ? fmt::format("{:.3f} mm", m * 1e3) : "n/a"; }
+std::string Ms(double s) { return std::isfinite(s) ? fmt::format("{:.2f} ms", s * 1e3) : "n/a"; }
+std::string Mps(double v) { return std::isfinite(v) ? fmt::format("{:.3f} m/s", v) : "n/a"; }
+
+}  // namespace
+
+int RunSimulate(const SimulateOptions& o) {
+  const RunConfig cfg = LoadRunConfig(o.config_path);
+  RunOptions ro;
+  ro.cycles = o.cycles;
+  const RunResult r = RunClosedLoop(cfg, ro);
+  const nlohmann::json summary = SummaryJson(r, cfg.yaml_text, cfg.simulation.settled_cycles);
+  const OutputReport rep = WriteRunOutputs(r, o.out_dir, summary);
+  if (o.json) {
+    std::puts(summary.dump(2).c_str());
+  } else {
+    const CycleReport& c = r.cycles.back();
+    const CycleMetrics& m = c.metrics;
+    std::string ctl = r.controller;
+    if (r.valve_kind == "banks")
+      ctl += fmt::format(", {}+{} banks", r.supply_valves, r.tank_valves);
+    else
+      ctl += ", proportional valve";
+    fmt::print("digihyd simulate: {} ({}), {} cycles at {:.0f} rpm\n", cfg.source, ctl,
+               r.cycles.size(), cfg.engine.rpm);
+    fmt::print("last cycle:\n");
+    fmt::print("  max |tracking error|  {}   (at {:.1f} deg CA, {}, {})\n",
+               Mm(m.max_abs_tracking_error_m), m.peak_error_crank_deg, m.peak_error_phase,
+               m.peak_error_flow_limited ? "flow-limited" : "controller-limited");
+    fmt::print("  rms tracking error    {}\n", Mm(m.rms_tracking_error_m));
+    fmt::print("  opening / closing     {} / {}   (target {} / {})\n", Ms(m.opening_duration_s),
+               Ms(m.closing_duration_s), Ms(m.target_opening_duration_s),
+               Ms(m.target_closing_duration_s));
+    fmt::print("  seating velocity      {}\n", Mps(m.seating_velocity_m_s));
+    fmt::print("  contact losses        {} ({})\n", m.contact_loss_count,
+               Ms(m.contact_loss_duration_s));
+    fmt::print("  pump energy           {:.1f} J   (balance residual {:.3f} %)\n", c.energy.pump_j,
+               100.0 * c.energy.balance_relative);
+    fmt::print("  advances open/close   {} / {}\n", Ms(c.advance_open_s), Ms(c.advance_close_s));
+    fmt::print("simulated {:.3f} s in {:.3f} s wall ({:.1f}x real time)\n", r.simulated_time_s,
+               r.wall_time_s, r.simulated_time_s / std::max(r.wall_time_s, 1e-9));
+    fmt::print("outputs in {}:", o.out_dir);
+    for (const auto& w : rep.written) fmt::print(" {}", w);
+    fmt::print("\n");
+  }
+  if (rep.plots_skipped) std::fprintf(stderr, "digihyd: %s\n", rep.plots_note.c_str());
+  return 0;
+}
+
+}  // namespace digihyd

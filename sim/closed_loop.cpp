@@ -1,0 +1,399 @@
+#include "sim/closed_loop.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <optional>
+#include <random>
+
+#include <fmt/format.h>
+
+#include "core/crank_angle.h"
+#include "mbdc/computation_delay.h"
+#include "mbdc/delay_compensation.h"
+#include "mbdc/mbdc_controller.h"
+#include "mbdc/reference_generator.h"
+#include "plant/actuator_plant.h"
+#include "plant/integrator.h"
+#include "sim/cycle_metrics.h"
+#include "valvebank/valve_bank.h"
+
+namespace digihyd {
+
+namespace {
+
+constexpr int kMaxLoggedContactLosses = 50;
+
+// Tells a model-based digital controller (possibly behind a computation delay) about a fault.
+void NotifyFault(Controller* c, ValveEdge edge, int index, ValveFault fault, double factor) {
+  if (auto* d = dynamic_cast<ComputationDelayController*>(c)) c = &d->inner();
+  if (auto* m = dynamic_cast<MbdcController*>(c)) m->SetValveFault(edge, index, fault, factor);
+}
+
+const char* FaultName(ValveFault f) {
+  switch (f) {
+    case ValveFault::kHealthy:
+      return "healthy";
+    case ValveFault::kStuckClosed:
+      return "stuck_closed";
+    case ValveFault::kStuckOpen:
+      return "stuck_open";
+    case ValveFault::kDegraded:
+      return "degraded";
+  }
+  return "?";
+}
+
+struct TraceColumns {
+  std::vector<std::string> names;
+  void Add(const std::string& n) { names.push_back(n); }
+};
+
+class Runner {
+ public:
+  Runner(const RunConfig& cfg, const RunOptions& opt)
+      : cfg_(cfg),
+        opt_(opt),
+        plant_(cfg.plant, cfg.cylinder_pressure),
+        integrator_(plant_, cfg.simulation.step_s),
+        refgen_(cfg.profile, {cfg.controller.advance.open_s, cfg.controller.advance.close_s}),
+        delay_comp_(cfg.controller.advance),
+        lag_meter_(cfg.profile.MaxLiftM(), cfg.controller.advance.lift_fraction),
+        clock_{cfg.engine.rpm, 0.0},
+        rng_(cfg.simulation.seed) {
+    banks_ = cfg.plant.valve_kind == ValveKind::kBanks;
+    ControllerContext ctx;
+    ctx.area_a_m2 = cfg.plant.geometry.area_a_m2;
+    ctx.transition_dp_pa = cfg.plant.oil.orifice_transition_pa;
+    ctx.proportional_k = cfg.plant.proportional_valve.FlowCoefficient();
+    if (banks_) {
+      supply_.emplace(cfg.banks.supply_bank);
+      tank_.emplace(cfg.banks.tank_bank);
+      supply_state_ = supply_->InitialState();
+      tank_state_ = tank_->InitialState();
+      ctx.supply_bank = &*supply_;
+      ctx.tank_bank = &*tank_;
+    }
+    controller_ = MakeController(cfg.controller, ctx);
+    cycle_s_ = CycleDurationS(cfg.engine.rpm);
+    const auto per_cycle = static_cast<std::size_t>(cycle_s_ / cfg.simulation.step_s) + 64;
+    metrics_.emplace(CycleMetricsOptions{}, per_cycle);
+    SetUpTrace();
+  }
+
+  RunResult Run(int cycles) {
+    const auto wall0 = std::chrono::steady_clock::now();
+    RunResult r;
+    r.controller = std::string(controller_->Name());
+    r.valve_kind = banks_ ? "banks" : "proportional";
+    if (banks_) {
+      r.supply_valves = supply_->valve_count();
+      r.tank_valves = tank_->valve_count();
+    }
+    r.trace.columns = trace_names_;
+    const double rate = CrankRateDegPerS(cfg_.engine.rpm);
+    if (opt_.record_trace) {
+      r.trace.values.reserve(
+          static_cast<std::size_t>(cycles * cycle_s_ / cfg_.simulation.trace_interval_s + 2) *
+          trace_names_.size());
+    }
+
+    EquilibriumOptions eq;
+    eq.theta_deg = 0.0;
+    StateVector x = plant_.EquilibriumState(eq);
+    PlantInput u;
+    u.crank_rate_deg_s = rate;
+    u.spool_powered = true;
+    ValveCommand cmd;
+    const double tc = cfg_.controller.period_s;
+    const double h = cfg_.simulation.step_s;
+    long k_ctrl = 0;
+    long k_trace = 0;
+    double t = 0.0;
+    double ke_prev = KineticEnergy(x);
+    std::vector<std::uint64_t> sw_p0(r.supply_valves, 0), sw_t0(r.tank_valves, 0);
+    for (int cycle = 0; cycle < cycles; ++cycle) {
+      const double t_start = cycle * cycle_s_;
+      const double t_end = (cycle + 1) * cycle_s_;
+      const StateVector x_start = x;
+      double recoverable = 0.0;
+      bool was_separated = false;
+      lag_meter_.Restart(cfg_.profile.MaxLiftM());
+      CycleReport rep;
+      rep.advance_open_s = refgen_.advance().open_s;
+      rep.advance_close_s = refgen_.advance().close_s;
+      while (t < t_end - 1e-12) {
+        // Controller step at its own period; commands are held in between.
+        if (t >= k_ctrl * tc - 1e-12) {
+          ControlStep(t, x, &cmd, &u);
+          ++k_ctrl;
+        }
+        double t_next = std::min({t + h, k_ctrl * tc, t_end});
+        if (banks_) {
+          ApplyFaults(t, &r);
+          t_next = std::min({t_next, supply_->NextKinkTime(t, supply_state_),
+                             tank_->NextKinkTime(t, tank_state_),
+                             supply_->NextScheduledFaultTime(supply_state_),
+                             tank_->NextScheduledFaultTime(tank_state_)});
+          if (t_next <= t + 1e-10) t_next = std::min(t + h, t + 1e-9 + (t_next - t));
+          if (t_next <= t) t_next = t + 1e-9;
+          FillBankInput(t, &u);
+        }
+        u.t0_s = t;
+        u.theta0_deg = clock_.AngleDeg(t);
+        const IntegrationReport ir = integrator_.Step(t, t_next - t, u, &x);
+        if (!ir.ok()) {
+          throw SimulationDiverged(DescribeDivergence(ir,
+                                                      WrapCrankAngleDeg(clock_.AngleDeg(ir.t_s)),
+                                                      2.0 * plant_.HighestSupplyPressurePa()));
+        }
+        t = t_next;
+        // Per-step bookkeeping.
+        const double ke = KineticEnergy(x);
+        if (ke < ke_prev) recoverable += ke_prev - ke;
+        ke_prev = ke;
+        ReferenceSample ref;
+        refgen_.SampleAtTime(t, clock_, &ref);
+        CycleSample s;
+        s.t_s = t;
+        s.theta_deg = clock_.AngleDeg(t);
+        s.target_m = ref.target_m;
+        s.position_m = x[kYa];
+        s.valve_lift_m = x[kYv];
+        s.valve_velocity_m_s = x[kVv];
+        s.piston_curve_m = PistonCurveM(cfg_.engine.geometry, s.theta_deg);
+        s.valve_seated = x[kYv] <= 0.0;
+        s.yoke_contact = x[kYa] - x[kYv] - cfg_.plant.geometry.lash_m > 0.0;
+        s.flow_limited = flow_limited_;
+        metrics_->Add(s);
+        lag_meter_.Add(t, ref.target_m, x[kYa]);
+        const bool separated = !s.yoke_contact && s.valve_lift_m > 5e-5;
+        if (separated && !was_separated && contact_losses_logged_ < kMaxLoggedContactLosses) {
+          ++contact_losses_logged_;
+          r.events.push_back({t, WrapCrankAngleDeg(s.theta_deg), "contact_loss",
+                              fmt::format("yoke lifted off the actuator at {:.3f} mm valve lift",
+                                          s.valve_lift_m * 1e3)});
+        }
+        was_separated = separated;
+        if (opt_.record_trace && t >= k_trace * cfg_.simulation.trace_interval_s - 1e-12) {
+          ++k_trace;
+          AppendTrace(t, x, u, ref, cmd, &r.trace);
+        }
+      }
+      // End of cycle: metrics, energy, switches, delay compensation.
+      metrics_->Finish(cycle, t_start, clock_.AngleDeg(t_start), &rep.metrics);
+      const FlankLags lags = lag_meter_.Lags();
+      rep.metrics.lag_open_s = lags.opening_valid ? lags.opening_lag_s : CycleMetrics::kNaN;
+      rep.metrics.lag_close_s = lags.closing_valid ? lags.closing_lag_s : CycleMetrics::kNaN;
+      FillEnergy(x_start, x, recoverable, &rep.energy);
+      if (banks_) {
+        for (int i = 0; i < r.supply_valves; ++i) {
+          const auto n = supply_state_.valves[i].switch_count;
+          rep.switches_supply.push_back(n - sw_p0[i]);
+          sw_p0[i] = n;
+        }
+        for (int i = 0; i < r.tank_valves; ++i) {
+          const auto n = tank_state_.valves[i].switch_count;
+          rep.switches_tank.push_back(n - sw_t0[i]);
+          sw_t0[i] = n;
+        }
+      }
+      if (delay_comp_.Update(lags)) {
+        r.events.push_back(
+            {t, WrapCrankAngleDeg(clock_.AngleDeg(t)), "advance_update",
+             fmt::format("open {:.3f} ms, close {:.3f} ms (lags {:.3f} / {:.3f} ms)",
+                         delay_comp_.OpenAdvanceS() * 1e3, delay_comp_.CloseAdvanceS() * 1e3,
+                         lags.opening_lag_s * 1e3, lags.closing_lag_s * 1e3)});
+      }
+      refgen_.SetAdvance(delay_comp_.Advance());
+      r.cycles.push_back(std::move(rep));
+    }
+    if (banks_) {
+      r.total_switches_supply = sw_p0;
+      r.total_switches_tank = sw_t0;
+    }
+    r.simulated_time_s = t;
+    r.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+    return r;
+  }
+
+ private:
+  double KineticEnergy(const StateVector& x) const {
+    const auto& b = cfg_.plant.bodies;
+    return 0.5 * b.actuator_mass_kg * x[kVa] * x[kVa] +
+           0.5 * b.valve_train_mass_kg * x[kVv] * x[kVv];
+  }
+
+  double Noise(double sigma) { return sigma > 0.0 ? sigma * normal_(rng_) : 0.0; }
+
+  void ControlStep(double t, const StateVector& x, ValveCommand* cmd, PlantInput* u) {
+    Measurements m;
+    m.time_s = t;
+    m.crank_deg = clock_.WrappedAngleDeg(t);
+    m.rpm = cfg_.engine.rpm;
+    m.position_m = x[kYa] + Noise(cfg_.simulation.position_noise_m);
+    m.p_supply_pa = x[kPrail] + Noise(cfg_.simulation.pressure_noise_pa);
+    m.p_a_pa = x[kPa] + Noise(cfg_.simulation.pressure_noise_pa);
+    m.p_tank_pa = x[kPtank] + Noise(cfg_.simulation.pressure_noise_pa);
+    m.spool_position = x[kSpoolX];
+    m.has_spool_position = !banks_;
+    ReferenceSample ref;
+    refgen_.SampleAtTime(t, clock_, &ref);
+    controller_->Step(m, ref, cmd);
+    if (banks_) {
+      supply_->ApplyCode(cmd->supply_code, t, &supply_state_);
+      tank_->ApplyCode(cmd->tank_code, t, &tank_state_);
+      const std::uint32_t full_p = supply_->code_count() - 1;
+      const std::uint32_t full_t = tank_->code_count() - 1;
+      flow_limited_ = cmd->supply_code == full_p || cmd->tank_code == full_t;
+    } else {
+      u->spool_demand = cmd->spool_demand;
+      flow_limited_ = std::abs(cmd->spool_demand) >= 0.999;
+    }
+  }
+
+  void ApplyFaults(double t, RunResult* r) {
+    auto apply = [&](const ValveBank& bank, ValveBankState* st, ValveEdge edge, const char* nm) {
+      const int before = st->next_scheduled_fault;
+      if (!bank.ApplyScheduledFaults(t, st)) return;
+      for (int i = before; i < st->next_scheduled_fault; ++i) {
+        const ScheduledValveFault& f = bank.fault_schedule()[i];
+        NotifyFault(controller_.get(), edge, f.valve, f.kind, f.factor);
+        r->events.push_back({t, WrapCrankAngleDeg(clock_.AngleDeg(t)), "valve_fault",
+                             fmt::format("{} valve {} {}", nm, f.valve + 1, FaultName(f.kind))});
+      }
+    };
+    apply(*supply_, &supply_state_, ValveEdge::kSupply, "supply");
+    apply(*tank_, &tank_state_, ValveEdge::kTank, "tank");
+  }
+
+  void FillBankInput(double t, PlantInput* u) const {
+    BankEdgeValues p, q;
+    supply_->Evaluate(t, supply_state_, &p);
+    tank_->Evaluate(t, tank_state_, &q);
+    u->k_supply_edge = p.k_sum;
+    u->dk_supply_edge_dt = p.dk_sum_dt;
+    u->leak_supply_edge = p.leak_conductance;
+    u->k_tank_edge = q.k_sum;
+    u->dk_tank_edge_dt = q.dk_sum_dt;
+    u->leak_tank_edge = q.leak_conductance;
+  }
+
+  void FillEnergy(const StateVector& a, const StateVector& b, double recoverable,
+                  CycleEnergy* e) const {
+    const EnergyBalance eb = ComputeEnergyBalance(plant_, a, b);
+    e->pump_j = eb.pump_j;
+    e->into_chamber_a_j = b[kEInA] - a[kEInA];
+    e->out_of_chamber_a_j = b[kEOutA] - a[kEOutA];
+    e->loss_supply_edge_j = b[kELossSupplyEdge] - a[kELossSupplyEdge];
+    e->loss_tank_edge_j = b[kELossTankEdge] - a[kELossTankEdge];
+    e->loss_pipes_j = eb.pipe_losses_j;
+    e->loss_relief_j = eb.relief_loss_j;
+    e->reservoir_j = eb.reservoir_j;
+    e->friction_j = eb.friction_loss_j;
+    e->contact_damping_j = eb.contact_damping_loss_j;
+    e->gas_work_j = eb.gas_work_j;
+    e->cavitation_j = eb.cavitation_j;
+    e->stored_change_j = eb.stored_change_j;
+    e->recoverable_j = recoverable;
+    e->balance_residual_j = eb.residual_j;
+    e->balance_relative = eb.relative_residual;
+  }
+
+  void SetUpTrace() {
+    trace_names_ = {"time_s",           "crank_deg",      "target_m",          "reference_m",
+                    "y_actuator_m",     "v_actuator_m_s", "y_valve_m",         "v_valve_m_s",
+                    "tracking_error_m", "p_a_pa",         "p_rail_pa",         "p_tank_pa",
+                    "p_b_pa",           "p_cyl_pa",       "q_supply_edge_m3s", "q_tank_edge_m3s",
+                    "q_pump_m3s",       "f_gas_n",        "f_contact_n",       "yoke_contact",
+                    "valve_seated"};
+    if (banks_) {
+      for (int i = 0; i < supply_->valve_count(); ++i) {
+        trace_names_.push_back(fmt::format("cmd_p{}", i + 1));
+        trace_names_.push_back(fmt::format("x_p{}", i + 1));
+      }
+      for (int i = 0; i < tank_->valve_count(); ++i) {
+        trace_names_.push_back(fmt::format("cmd_t{}", i + 1));
+        trace_names_.push_back(fmt::format("x_t{}", i + 1));
+      }
+    } else {
+      trace_names_.push_back("spool_demand");
+      trace_names_.push_back("spool_position");
+    }
+  }
+
+  void AppendTrace(double t, const StateVector& x, const PlantInput& u, const ReferenceSample& ref,
+                   const ValveCommand& cmd, RunTrace* tr) const {
+    PlantOutputs o;
+    PlantInput uu = u;
+    if (banks_) FillBankInput(t, &uu);
+    uu.t0_s = t;
+    uu.theta0_deg = clock_.AngleDeg(t);
+    plant_.Outputs(t, x, uu, &o);
+    auto& v = tr->values;
+    v.insert(v.end(), {t,
+                       clock_.WrappedAngleDeg(t),
+                       ref.target_m,
+                       ref.position_m,
+                       x[kYa],
+                       x[kVa],
+                       x[kYv],
+                       x[kVv],
+                       ref.target_m - x[kYa],
+                       x[kPa],
+                       x[kPrail],
+                       x[kPtank],
+                       x[kPb],
+                       o.p_cyl_pa,
+                       o.q_supply_edge_m3s,
+                       o.q_tank_edge_m3s,
+                       o.q_pump_m3s,
+                       o.f_gas_n,
+                       o.f_contact_n,
+                       o.actuator_yoke_contact ? 1.0 : 0.0,
+                       o.valve_seated ? 1.0 : 0.0});
+    if (banks_) {
+      for (int i = 0; i < supply_->valve_count(); ++i) {
+        v.push_back((cmd.supply_code >> i) & 1u);
+        v.push_back(supply_->valve(i).Opening(t, supply_state_.valves[i]));
+      }
+      for (int i = 0; i < tank_->valve_count(); ++i) {
+        v.push_back((cmd.tank_code >> i) & 1u);
+        v.push_back(tank_->valve(i).Opening(t, tank_state_.valves[i]));
+      }
+    } else {
+      v.push_back(cmd.spool_demand);
+      v.push_back(x[kSpoolX]);
+    }
+  }
+
+  const RunConfig& cfg_;
+  RunOptions opt_;
+  ActuatorPlant plant_;
+  Rk4Integrator integrator_;
+  ReferenceGenerator refgen_;
+  DelayCompensation delay_comp_;
+  FlankLagMeter lag_meter_;
+  CrankClock clock_;
+  std::unique_ptr<Controller> controller_;
+  bool banks_ = false;
+  std::optional<ValveBank> supply_, tank_;
+  ValveBankState supply_state_{}, tank_state_{};
+  double cycle_s_ = 0.0;
+  std::optional<CycleMetricsRecorder> metrics_;
+  std::vector<std::string> trace_names_;
+  bool flow_limited_ = false;
+  int contact_losses_logged_ = 0;
+  std::mt19937_64 rng_;
+  std::normal_distribution<double> normal_{0.0, 1.0};
+};
+
+}  // namespace
+
+RunResult RunClosedLoop(const RunConfig& config, const RunOptions& options) {
+  Runner runner(config, options);
+  const int cycles = options.cycles > 0 ? options.cycles : config.simulation.cycles;
+  return runner.Run(cycles);
+}
+
+}  // namespace digihyd

@@ -1,0 +1,35 @@
+#pragma once
+// The closed-loop runner shared by `simulate` (and later `compare`, `size`, `rig-log`):
+// profile -> reference (advance) -> controller.step(measurements) -> valve commands (held
+// over the control period) -> valve dynamics -> plant integration -> measurements, with
+// per-cycle metrics, energy bookkeeping, the delay-compensation outer loop and events.
+//
+// The plant never sees the controller and the controller never sees the plant state, only
+// measurements (spec README, "The loop").
+
+#include <memory>
+#include <stdexcept>
+#include <string>
+
+#include "sim/run_config.h"
+#include "sim/run_result.h"
+
+namespace digihyd {
+
+// A run whose plant diverged (NaN/inf, pressure above twice the supply pressure). The message
+// names time, crank angle and state.
+class SimulationDiverged : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+struct RunOptions {
+  int cycles = 0;  // 0: the configuration's simulation.cycles
+  bool record_trace = true;
+};
+
+// Builds plant, valves and controller from the configuration (throws InputError on invalid
+// parameters) and runs cycles. Throws SimulationDiverged.
+RunResult RunClosedLoop(const RunConfig& config, const RunOptions& options = {});
+
+}  // namespace digihyd

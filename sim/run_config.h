@@ -1,0 +1,48 @@
+#pragma once
+// One run, composed from one YAML file (ehva-model.md §10): every folder's loader reads its
+// sections, then the root is closed with Finish() so that any unknown key is an error.
+//
+//   valves:     kind: proportional | banks   (read here; the rest by plant/ and valvebank/)
+//   simulation: cycles, step_us, trace_interval_ms, settled_cycles, position_noise_um,
+//               pressure_noise_kpa, seed
+
+#include <cstdint>
+#include <string>
+
+#include "core/cylinder_pressure.h"
+#include "core/lift_profile.h"
+#include "core/run_sections.h"
+#include "mbdc/controller_config.h"
+#include "plant/plant_params.h"
+#include "valvebank/bank_config.h"
+
+namespace digihyd {
+
+struct SimulationParams {
+  int cycles = 3;
+  double step_s = 10e-6;  // plant integration step (RK4)
+  double trace_interval_s = 0.1e-3;
+  int settled_cycles = 5;  // "settled" statistics over the last K cycles
+  // Sensor noise (seeded): LVDT position and the three pressure transducers, 1 sigma.
+  double position_noise_m = 0.0;
+  double pressure_noise_pa = 0.0;
+  std::uint64_t seed = 1;
+};
+
+struct RunConfig {
+  std::string source;     // file the run came from
+  std::string yaml_text;  // its text, echoed into summary.json
+  PlantParams plant;
+  EngineConfig engine;
+  LiftProfile profile;
+  CylinderPressureTable cylinder_pressure;
+  ValveBanksConfig banks;  // used when plant.valve_kind == kBanks
+  ControllerConfig controller;
+  SimulationParams simulation;
+};
+
+// Throws ConfigError / InputError for any bad input.
+RunConfig LoadRunConfig(const std::string& path);
+RunConfig ParseRunConfig(const std::string& yaml_text, const std::string& name);
+
+}  // namespace digihyd

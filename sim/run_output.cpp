@@ -1,0 +1,319 @@
+#include "sim/run_output.h"
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <random>
+
+#include <fmt/format.h>
+
+#include "core/config.h"
+#include "core/csv.h"
+#include "core/gnuplot.h"
+
+namespace digihyd {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+// JSON has no NaN: report "not reached" as null.
+json Num(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
+
+}  // namespace
+
+json CycleMetricsJson(const CycleReport& c) {
+  const CycleMetrics& m = c.metrics;
+  json j;
+  j["cycle"] = m.cycle;
+  j["start_time_s"] = m.start_time_s;
+  j["max_abs_tracking_error_m"] = Num(m.max_abs_tracking_error_m);
+  j["rms_tracking_error_m"] = Num(m.rms_tracking_error_m);
+  j["max_abs_tracking_error_cycle_m"] = Num(m.max_abs_tracking_error_cycle_m);
+  j["rms_tracking_error_cycle_m"] = Num(m.rms_tracking_error_cycle_m);
+  j["peak_error"] = {{"time_s", Num(m.peak_error_time_s)},
+                     {"crank_deg", Num(m.peak_error_crank_deg)},
+                     {"target_lift_m", Num(m.peak_error_target_m)},
+                     {"signed_error_m", Num(m.peak_error_signed_m)},
+                     {"phase", m.peak_error_phase},
+                     {"flow_limited", m.peak_error_flow_limited}};
+  j["opening_time_deg"] = Num(m.opening_time_deg);
+  j["opening_time_s"] = Num(m.opening_time_s);
+  j["opening_timing_error_deg"] = Num(m.opening_timing_error_deg);
+  j["closing_time_deg"] = Num(m.closing_time_deg);
+  j["closing_time_s"] = Num(m.closing_time_s);
+  j["closing_timing_error_deg"] = Num(m.closing_timing_error_deg);
+  j["opening_duration_s"] = Num(m.opening_duration_s);
+  j["closing_duration_s"] = Num(m.closing_duration_s);
+  j["target_opening_duration_s"] = Num(m.target_opening_duration_s);
+  j["target_closing_duration_s"] = Num(m.target_closing_duration_s);
+  j["max_lift_m"] = Num(m.max_lift_m);
+  j["target_max_lift_m"] = Num(m.target_max_lift_m);
+  j["lag_open_s"] = Num(m.lag_open_s);
+  j["lag_close_s"] = Num(m.lag_close_s);
+  j["seating_velocity_m_s"] = Num(m.seating_velocity_m_s);
+  j["seat_impacts"] = m.seat_impacts;
+  j["contact_loss_count"] = m.contact_loss_count;
+  j["contact_loss_duration_s"] = m.contact_loss_duration_s;
+  j["min_piston_clearance_m"] = Num(m.min_piston_clearance_m);
+  j["advance_open_s"] = c.advance_open_s;
+  j["advance_close_s"] = c.advance_close_s;
+  const CycleEnergy& e = c.energy;
+  j["pump_energy_j"] = e.pump_j;
+  j["energy"] = {{"pump_j", e.pump_j},
+                 {"into_chamber_a_j", e.into_chamber_a_j},
+                 {"out_of_chamber_a_j", e.out_of_chamber_a_j},
+                 {"loss_supply_edge_j", e.loss_supply_edge_j},
+                 {"loss_tank_edge_j", e.loss_tank_edge_j},
+                 {"loss_pipes_j", e.loss_pipes_j},
+                 {"loss_relief_j", e.loss_relief_j},
+                 {"reservoir_j", e.reservoir_j},
+                 {"friction_j", e.friction_j},
+                 {"contact_damping_j", e.contact_damping_j},
+                 {"gas_work_j", e.gas_work_j},
+                 {"cavitation_j", e.cavitation_j},
+                 {"stored_change_j", e.stored_change_j},
+                 {"recoverable_j", e.recoverable_j},
+                 {"balance_residual_j", e.balance_residual_j},
+                 {"balance_relative", e.balance_relative}};
+  if (!c.switches_supply.empty() || !c.switches_tank.empty()) {
+    std::uint64_t total = 0;
+    for (auto s : c.switches_supply) total += s;
+    for (auto s : c.switches_tank) total += s;
+    j["switches"] = {{"supply", c.switches_supply}, {"tank", c.switches_tank}, {"total", total}};
+  }
+  return j;
+}
+
+json SummaryJson(const RunResult& r, const std::string& config_echo, int settled_cycles) {
+  json j;
+  j["controller"] = r.controller;
+  j["valve_kind"] = r.valve_kind;
+  if (r.valve_kind == "banks") j["banks"] = fmt::format("{}+{}", r.supply_valves, r.tank_valves);
+  j["cycles"] = static_cast<int>(r.cycles.size());
+  j["simulated_time_s"] = r.simulated_time_s;
+  j["wall_time_s"] = r.wall_time_s;
+  j["real_time_factor"] = r.wall_time_s > 0 ? r.simulated_time_s / r.wall_time_s : 0.0;
+  json per = json::array();
+  for (const auto& c : r.cycles) per.push_back(CycleMetricsJson(c));
+  j["per_cycle"] = per;
+  if (!r.cycles.empty()) {
+    j["last_cycle"] = CycleMetricsJson(r.cycles.back());
+    // Settled values over the last K cycles: mean and worst.
+    const int n = static_cast<int>(r.cycles.size());
+    const int k = std::max(1, std::min(settled_cycles, n));
+    auto stat = [&](auto get, bool worst_is_max) {
+      double sum = 0.0, worst = worst_is_max ? -INFINITY : INFINITY;
+      int cnt = 0;
+      bool any_nan = false;
+      for (int i = n - k; i < n; ++i) {
+        const double v = get(r.cycles[i]);
+        if (!std::isfinite(v)) {
+          any_nan = true;
+          continue;
+        }
+        sum += v;
+        ++cnt;
+        worst = worst_is_max ? std::max(worst, v) : std::min(worst, v);
+      }
+      return json{{"mean", cnt ? Num(sum / cnt) : json(nullptr)},
+                  {"worst", any_nan ? json(nullptr) : (cnt ? Num(worst) : json(nullptr))}};
+    };
+    json s;
+    s["cycles"] = k;
+    s["max_abs_tracking_error_m"] =
+        stat([](const CycleReport& c) { return c.metrics.max_abs_tracking_error_m; }, true);
+    s["rms_tracking_error_m"] =
+        stat([](const CycleReport& c) { return c.metrics.rms_tracking_error_m; }, true);
+    s["opening_duration_s"] =
+        stat([](const CycleReport& c) { return c.metrics.opening_duration_s; }, true);
+    s["closing_duration_s"] =
+        stat([](const CycleReport& c) { return c.metrics.closing_duration_s; }, true);
+    s["seating_velocity_m_s"] =
+        stat([](const CycleReport& c) { return c.metrics.seating_velocity_m_s; }, true);
+    s["pump_energy_j"] = stat([](const CycleReport& c) { return c.energy.pump_j; }, true);
+    j["settled"] = s;
+  }
+  json ev = json::array();
+  for (const auto& e : r.events) {
+    ev.push_back(
+        {{"time_s", e.time_s}, {"crank_deg", e.crank_deg}, {"kind", e.kind}, {"detail", e.detail}});
+  }
+  j["events"] = ev;
+  if (r.valve_kind == "banks") {
+    j["valve_switches"] = {{"supply", r.total_switches_supply}, {"tank", r.total_switches_tank}};
+  }
+  j["config"] = config_echo;
+  return j;
+}
+
+StagingDir::StagingDir(const std::string& final_dir) : final_(final_dir) {
+  fs::path f = fs::absolute(fs::path(final_dir)).lexically_normal();
+  if (f.filename().empty()) f = f.parent_path();
+  final_ = f.string();
+  std::random_device rd;
+  tmp_ = (f.parent_path() / fmt::format(".{}.tmp-{:08x}", f.filename().string(), rd())).string();
+  std::error_code ec;
+  fs::create_directories(tmp_, ec);
+  if (ec) {
+    throw InputError(fmt::format("cannot create output folder {}: {}", final_dir, ec.message()));
+  }
+}
+
+StagingDir::~StagingDir() {
+  if (!committed_) {
+    std::error_code ec;
+    fs::remove_all(tmp_, ec);
+  }
+}
+
+void StagingDir::Commit() {
+  std::error_code ec;
+  if (fs::exists(final_)) fs::remove_all(final_, ec);
+  fs::rename(tmp_, final_, ec);
+  if (ec) throw InputError(fmt::format("cannot write output folder {}: {}", final_, ec.message()));
+  committed_ = true;
+}
+
+namespace {
+
+void WriteTrace(const RunTrace& t, const std::string& path) {
+  CsvWriter w(path, t.columns);
+  const std::size_t nc = t.columns.size();
+  for (std::size_t r = 0; r < t.rows(); ++r) w.WriteRow(&t.values[r * nc]);
+  w.Close();
+}
+
+int Col(const RunTrace& t, const std::string& name) {
+  for (std::size_t i = 0; i < t.columns.size(); ++i) {
+    if (t.columns[i] == name) return static_cast<int>(i) + 1;  // gnuplot is 1-based
+  }
+  return 0;
+}
+
+std::string PlotScript(const RunResult& r, const std::string& dir) {
+  const RunTrace& t = r.trace;
+  const std::string trace = GnuplotQuote(dir + "/trace.csv");
+  std::string s;
+  s += "set datafile separator ','\nset terminal pngcairo size 1000,600 font ',10'\n";
+  s += "set key outside right\nset grid\n";
+  // Last cycle only for lift and pressures.
+  double t0 = 0.0;
+  if (!r.cycles.empty()) t0 = r.cycles.back().metrics.start_time_s;
+  const int ct = Col(t, "time_s");
+  // Lift with tracking error.
+  s += fmt::format("set output {}\n", GnuplotQuote(dir + "/lift.png"));
+  s += "set multiplot layout 2,1 title 'Last cycle: lift and tracking error'\n";
+  s += "set ylabel 'lift [mm]'\nunset xlabel\n";
+  s += fmt::format(
+      "plot {0} every ::1 using (${1}*1e3):(${1}>={2} ? ${3}*1e3 : 1/0) w l lw 2 t 'target', "
+      "'' every ::1 using (${1}*1e3):(${1}>={2} ? ${4}*1e3 : 1/0) w l dt 2 t 'reference', "
+      "'' every ::1 using (${1}*1e3):(${1}>={2} ? ${5}*1e3 : 1/0) w l t 'actuator', "
+      "'' every ::1 using (${1}*1e3):(${1}>={2} ? ${6}*1e3 : 1/0) w l t 'valve train'\n",
+      trace, ct, t0, Col(t, "target_m"), Col(t, "reference_m"), Col(t, "y_actuator_m"),
+      Col(t, "y_valve_m"));
+  s += "set ylabel 'error [mm]'\nset xlabel 'time [ms]'\n";
+  s += "set arrow 1 from graph 0, first 0.5 to graph 1, first 0.5 nohead dt 3 lc 'red'\n";
+  s += "set arrow 2 from graph 0, first -0.5 to graph 1, first -0.5 nohead dt 3 lc 'red'\n";
+  s += fmt::format(
+      "plot {0} every ::1 using (${1}*1e3):(${1}>={2} ? ${3}*1e3 : 1/0) w l t 'target - "
+      "actuator'\n",
+      trace, ct, t0, Col(t, "tracking_error_m"));
+  s += "unset arrow 1\nunset arrow 2\nunset multiplot\n";
+  // Pressures.
+  s += fmt::format("set output {}\n", GnuplotQuote(dir + "/pressures.png"));
+  s += "set title 'Last cycle: pressures'\nset ylabel 'pressure [MPa]'\nset xlabel 'time [ms]'\n";
+  s += fmt::format(
+      "plot {0} every ::1 using (${1}*1e3):(${1}>={2} ? ${3}*1e-6 : 1/0) w l t 'p_A', "
+      "'' every ::1 using (${1}*1e3):(${1}>={2} ? ${4}*1e-6 : 1/0) w l t 'p_rail', "
+      "'' every ::1 using (${1}*1e3):(${1}>={2} ? ${5}*1e-6 : 1/0) w l t 'p_T'\n",
+      trace, ct, t0, Col(t, "p_a_pa"), Col(t, "p_rail_pa"), Col(t, "p_tank_pa"));
+  // Valve states.
+  s += fmt::format("set output {}\n", GnuplotQuote(dir + "/valves.png"));
+  if (r.valve_kind == "banks") {
+    s += "set title 'Last cycle: valve openings (raster, one row per valve)'\n";
+    s += "set ylabel ''\nset yrange [0:*]\nset ytics (";
+    const int n = r.supply_valves + r.tank_valves;
+    for (int i = 0; i < n; ++i) {
+      const bool sup = i < r.supply_valves;
+      s += fmt::format("{}'{}{}' {}", i ? ", " : "", sup ? "P" : "T",
+                       sup ? i + 1 : i - r.supply_valves + 1, i + 0.5);
+    }
+    s += ")\nplot ";
+    for (int i = 0; i < n; ++i) {
+      const bool sup = i < r.supply_valves;
+      const std::string name =
+          fmt::format("x_{}{}", sup ? "p" : "t", sup ? i + 1 : i - r.supply_valves + 1);
+      const std::string cmd =
+          fmt::format("cmd_{}{}", sup ? "p" : "t", sup ? i + 1 : i - r.supply_valves + 1);
+      s += fmt::format(
+          "{}{} every ::1 using (${}*1e3):(${}>={} ? {} + 0.8*${} : 1/0) w l lc {} notitle, "
+          "'' every ::1 using (${}*1e3):(${}>={} ? {} + 0.8*${} : 1/0) w l dt 2 lc 'gray' "
+          "notitle",
+          i ? ", " : "", i ? "''" : trace, ct, ct, t0, i + 0.1, Col(t, name), sup ? 1 : 2, ct, ct,
+          t0, i + 0.1, Col(t, cmd));
+    }
+    s += "\nset yrange [*:*]\nset ytics auto\n";
+  } else {
+    s += "set title 'Last cycle: proportional valve'\nset ylabel 'spool [-]'\n";
+    s += fmt::format(
+        "plot {0} every ::1 using (${1}*1e3):(${1}>={2} ? ${3} : 1/0) w l t 'demand', "
+        "'' every ::1 using (${1}*1e3):(${1}>={2} ? ${4} : 1/0) w l t 'spool'\n",
+        trace, ct, t0, Col(t, "spool_demand"), Col(t, "spool_position"));
+  }
+  return s;
+}
+
+std::string EnergyPlotScript(const RunResult& r, const std::string& dir) {
+  std::string s;
+  s += "set terminal pngcairo size 800,500 font ',10'\nset grid\n";
+  s += fmt::format("set output {}\n", GnuplotQuote(dir + "/energy.png"));
+  s += "set title 'Energy per cycle'\nset xlabel 'cycle'\nset ylabel 'energy [J]'\n";
+  s += "set key outside right\nset style data linespoints\n";
+  s += "$E << EOD\n";
+  for (const auto& c : r.cycles) {
+    s += fmt::format("{} {} {} {} {} {}\n", c.metrics.cycle, c.energy.pump_j,
+                     c.energy.into_chamber_a_j, c.energy.loss_supply_edge_j,
+                     c.energy.loss_tank_edge_j, c.energy.balance_residual_j);
+  }
+  s += "EOD\nplot $E u 1:2 t 'pump', $E u 1:3 t 'into chamber A', $E u 1:4 t 'loss P->A', "
+       "$E u 1:5 t 'loss A->T', $E u 1:6 t 'balance residual'\n";
+  return s;
+}
+
+}  // namespace
+
+OutputReport WriteRunOutputs(const RunResult& r, const std::string& out_dir, const json& summary) {
+  OutputReport rep;
+  StagingDir stage(out_dir);
+  WriteTrace(r.trace, stage.File("trace.csv"));
+  rep.written.push_back("trace.csv");
+  {
+    std::ofstream f(stage.File("summary.json"));
+    f << summary.dump(2) << "\n";
+    if (!f) throw InputError("cannot write " + stage.File("summary.json"));
+  }
+  rep.written.push_back("summary.json");
+  if (!GnuplotAvailable()) {
+    rep.plots_skipped = true;
+    rep.plots_note = "gnuplot not found: plots skipped";
+  } else {
+    std::string err;
+    // Plot scripts reference the final folder's files by the staging path; they are written
+    // before the rename.
+    if (RunGnuplot(PlotScript(r, stage.path()), &err) &&
+        RunGnuplot(EnergyPlotScript(r, stage.path()), &err)) {
+      for (const char* p : {"lift.png", "pressures.png", "valves.png", "energy.png"}) {
+        rep.written.push_back(p);
+      }
+    } else {
+      rep.plots_skipped = true;
+      rep.plots_note = "plots skipped: " + err;
+    }
+  }
+  stage.Commit();
+  return rep;
+}
+
+}  // namespace digihyd

@@ -1,0 +1,48 @@
+#pragma once
+// Writing a run to its output folder: trace.csv, summary.json and PNG plots (metrics.md,
+// "Outputs of a simulation run"). Everything is written into a temporary sibling folder that
+// is renamed at the end, so a failed run leaves no partial output behind.
+
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "sim/run_result.h"
+
+namespace digihyd {
+
+nlohmann::json CycleMetricsJson(const CycleReport& c);
+// summary.json: last_cycle, per_cycle[], settled (mean and worst over the last K cycles),
+// events[], valve switch counts, and the configuration echo.
+nlohmann::json SummaryJson(const RunResult& r, const std::string& config_echo, int settled_cycles);
+
+struct OutputReport {
+  std::vector<std::string> written;  // file names
+  bool plots_skipped = false;
+  std::string plots_note;
+};
+
+// Throws InputError if the folder cannot be created or written.
+OutputReport WriteRunOutputs(const RunResult& r, const std::string& out_dir,
+                             const nlohmann::json& summary);
+
+// A temporary folder next to `final_dir`, renamed onto it by Commit(); removed on destruction
+// unless committed.
+class StagingDir {
+ public:
+  explicit StagingDir(const std::string& final_dir);
+  ~StagingDir();
+  StagingDir(const StagingDir&) = delete;
+  StagingDir& operator=(const StagingDir&) = delete;
+  const std::string& path() const { return tmp_; }
+  std::string File(const std::string& name) const { return tmp_ + "/" + name; }
+  void Commit();  // replaces final_dir
+
+ private:
+  std::string final_;
+  std::string tmp_;
+  bool committed_ = false;
+};
+
+}  // namespace digihyd
