@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 
@@ -551,6 +552,10 @@ std::shared_ptr<Document> ParseDocument(const std::string& text, const std::stri
 }  // namespace
 
 ConfigNode ConfigNode::LoadFile(const std::string& path) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) {
+    throw ConfigError(path, 0, "", fmt::format("cannot read config file '{}' (a directory)", path));
+  }
   std::ifstream in(path, std::ios::binary);
   if (!in) throw ConfigError(path, 0, "", fmt::format("cannot read config file '{}'", path));
   std::ostringstream ss;

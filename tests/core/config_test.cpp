@@ -209,6 +209,8 @@ TEST(ConfigTest, FinishPassesWhenEverythingWasRead) {
 TEST(ConfigTest, MissingFileAndMalformedYaml) {
   std::string msg = ErrorOf([] { ConfigNode::LoadFile("/nonexistent/dir/run.yaml"); });
   EXPECT_TRUE(Contains(msg, "cannot read config file '/nonexistent/dir/run.yaml'")) << msg;
+  msg = ErrorOf([] { ConfigNode::LoadFile(::testing::TempDir()); });  // a directory
+  EXPECT_TRUE(Contains(msg, "cannot read config file")) << msg;
   msg =
       ErrorOf([] { ConfigNode::FromString("engine:\n  rpm: 900\n  bore_m: [1, 2\n", "bad.yaml"); });
   EXPECT_TRUE(Contains(msg, "bad.yaml:")) << msg;

@@ -97,7 +97,8 @@ TEST(CsvTest, EmptyFileAndMissingHeader) {
 
 TEST(CsvTest, UnreadableFile) {
   const std::string msg = ErrorOf([] { ReadCsvFile("/nonexistent/log.csv"); });
-  EXPECT_TRUE(Contains(msg, "/nonexistent/log.csv")) << msg;
+  EXPECT_TRUE(Contains(msg, "/nonexistent/log.csv: cannot read CSV file")) << msg;
+  EXPECT_TRUE(Contains(ErrorOf([] { ReadCsvFile(::testing::TempDir()); }), "cannot read CSV file"));
 }
 
 TEST(CsvTest, WriterRoundTripsThroughReader) {
