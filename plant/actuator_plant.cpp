@@ -49,6 +49,8 @@ ActuatorPlant::ActuatorPlant(const PlantParams& params, CylinderPressureTable cy
       b.actuator_friction.viscous_n_s_per_m + b.valve_train_friction.viscous_n_s_per_m;
   lumped_friction_.stick_velocity_m_s =
       std::min(b.actuator_friction.stick_velocity_m_s, b.valve_train_friction.stick_velocity_m_s);
+  lumped_friction_.stribeck_velocity_m_s = std::min(b.actuator_friction.stribeck_velocity_m_s,
+                                                    b.valve_train_friction.stribeck_velocity_m_s);
 }
 
 double ActuatorPlant::GasForceN(double theta_deg) const {
@@ -81,6 +83,29 @@ double ActuatorPlant::MechanicalStoredEnergyJ(const StateVector& x) const {
   e += EvaluateContact(p.contact, -lash - y_a, 0.0).elastic_energy;
   e += EvaluateContact(p.contact, y_a - p.geometry.stroke_max_m, 0.0).elastic_energy;
   return e;
+}
+
+bool ActuatorPlant::ContactTransition(const StateVector& a, const StateVector& b) const {
+  const PlantParams& p = params_;
+  const double lash = p.geometry.lash_m;
+  const double e_c = p.contact.full_damping_penetration_m;
+  const bool lumped = p.mode == PlantMode::kLumped;
+  auto penetrations = [&](const StateVector& x, double out[4]) {
+    const double y_v = lumped ? x[kYa] - lash : x[kYv];
+    out[0] = -y_v;                                 // seat
+    out[1] = -lash - x[kYa];                       // inner stop
+    out[2] = x[kYa] - p.geometry.stroke_max_m;     // outer stop
+    out[3] = lumped ? -1.0 : x[kYa] - y_v - lash;  // actuator-yoke (rigid when lumped)
+  };
+  double pa[4], pb[4];
+  penetrations(a, pa);
+  penetrations(b, pb);
+  for (int i = 0; i < 4; ++i) {
+    if ((pa[i] > 0.0) != (pb[i] > 0.0)) return true;
+    const bool in_ramp = (pa[i] > 0.0 && pa[i] < e_c) || (pb[i] > 0.0 && pb[i] < e_c);
+    if (in_ramp && std::abs(pb[i] - pa[i]) > 0.1 * e_c) return true;
+  }
+  return false;
 }
 
 void ActuatorPlant::Outputs(double t, const StateVector& x, const PlantInput& u,

@@ -107,6 +107,12 @@ class ActuatorPlant {
   double HighestSupplyPressurePa() const { return params_.supply.set_pressure_pa; }
   double FloorPressurePa() const { return params_.oil.vapour_pressure_pa; }
 
+  // True if a contact starts or ends between the states a and b (one integration step apart),
+  // or moves fast through its progressive-damping ramp 0 < x < e_c. The ramp is 3.3 um deep
+  // (e_c/3): at 3 m/s it passes in ~1 us, a tenth of the default step, so the integrator takes
+  // fine sub-steps there (the fixed step resolves everything else).
+  bool ContactTransition(const StateVector& a, const StateVector& b) const;
+
   const PipeConstants& actuator_line() const { return actuator_line_; }
   const PipeConstants& pump_line() const { return pump_line_; }
   const PipeConstants& tank_line() const { return tank_line_; }

@@ -13,17 +13,22 @@ constexpr int kPressureStates[] = {kPa, kPb, kPrail, kPtank};
 
 }  // namespace
 
-Rk4Integrator::Rk4Integrator(const ActuatorPlant& plant, double step_s)
-    : plant_(plant), step_s_(step_s), max_pressure_pa_(2.0 * plant.HighestSupplyPressurePa()) {
+Rk4Integrator::Rk4Integrator(const ActuatorPlant& plant, double step_s, int contact_substeps)
+    : plant_(plant),
+      step_s_(step_s),
+      contact_substeps_(contact_substeps),
+      max_pressure_pa_(2.0 * plant.HighestSupplyPressurePa()) {
   if (!(step_s > 0.0) || !std::isfinite(step_s)) {
     throw InputError("plant integrator: step must be > 0 s");
   }
+  if (contact_substeps < 1 || contact_substeps > 1000) {
+    throw InputError("plant integrator: contact sub-steps must be in [1, 1000]");
+  }
 }
 
-IntegrationReport Rk4Integrator::Step(double t, double h, const PlantInput& u,
-                                      StateVector* x) const {
+void Rk4Integrator::Rk4(double t, double h, const PlantInput& u, const StateVector& x0,
+                        StateVector* next) const {
   StateVector k1, k2, k3, k4, stage;
-  const StateVector& x0 = *x;
   plant_.Derivative(t, x0, u, &k1);
   stage = x0 + (0.5 * h) * k1;
   plant_.Derivative(t + 0.5 * h, stage, u, &k2);
@@ -31,7 +36,23 @@ IntegrationReport Rk4Integrator::Step(double t, double h, const PlantInput& u,
   plant_.Derivative(t + 0.5 * h, stage, u, &k3);
   stage = x0 + h * k3;
   plant_.Derivative(t + h, stage, u, &k4);
-  StateVector next = x0 + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+  *next = x0 + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+}
+
+IntegrationReport Rk4Integrator::Step(double t, double h, const PlantInput& u,
+                                      StateVector* x) const {
+  StateVector next;
+  Rk4(t, h, u, *x, &next);
+  if (contact_substeps_ > 1 && plant_.ContactTransition(*x, next)) {
+    // A contact starts, ends or runs through its damping ramp in this step: redo it in fine
+    // sub-steps (a few steps per impact, so the cost is negligible).
+    const double hs = h / contact_substeps_;
+    StateVector sub = *x;
+    for (int i = 0; i < contact_substeps_; ++i) {
+      Rk4(t + i * hs, hs, u, sub, &next);
+      sub = next;
+    }
+  }
 
   // Vapour floor: a stage may overshoot below p_min; the node pressure never does.
   const double floor = plant_.FloorPressurePa();

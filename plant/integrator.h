@@ -11,9 +11,14 @@
 //    transition): lambda = K g'(0) B / V_A0 = 1.0e5 1/s, lambda*h = 1.0. Tank node through its
 //    return line (laminar): lambda*h ~ 0.8. Rail and accumulator are slow (~150 1/s).
 //  - Stick-slip holding: 1/tau = 1e4 1/s; spool: 2*pi*200 rad/s.
-//  - Between events the right-hand side is smooth; contact onsets are C0 (progressive damping),
-//    so a fixed step loses no stability there, only local order, which the step-halving and
-//    tight-reference tests bound.
+//  - Between events the right-hand side is smooth. Contact onsets are C0, but the progressive
+//    damping ramps in over e_c/3 = 3.3 um of penetration, which an impact at 3 m/s crosses in
+//    ~1 us: a step in which a contact starts, ends or runs through that ramp is redone in 10
+//    sub-steps (ActuatorPlant::ContactTransition). Without this, each impact leaves an O(h)
+//    velocity error (step halving then moved the lift by ~30 um on an open/close sequence
+//    with bounces; with it, ~2 um). It triggers a few steps per impact, so costs nothing.
+//  - Friction is continuous where a body breaks away (Stribeck decay from stiction to Coulomb),
+//    and the stick branch drives the residual velocity to zero at 1/tau = 1e4 1/s.
 // An adaptive stiff solver (SUNDIALS) is not needed for this stiffness; the tests compare the
 // default step with RK4 at 0.5 us as the tight reference.
 //
@@ -29,6 +34,7 @@
 namespace digihyd {
 
 inline constexpr double kDefaultPlantStepS = 10e-6;
+inline constexpr int kDefaultContactSubsteps = 10;
 
 enum class IntegrationStatus { kOk, kNonFinite, kOverPressure };
 
@@ -43,7 +49,10 @@ struct IntegrationReport {
 
 class Rk4Integrator {
  public:
-  explicit Rk4Integrator(const ActuatorPlant& plant, double step_s = kDefaultPlantStepS);
+  // contact_substeps: sub-steps per step in which a contact starts, ends or runs through its
+  // damping ramp (ActuatorPlant::ContactTransition); 1 turns the refinement off.
+  explicit Rk4Integrator(const ActuatorPlant& plant, double step_s = kDefaultPlantStepS,
+                         int contact_substeps = kDefaultContactSubsteps);
 
   double step_s() const { return step_s_; }
   const ActuatorPlant& plant() const { return plant_; }
@@ -56,8 +65,11 @@ class Rk4Integrator {
   IntegrationReport Advance(double t, double t_end, const PlantInput& u, StateVector* x) const;
 
  private:
+  void Rk4(double t, double h, const PlantInput& u, const StateVector& x0, StateVector* next) const;
+
   const ActuatorPlant& plant_;
   double step_s_;
+  int contact_substeps_;
   double max_pressure_pa_;
 };
 

@@ -36,19 +36,24 @@ ContactForce<T> EvaluateContact(const ContactParams& c, const T& x, const T& v) 
 
 // Karnopp stick-slip friction on a body with velocity v and all other forces f_applied
 // (positive along v). Returns the friction force opposing motion (subtract it from f_applied).
-//   |v| >= band:                 F_c*sign(v) + b*v                       (slip)
-//   |v| <  band, |f| <  F_s:     f_applied + m*v/tau                     (stick: a = -v/tau)
-//   |v| <  band, |f| >= F_s:     F_s*sign(f_applied) + b*v               (breakaway)
+//   |v| >= band:              sign(v) [F_c + (F_s - F_c) exp(-((|v| - band)/v_st)^2)] + b*v
+//   |v| <  band, |f| <  F_s:  f_applied + m*v/tau                     (stick: a = -v/tau)
+//   |v| <  band, |f| >= F_s:  F_s*sign(f_applied) + b*v               (breakaway)
 // The stick branch holds the body exactly (the friction cancels the applied force) and pulls
 // the small residual velocity to zero with a rate 1/tau the fixed step resolves, so a stuck
-// body neither drifts nor chatters. With F_s = F_c = 0 the law is purely viscous (b*v), which
-// the linearization of the lumped mode relies on.
+// body neither drifts nor chatters. Breakaway and slip meet continuously at the band edge.
+// With F_s = F_c = 0 the law is purely viscous (b*v), which the linearization of the lumped
+// mode relies on.
 template <typename T>
 T KarnoppFriction(const FrictionParams& f, double mass_kg, double restoring_time_s, const T& v,
                   const T& f_applied) {
+  using std::exp;
   const double vv = internal::Value(v);
   if (vv >= f.stick_velocity_m_s || vv <= -f.stick_velocity_m_s) {
-    return f.coulomb_n * internal::Sign(v) + f.viscous_n_s_per_m * v;
+    const double sign = internal::Sign(v);
+    T excess = (sign * v - f.stick_velocity_m_s) / f.stribeck_velocity_m_s;
+    const T level = f.coulomb_n + (f.stiction_n - f.coulomb_n) * exp(-excess * excess);
+    return sign * level + f.viscous_n_s_per_m * v;
   }
   const double fa = internal::Value(f_applied);
   if (fa < f.stiction_n && fa > -f.stiction_n) {

@@ -21,6 +21,8 @@ void LoadFriction(const ConfigNode& s, const std::string& prefix, FrictionParams
       s.Number(prefix + "_viscous_n_s_per_m", f->viscous_n_s_per_m, Between(0.0, 1e6));
   f->stick_velocity_m_s =
       s.Number(prefix + "_stick_velocity_m_s", f->stick_velocity_m_s, Above(0.0, 1.0));
+  f->stribeck_velocity_m_s =
+      s.Number(prefix + "_stribeck_velocity_m_s", f->stribeck_velocity_m_s, Above(0.0, 10.0));
 }
 
 void LoadPipe(const ConfigNode& pipes, const char* name, PipeParams* pipe) {

@@ -13,10 +13,12 @@
 //     actuator_coulomb_n: 75
 //     actuator_viscous_n_s_per_m: 100
 //     actuator_stick_velocity_m_s: 0.005
+//     actuator_stribeck_velocity_m_s: 0.02
 //     valve_train_stiction_n: 60
 //     valve_train_coulomb_n: 0
 //     valve_train_viscous_n_s_per_m: 65
 //     valve_train_stick_velocity_m_s: 0.005
+//     valve_train_stribeck_velocity_m_s: 0.02
 //     stick_restoring_time_ms: 0.1
 //     contact_stiffness_n_per_m: 1.0e8
 //     contact_damping_n_s_per_m: 5.0e4

@@ -38,6 +38,7 @@ class Checker {
     NonNegative(f.coulomb_n, (b + " coulomb_n").c_str());
     NonNegative(f.viscous_n_s_per_m, (b + " viscous_n_s_per_m").c_str());
     Positive(f.stick_velocity_m_s, (b + " stick_velocity_m_s").c_str());
+    Positive(f.stribeck_velocity_m_s, (b + " stribeck_velocity_m_s").c_str());
     That(f.stiction_n >= f.coulomb_n || f.stiction_n == 0.0,
          b + ": stiction must be >= Coulomb friction (break-away force)");
   }

@@ -9,27 +9,33 @@
 
 namespace digihyd {
 
-// Friction on one body (ehva-model.md §2): Karnopp stick-slip with a small velocity band.
-//   |v| >= stick band:  F = F_c*sign(v) + b*v
-//   |v| <  stick band:  stuck if |F_applied| < F_s: F = F_applied + m*v/tau (holds the body and
-//                       drives v to 0 with the time constant tau, see ActuatorPlant);
-//                       else breakaway: F = F_s*sign(F_applied) + b*v.
+// Friction on one body (ehva-model.md §2): Karnopp stick-slip with a small velocity band, and a
+// Stribeck decay from the break-away force to the Coulomb force so that the friction is
+// continuous where a breaking-away body leaves the band:
+//   |v| >= band:  F = sign(v) [F_c + (F_s - F_c) exp(-((|v| - band)/v_st)^2)] + b*v   (slip)
+//   |v| <  band:  stuck if |F_applied| < F_s: F = F_applied + m*v/tau (holds the body and
+//                 drives v to 0 with the time constant tau, see KarnoppFriction);
+//                 else breakaway: F = F_s*sign(F_applied) + b*v.
+// A jump from F_s to F_c at the band edge would put an O(h) error into every break-away at a
+// fixed step (850 m/s^2 on the actuator); the Stribeck decay removes it.
 struct FrictionParams {
   double stiction_n = 0.0;
   double coulomb_n = 0.0;
   double viscous_n_s_per_m = 0.0;
   // Half-width of the stick band. It must exceed the velocity change of one step under the
-  // decelerating friction (F_c/m * h = 1.5e-3 m/s for the actuator at 10 us) so that a body
-  // that stops lands inside the band instead of jumping across it.
-  double stick_velocity_m_s = 5e-3;  // (assumed)
+  // decelerating friction (F_s/m * h = 1e-2 m/s for the actuator at 10 us would be the worst
+  // case, F_c/m * h = 1.5e-3 m/s the typical one) so that a body that stops lands inside the
+  // band instead of jumping across it. (assumed)
+  double stick_velocity_m_s = 5e-3;
+  double stribeck_velocity_m_s = 0.02;  // decay from stiction to Coulomb above the band (assumed)
 };
 
 struct BodyParams {
   double actuator_mass_kg = 0.5;     // m_a
   double valve_train_mass_kg = 2.2;  // m_v: yoke 0.6 + 2 GEVs 0.8 (1/3 spring mass included)
-  FrictionParams actuator_friction{500.0, 75.0, 100.0, 5e-3};
+  FrictionParams actuator_friction{500.0, 75.0, 100.0, 5e-3, 0.02};
   // The spec lists stiction and viscous only for the valve train: Coulomb = 0.
-  FrictionParams valve_train_friction{60.0, 0.0, 65.0, 5e-3};
+  FrictionParams valve_train_friction{60.0, 0.0, 65.0, 5e-3, 0.02};
   // Time constant with which a stuck body's residual velocity is driven to zero. 1e-4 s is
   // 10 steps of 10 us (lambda*h = 0.1, far inside RK4's stability region). (assumed)
   double stick_restoring_time_s = 1e-4;

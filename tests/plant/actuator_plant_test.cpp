@@ -1,0 +1,497 @@
+#include "plant/actuator_plant.h"
+
+#include <ceres/jet.h>
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <vector>
+
+#include "core/config.h"
+#include "core/cylinder_pressure.h"
+#include "plant/integrator.h"
+
+namespace digihyd {
+namespace {
+
+constexpr double kControlPeriodS = 0.2e-3;
+constexpr double kCrankRate = 5400.0;  // 900 rpm
+constexpr double kCycleS = 720.0 / kCrankRate;
+
+CylinderPressureTable NoLoad() { return CylinderPressureTable::NoLoad(0.3e6); }
+
+struct Trace {
+  std::vector<double> t, y_a, y_v, p_a;
+  double min_p_a = 1e300;
+  bool all_finite = true;
+  bool contact_lost_while_open = false;
+  double max_gap_m = 0.0;
+};
+
+// Open loop: the demand is sampled at each control period and held over it (as the runner does).
+template <typename DemandFn>
+StateVector RunOpenLoop(const ActuatorPlant& plant, double step_s, double t_end, DemandFn demand,
+                        Trace* trace, StateVector x) {
+  Rk4Integrator rk(plant, step_s);
+  PlantInput u;
+  u.crank_rate_deg_s = kCrankRate;
+  PlantOutputs out;
+  const int periods = static_cast<int>(std::lround(t_end / kControlPeriodS));
+  for (int k = 0; k < periods; ++k) {
+    const double t = k * kControlPeriodS;
+    u.t0_s = t;
+    u.theta0_deg = kCrankRate * t;
+    u.spool_demand = demand(t);
+    const IntegrationReport r = rk.Advance(t, t + kControlPeriodS, u, &x);
+    EXPECT_TRUE(r.ok()) << DescribeDivergence(r, kCrankRate * r.t_s,
+                                              2.0 * plant.HighestSupplyPressurePa());
+    if (!r.ok()) break;
+    if (trace != nullptr) {
+      const double t1 = t + kControlPeriodS;
+      plant.Outputs(t1, x, u, &out);
+      trace->t.push_back(t1);
+      trace->y_a.push_back(x[kYa]);
+      trace->y_v.push_back(x[kYv]);
+      trace->p_a.push_back(x[kPa]);
+      trace->min_p_a = std::min(trace->min_p_a, x[kPa]);
+      trace->all_finite = trace->all_finite && x.allFinite();
+      if (!out.actuator_yoke_contact && !out.valve_seated) {
+        trace->contact_lost_while_open = true;
+        trace->max_gap_m = std::max(trace->max_gap_m, out.actuator_yoke_gap_m);
+      }
+    }
+  }
+  return x;
+}
+
+// Open/close sequence of the proportional valve (test-rig style pulses).
+double OpenCloseDemand(double t) {
+  if (t < 2e-3) return 0.0;
+  if (t < 5e-3) return 1.0;    // accelerate open
+  if (t < 6e-3) return -0.3;   // brake
+  if (t < 25e-3) return 0.0;   // hold
+  if (t < 29e-3) return -1.0;  // close
+  if (t < 31e-3) return 0.3;   // brake before the seat
+  return -0.2;                 // keep A drained
+}
+
+TEST(ActuatorPlantTest, EquilibriumIsStationaryAndStaysPut) {
+  const ActuatorPlant plant(PlantParams{}, NoLoad());
+  const StateVector x0 = plant.EquilibriumState();
+  // At rest on the seat: actuator on its inner stop under p_B A_B, valve on the seat under F_pre.
+  EXPECT_LT(x0[kYa], 0.0);
+  EXPECT_NEAR(x0[kYv], -2000.0 / (1e8 + 1.2e5), 1e-9);
+  EXPECT_NEAR(x0[kYa], -(25e6 * 9.1e-5 - 101325.0 * 7.07e-4) / 1e8, 1e-9);
+  StateVector xdot;
+  plant.Derivative(0.0, x0, PlantInput{}, &xdot);
+  for (int i : {kYa, kVa, kYv, kVv, kPa, kPrail, kPtank, kSpoolX, kSpoolV}) {
+    EXPECT_NEAR(xdot[i], 0.0, 1e-6) << StateName(i);
+  }
+  const StateVector x1 = RunOpenLoop(
+      plant, 10e-6, 50e-3, [](double) { return 0.0; }, nullptr, x0);
+  EXPECT_NEAR(x1[kYa], x0[kYa], 1e-10);
+  EXPECT_NEAR(x1[kYv], x0[kYv], 1e-10);
+  EXPECT_NEAR(x1[kPa], x0[kPa], 1.0);
+  EXPECT_NEAR(x1[kPrail], 25e6, 1.0);
+}
+
+TEST(ActuatorPlantTest, ClosedValveAtBalancePressureStaysPut) {
+  // Chamber A closed at p_Ae: the forces on the closed valve sum to zero.
+  const ActuatorPlant plant(PlantParams{}, NoLoad());
+  EquilibriumOptions eq;
+  eq.p_a_pa = plant.BalancePressureAPa();
+  EXPECT_NEAR(eq.p_a_pa, (2000.0 + 25e6 * 9.1e-5) / 7.07e-4, 1.0);
+  const StateVector x0 = plant.EquilibriumState(eq);
+  const StateVector x1 = RunOpenLoop(
+      plant, 10e-6, 50e-3, [](double) { return 0.0; }, nullptr, x0);
+  EXPECT_NEAR(x1[kYa], x0[kYa], 1e-9);
+  EXPECT_NEAR(x1[kYv], x0[kYv], 1e-9);
+  EXPECT_NEAR(x1[kVa], 0.0, 1e-9);
+  EXPECT_NEAR(x1[kPa], x0[kPa], 10.0);
+}
+
+TEST(ActuatorPlantTest, FullOpenStrokeReachesMaxLiftWithinFifteenMs) {
+  const ActuatorPlant plant(PlantParams{}, NoLoad());  // dp_evo = 0: against atmosphere
+  Rk4Integrator rk(plant, 10e-6);
+  StateVector x = plant.EquilibriumState();
+  PlantInput u;
+  u.spool_demand = 1.0;
+  double t = 0.0, t_lift = -1.0;
+  while (t < 20e-3 && t_lift < 0.0) {
+    ASSERT_TRUE(rk.Step(t, 10e-6, u, &x).ok());
+    t += 10e-6;
+    if (x[kYv] >= 0.017) t_lift = t;
+  }
+  std::printf("[ measured ] full-open stroke 0 -> 17 mm (spool +1, no gas load): %.3f ms\n",
+              t_lift * 1e3);
+  ASSERT_GT(t_lift, 0.0);
+  EXPECT_LT(t_lift, 15e-3);
+  // Physically plausible: not faster than the valve's flow allows at the full supply drop.
+  const double v_max = plant.EdgeFlowCoefficient() * std::sqrt(25e6) / 7.07e-4;
+  EXPECT_GT(t_lift, 0.017 / v_max);
+}
+
+TEST(ActuatorPlantTest, HardStopSeparatesYokeFromActuator) {
+  const ActuatorPlant plant(PlantParams{}, NoLoad());
+  Rk4Integrator rk(plant, 10e-6);
+  StateVector x = plant.EquilibriumState();
+  PlantInput u;
+  u.spool_demand = 1.0;
+  PlantOutputs out;
+  double t = 0.0;
+  bool lost = false, regained = false;
+  double max_gap = 0.0;
+  for (int i = 0; i < 3000; ++i) {
+    if (x[kYa] > 0.008) u.spool_demand = -1.0;  // stop hard at full speed
+    ASSERT_TRUE(rk.Step(t, 10e-6, u, &x).ok());
+    t += 10e-6;
+    plant.Outputs(t, x, u, &out);
+    if (u.spool_demand < 0.0 && !out.actuator_yoke_contact && !out.valve_seated) {
+      lost = true;
+      max_gap = std::max(max_gap, out.actuator_yoke_gap_m);
+      EXPECT_EQ(out.f_contact_n, 0.0);
+    }
+    if (lost && out.actuator_yoke_contact && out.f_contact_n > 0.0) regained = true;
+  }
+  std::printf("[ measured ] hard stop: yoke lifted off the actuator by up to %.3f mm\n",
+              max_gap * 1e3);
+  EXPECT_TRUE(lost);
+  EXPECT_GT(max_gap, 1e-5);
+  EXPECT_TRUE(regained);  // the spring brings the valve train back onto the actuator
+}
+
+TEST(ActuatorPlantTest, CavitationStaysAtTheFloorWithoutNaN) {
+  const ActuatorPlant plant(PlantParams{}, NoLoad());
+  // Open at full speed, then close both edges: the piston runs on and chamber A expands with
+  // no inflow, so p_A must fall to the vapour floor and stay there, finite.
+  Trace trace;
+  const StateVector x0 = plant.EquilibriumState();
+  const StateVector x = RunOpenLoop(
+      plant, 10e-6, 30e-3, [](double t) { return t < 3e-3 ? 1.0 : (t < 12e-3 ? 0.0 : -1.0); },
+      &trace, x0);
+  EXPECT_TRUE(trace.all_finite);
+  EXPECT_GE(trace.min_p_a, plant.FloorPressurePa());
+  EXPECT_EQ(trace.min_p_a, plant.FloorPressurePa());  // the floor was reached
+  EXPECT_LT(x[kECavitation], 0.0);  // vapour formed: the floor did work on the piston
+  // Every state stays finite and every pressure at or above the floor along the way.
+  Rk4Integrator rk(plant, 10e-6);
+  StateVector y = x0;
+  PlantInput u;
+  u.spool_demand = 1.0;
+  for (int i = 0; i < 2000; ++i) {
+    if (i == 300) u.spool_demand = 0.0;
+    ASSERT_TRUE(rk.Step(i * 10e-6, 10e-6, u, &y).ok());
+    for (int j : {kPa, kPb, kPrail, kPtank}) ASSERT_GE(y[j], plant.FloorPressurePa());
+  }
+}
+
+void ExpectBalanceCloses(const ActuatorPlant& plant, const char* label) {
+  const StateVector x0 = plant.EquilibriumState();
+  // Pulses over one 133 ms cycle: open around EVO (110 deg = 20.4 ms), hold, close, rest.
+  auto demand = [](double t) {
+    if (t < 20e-3) return 0.0;
+    if (t < 23e-3) return 0.8;
+    if (t < 24e-3) return -0.2;
+    if (t < 50e-3) return 0.02;
+    if (t < 54e-3) return -0.7;
+    if (t < 55e-3) return 0.2;
+    if (t < 70e-3) return -0.1;
+    if (t < 72e-3) return 0.5;  // a second, smaller pulse
+    if (t < 80e-3) return 0.0;
+    if (t < 83e-3) return -0.5;
+    return -0.05;
+  };
+  const StateVector x1 = RunOpenLoop(plant, 10e-6, kCycleS, demand, nullptr, x0);
+  const EnergyBalance b = ComputeEnergyBalance(plant, x0, x1);
+  std::printf(
+      "[ measured ] energy balance (%s): pump %.3f J, stored %.3f J, edges %.3f J, pipes %.3f J, "
+      "relief %.3f J, friction %.3f J, contact damping %.3f J, gas %.3f J, reservoir %.3f J, "
+      "cavitation %.4f J, residual %.4f J = %.4f %%\n",
+      label, b.pump_j, b.stored_change_j, b.edge_losses_j, b.pipe_losses_j, b.relief_loss_j,
+      b.friction_loss_j, b.contact_damping_loss_j, b.gas_work_j, b.reservoir_j, b.cavitation_j,
+      b.residual_j, 100.0 * b.relative_residual);
+  EXPECT_GT(b.pump_j, 1.0);
+  EXPECT_LT(std::abs(b.relative_residual), 0.01);
+  EXPECT_GE(b.edge_losses_j, 0.0);
+  EXPECT_GE(b.pipe_losses_j, 0.0);
+  EXPECT_GE(b.friction_loss_j, 0.0);
+  EXPECT_GE(b.contact_damping_loss_j, 0.0);
+  EXPECT_GE(b.relief_loss_j, 0.0);
+  EXPECT_GT(x1[kEInA], 0.0);
+  EXPECT_GT(x1[kEOutA], 0.0);
+}
+
+TEST(ActuatorPlantTest, EnergyBalanceClosesWithinOnePercentPerCycle) {
+  ExpectBalanceCloses(ActuatorPlant(PlantParams{}, NoLoad()), "no gas load");
+  GeneratedCylinderPressureParams gas;  // dp_evo = 2 MPa at EVO 110 deg
+  const ActuatorPlant loaded(PlantParams{}, CylinderPressureTable::Generate(gas, EngineGeometry{}));
+  ExpectBalanceCloses(loaded, "dp_evo 2 MPa");
+  PlantParams dynamic_b;
+  dynamic_b.chamber_b.mode = ChamberBMode::kDynamic;
+  ExpectBalanceCloses(ActuatorPlant(dynamic_b, NoLoad()), "dynamic chamber B");
+  PlantParams lumped;
+  lumped.mode = PlantMode::kLumped;
+  ExpectBalanceCloses(ActuatorPlant(lumped, NoLoad()), "lumped");
+}
+
+TEST(ActuatorPlantTest, InstantaneousPowerBalanceIsAnIdentity) {
+  // The energy identity holds for the derivative itself (integration error aside): at any
+  // state, pump power = d/dt(stored) + losses + gas + reservoir + cavitation.
+  const ActuatorPlant plant(PlantParams{}, CylinderPressureTable::Generate({}, EngineGeometry{}));
+  StateVector x = plant.EquilibriumState();
+  x[kYa] = 0.006;
+  x[kYv] = 0.0059995;  // in contact, 0.5 um
+  x[kVa] = 2.0;
+  x[kVv] = 1.9;
+  x[kPa] = 12e6;
+  x[kPrail] = 24.6e6;
+  x[kPb] = x[kPrail];
+  x[kPtank] = 0.3e6;
+  x[kSpoolX] = 0.4;
+  PlantInput u;
+  u.theta0_deg = 120.0;
+  StateVector d;
+  plant.Derivative(0.0, x, u, &d);
+  // d/dt of the mechanical stored energy, by a central difference along the motion.
+  const double eps = 1e-9;
+  StateVector xp = x + eps * d, xm = x - eps * d;
+  const double dmech =
+      (plant.MechanicalStoredEnergyJ(xp) - plant.MechanicalStoredEnergyJ(xm)) / (2.0 * eps);
+  const double rhs = dmech + d[kECompression] + d[kELossSupplyEdge] + d[kELossTankEdge] +
+                     d[kELossPipes] + d[kELossRelief] + d[kEFriction] + d[kEContactDamping] +
+                     d[kEGasWork] + d[kEReservoir] + d[kECavitation];
+  EXPECT_NEAR(d[kEPump], rhs, 1e-5 * std::abs(d[kEPump]) + 1e-3);
+}
+
+double MaxLiftDifference(const Trace& a, const Trace& b) {
+  double m = 0.0;
+  for (std::size_t i = 0; i < std::min(a.y_v.size(), b.y_v.size()); ++i) {
+    m = std::max(m, std::abs(a.y_a[i] - b.y_a[i]));
+    m = std::max(m, std::abs(a.y_v[i] - b.y_v[i]));
+  }
+  return m;
+}
+
+TEST(ActuatorPlantTest, HalvingTheStepChangesTheLiftByLessThanTenMicrometres) {
+  const ActuatorPlant plant(PlantParams{}, NoLoad());
+  Trace h10, h5;
+  RunOpenLoop(plant, 10e-6, 40e-3, OpenCloseDemand, &h10, plant.EquilibriumState());
+  RunOpenLoop(plant, 5e-6, 40e-3, OpenCloseDemand, &h5, plant.EquilibriumState());
+  double peak = 0.0;
+  for (double y : h10.y_v) peak = std::max(peak, y);
+  EXPECT_GT(peak, 0.010);  // the sequence really opens the valve
+  const double diff = MaxLiftDifference(h10, h5);
+  std::printf(
+      "[ measured ] step halving 10 us -> 5 us: max lift difference %.3f um (peak %.2f mm)\n",
+      diff * 1e6, peak * 1e3);
+  EXPECT_LT(diff, 10e-6);
+}
+
+TEST(ActuatorPlantTest, DefaultStepMatchesTightReference) {
+  // Reference: RK4 at 0.5 us (20x smaller step; RK4's error falls ~ h^4).
+  const ActuatorPlant plant(PlantParams{}, CylinderPressureTable::Generate({}, EngineGeometry{}));
+  auto demand = [](double t) { return OpenCloseDemand(t + 18e-3); };  // opens after EVO
+  Trace ref, h10;
+  RunOpenLoop(plant, 0.5e-6, 30e-3, demand, &ref, plant.EquilibriumState());
+  RunOpenLoop(plant, 10e-6, 30e-3, demand, &h10, plant.EquilibriumState());
+  const double diff = MaxLiftDifference(h10, ref);
+  double p_diff = 0.0;
+  for (std::size_t i = 0; i < ref.p_a.size(); ++i) {
+    p_diff = std::max(p_diff, std::abs(ref.p_a[i] - h10.p_a[i]));
+  }
+  std::printf(
+      "[ measured ] 10 us vs 0.5 us reference: max lift error %.3f um, max p_A error %.4f MPa\n",
+      diff * 1e6, p_diff * 1e-6);
+  EXPECT_LT(diff, 10e-6);
+  EXPECT_LT(p_diff, 0.5e6);
+}
+
+TEST(ActuatorPlantTest, LumpedModeMatchesTwoBodyAtLowAcceleration) {
+  PlantParams lumped_params;
+  lumped_params.mode = PlantMode::kLumped;
+  const ActuatorPlant two_body(PlantParams{}, NoLoad());
+  const ActuatorPlant lumped(lumped_params, NoLoad());
+  // A slow opening with a small spool opening: accelerations far below the spring's.
+  auto demand = [](double t) { return t < 2e-3 ? 0.0 : (t < 30e-3 ? 0.06 : -0.06); };
+  Trace a, b;
+  RunOpenLoop(two_body, 10e-6, 60e-3, demand, &a, two_body.EquilibriumState());
+  RunOpenLoop(lumped, 10e-6, 60e-3, demand, &b, lumped.EquilibriumState());
+  double peak = 0.0, diff = 0.0;
+  for (std::size_t i = 0; i < a.y_a.size(); ++i) {
+    peak = std::max(peak, a.y_a[i]);
+    diff = std::max(diff, std::abs(a.y_a[i] - b.y_a[i]));
+  }
+  std::printf("[ measured ] lumped vs two-body, slow stroke to %.2f mm: max difference %.1f um\n",
+              peak * 1e3, diff * 1e6);
+  EXPECT_GT(peak, 3e-3);
+  EXPECT_LT(diff, 0.02 * peak);
+}
+
+using Jet5 = ceres::Jet<double, 5>;
+
+TEST(ActuatorPlantTest, JetsRunThroughTheDerivative) {
+  const ActuatorPlant plant(PlantParams{}, CylinderPressureTable::Generate({}, EngineGeometry{}));
+  StateVector x = plant.EquilibriumState();
+  x[kYa] = 0.005;
+  x[kYv] = 0.004999;
+  x[kVa] = 1.5;
+  x[kVv] = 1.5;
+  x[kPa] = 10e6;
+  x[kPtank] = 0.2e6;
+  x[kPrail] = 24.8e6;  // inside the compensator band (the taper is linear there)
+  x[kSpoolX] = 0.5;
+  PlantInput u;
+  u.theta0_deg = 130.0;
+  StateVector d;
+  plant.Derivative(0.0, x, u, &d);
+  const int wrt[5] = {kYa, kVa, kPa, kPrail, kSpoolX};
+  StateVectorT<Jet5> xj;
+  for (int i = 0; i < kStateSize; ++i) xj[i] = Jet5(x[i]);
+  for (int k = 0; k < 5; ++k) xj[wrt[k]].v[k] = 1.0;
+  StateVectorT<Jet5> dj;
+  plant.Derivative(0.0, xj, u, &dj);
+  for (int i = 0; i < kStateSize; ++i) EXPECT_DOUBLE_EQ(dj[i].a, d[i]) << StateName(i);
+  // The Jet Jacobian agrees with central differences (smooth region).
+  for (int k = 0; k < 5; ++k) {
+    const double h = std::max(1e-7 * std::abs(x[wrt[k]]), 1e-9);
+    StateVector xp = x, xm = x, dp, dm;
+    xp[wrt[k]] += h;
+    xm[wrt[k]] -= h;
+    plant.Derivative(0.0, xp, u, &dp);
+    plant.Derivative(0.0, xm, u, &dm);
+    for (int i : {kVa, kVv, kPa, kPrail, kPtank}) {
+      const double fd = (dp[i] - dm[i]) / (2.0 * h);
+      EXPECT_NEAR(dj[i].v[k], fd, 1e-4 * std::abs(fd) + 1e-6 * std::abs(dj[i].a) + 1e-3)
+          << StateName(i) << " wrt " << StateName(wrt[k]);
+    }
+  }
+}
+
+TEST(ActuatorPlantTest, LumpedLinearizationIsTheThesisModel) {
+  // §7: with stiction and Coulomb friction off, the lumped derivative linearized at rest with
+  // chamber A closed is exactly [-k_s/m, -r/m, A_A/m; -A_A B/V] and B = B K sqrt(p_P - p_A)/V.
+  PlantParams p;
+  p.mode = PlantMode::kLumped;
+  p.bodies.actuator_friction.stiction_n = p.bodies.actuator_friction.coulomb_n = 0.0;
+  p.bodies.valve_train_friction.stiction_n = p.bodies.valve_train_friction.coulomb_n = 0.0;
+  const ActuatorPlant plant(p, NoLoad());
+  const double y_e = 0.0;  // on the seat line, contacts just touching
+  const double p_ae =
+      (p.springs.preload_n + p.springs.stiffness_n_per_m * y_e + 25e6 * p.geometry.area_b_m2) /
+      p.geometry.area_a_m2;
+  StateVector x = plant.EquilibriumState();
+  x[kYa] = y_e;
+  x[kYv] = y_e;
+  x[kVa] = x[kVv] = 0.0;
+  x[kPa] = p_ae;
+  x[kSpoolX] = 0.0;
+  const int wrt[5] = {kYa, kVa, kPa, kSpoolX, kSpoolV};
+  StateVectorT<Jet5> xj;
+  for (int i = 0; i < kStateSize; ++i) xj[i] = Jet5(x[i]);
+  for (int k = 0; k < 5; ++k) xj[wrt[k]].v[k] = 1.0;
+  StateVectorT<Jet5> dj;
+  PlantInput u;
+  plant.Derivative(0.0, xj, u, &dj);
+  const double m = p.bodies.actuator_mass_kg + p.bodies.valve_train_mass_kg;
+  const double r = 100.0 + 65.0;
+  const double b = p.oil.bulk_modulus_pa,
+               v = p.geometry.dead_volume_a_m3 + p.geometry.area_a_m2 * y_e;
+  EXPECT_NEAR(dj[kVa].a, 0.0, 1e-6);
+  EXPECT_NEAR(dj[kPa].a, 0.0, 1e-6);
+  EXPECT_NEAR(dj[kVa].v[0], -p.springs.stiffness_n_per_m / m, 1e-9);
+  EXPECT_NEAR(dj[kVa].v[1], -r / m, 1e-9);
+  EXPECT_NEAR(dj[kVa].v[2], p.geometry.area_a_m2 / m, 1e-15);
+  EXPECT_NEAR(dj[kPa].v[0], 0.0, 1e-3);
+  EXPECT_NEAR(dj[kPa].v[1], -p.geometry.area_a_m2 * b / v, 1e-3);
+  EXPECT_NEAR(dj[kPa].v[2], 0.0, 1e-12);
+  const double k_edge = plant.EdgeFlowCoefficient();
+  EXPECT_NEAR(dj[kPa].v[3], b * k_edge * std::sqrt(25e6 - p_ae) / v,
+              1e-5 * b * k_edge * std::sqrt(25e6 - p_ae) / v);
+  EXPECT_NEAR(dj[kYa].v[1], 1.0, 0.0);
+}
+
+TEST(ActuatorPlantTest, SpoolSaturatesWithoutWindup) {
+  const ActuatorPlant plant(PlantParams{}, NoLoad());
+  Rk4Integrator rk(plant, 10e-6);
+  auto time_to_cross_zero = [&](double hold_s) {
+    StateVector x = plant.EquilibriumState();
+    PlantInput u;
+    u.spool_demand = 1.0;
+    double t = 0.0;
+    double x_max = 0.0;
+    for (; t < hold_s; t += 10e-6) {
+      EXPECT_TRUE(rk.Step(t, 10e-6, u, &x).ok());
+      x_max = std::max(x_max, x[kSpoolX]);
+    }
+    EXPECT_LE(x_max, 1.0);
+    EXPECT_EQ(x_max, 1.0);  // the underdamped spool would overshoot: it sits on the stop
+    u.spool_demand = -1.0;
+    const double t_switch = t;
+    while (x[kSpoolX] > 0.0) {
+      EXPECT_TRUE(rk.Step(t, 10e-6, u, &x).ok());
+      t += 10e-6;
+    }
+    return t - t_switch;
+  };
+  const double short_hold = time_to_cross_zero(3e-3);
+  const double long_hold = time_to_cross_zero(12e-3);
+  EXPECT_NEAR(short_hold, long_hold, 10.5e-6);  // no memory of how long it was saturated
+  EXPECT_LT(short_hold, 1.5e-3);                // a 200 Hz spool leaves the stop at once
+
+  // Unpowered, the spool goes to A -> T.
+  StateVector x = plant.EquilibriumState();
+  PlantInput u;
+  u.spool_powered = false;
+  u.spool_demand = 1.0;
+  for (int i = 0; i < 1000; ++i) ASSERT_TRUE(rk.Step(i * 10e-6, 10e-6, u, &x).ok());
+  EXPECT_NEAR(x[kSpoolX], -1.0, 1e-6);
+}
+
+TEST(ActuatorPlantTest, BankEdgesUseTheInputConductances) {
+  PlantParams banks;
+  banks.valve_kind = ValveKind::kBanks;
+  const ActuatorPlant prop(PlantParams{}, NoLoad());
+  const ActuatorPlant bank(banks, NoLoad());
+  StateVector x = prop.EquilibriumState();
+  x[kSpoolX] = 0.5;
+  PlantInput u;
+  u.k_supply_edge = 0.5 * prop.EdgeFlowCoefficient();
+  PlantOutputs a, b;
+  prop.Outputs(0.0, x, u, &a);
+  bank.Outputs(0.0, x, u, &b);
+  EXPECT_GT(a.q_supply_edge_m3s, 1e-4);
+  EXPECT_NEAR(a.q_supply_edge_m3s, b.q_supply_edge_m3s, 1e-12);
+  // Conductance ramps linearly within the step, and leakage adds a laminar flow.
+  u.k_supply_edge = 0.0;
+  u.dk_supply_edge_dt = 0.5 * prop.EdgeFlowCoefficient() / 1e-3;
+  u.leak_tank_edge = 1e-12;
+  bank.Outputs(1e-3, x, u, &b);
+  EXPECT_NEAR(b.q_supply_edge_m3s, a.q_supply_edge_m3s, 1e-12);
+  EXPECT_NEAR(b.q_tank_edge_m3s, 1e-12 * (x[kPa] - x[kPtank]), 1e-15);
+}
+
+TEST(ActuatorPlantTest, ReliefValveLimitsTheRail) {
+  const ActuatorPlant plant(PlantParams{}, NoLoad());
+  StateVector x = plant.EquilibriumState();
+  x[kPrail] = x[kPb] = 29e6;
+  const StateVector x0 = x;
+  PlantOutputs out;
+  plant.Outputs(0.0, x, PlantInput{}, &out);
+  EXPECT_NEAR(out.q_relief_m3s, (29e6 - 27e6) * units::Lpm(80.0) / 1e6, 1e-9);
+  EXPECT_EQ(out.q_pump_m3s, 0.0);
+  Rk4Integrator rk(plant, 10e-6);
+  ASSERT_TRUE(rk.Advance(0.0, 50e-3, PlantInput{}, &x).ok());
+  EXPECT_NEAR(x[kPrail], 27e6, 0.05e6);  // relieved down to the crack pressure
+  const EnergyBalance b = ComputeEnergyBalance(plant, x0, x);
+  EXPECT_GT(b.relief_loss_j, 1.0);
+  EXPECT_NEAR(b.residual_j, 0.0, 1e-3 * b.relief_loss_j);
+}
+
+TEST(ActuatorPlantTest, InvalidParametersAreRejected) {
+  PlantParams p;
+  p.bodies.actuator_mass_kg = 0.0;
+  EXPECT_THROW(ActuatorPlant(p, NoLoad()), InputError);
+}
+
+}  // namespace
+}  // namespace digihyd
