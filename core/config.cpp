@@ -387,12 +387,28 @@ Value Convert(const YAML::Node& node, const std::string& file, const std::string
   return v;
 }
 
+// Messages stay on one line and short: escape line breaks, cut long block scalars.
+std::string OneLine(std::string_view text) {
+  std::string shown;
+  for (char c : text) {
+    if (c == '\n') {
+      shown += "\\n";
+    } else if (c == '\r' || c == '\t') {
+      shown += ' ';
+    } else {
+      shown += c;
+    }
+  }
+  if (shown.size() > 80) shown = shown.substr(0, 77) + "...";
+  return shown;
+}
+
 std::string DescribeValue(const Value& v) {
   switch (v.kind) {
     case Value::Kind::kNull:
       return "nothing (empty value)";
     case Value::Kind::kScalar:
-      return fmt::format("'{}'", v.scalar);
+      return fmt::format("'{}'", OneLine(v.scalar));
     case Value::Kind::kSequence:
       return "a list";
     case Value::Kind::kMap:
@@ -494,7 +510,7 @@ struct ConfigNode::Impl {
       if (from == nullptr) {
         Throw(v.line, key,
               fmt::format("expected {}, got {} (unknown unit '{}')", expected, DescribeValue(v),
-                          unit_text));
+                          OneLine(unit_text)));
       }
       if (from->dimension != to->dimension) {
         Throw(v.line, key,

@@ -226,6 +226,14 @@ TEST(ConfigTest, MissingFileAndMalformedYaml) {
   EXPECT_TRUE(Contains(msg, "list.yaml:1:")) << msg;
 }
 
+TEST(ConfigTest, MessagesStayOnOneLine) {
+  const ConfigNode root = ConfigNode::FromString("rpm: |\n  900\n  fast\n", "m.yaml");
+  const std::string msg = ErrorOf([&] { root.Number("rpm", 900.0); });
+  EXPECT_EQ(msg.find('\n'), std::string::npos) << msg;
+  EXPECT_TRUE(Contains(msg, "m.yaml:1: key 'rpm'")) << msg;
+  EXPECT_TRUE(Contains(msg, "'900\\nfast\\n'")) << msg;
+}
+
 TEST(ConfigTest, DuplicateKeyIsAnError) {
   const std::string msg =
       ErrorOf([] { ConfigNode::FromString("engine:\n  rpm: 900\n  rpm: 1000\n", "d.yaml"); });
