@@ -14,6 +14,15 @@ namespace digihyd {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
+
+// Number of set bits of every code of one edge (std::popcount is a library call without
+// -mpopcnt).
+constexpr std::array<double, kMaxBankCodes> kPopCount = [] {
+  std::array<double, kMaxBankCodes> a{};
+  for (int c = 0; c < kMaxBankCodes; ++c)
+    a[c] = static_cast<double>(std::popcount(static_cast<unsigned>(c)));
+  return a;
+}();
 // Time at which SetSettledCode() puts its commands: far enough back for every valve to rest.
 constexpr double kSettledCommandTimeS = -1.0e3;
 
@@ -119,6 +128,7 @@ MbdcController::MbdcController(const MbdcParams& params, const ValveBank& supply
   ws_ = params_.weights.switching;
   const double ps = params_.pressure_scale_pa;
   wp_ = params_.weights.pressure / (ps * ps);
+  p_per_q_ = params_.period_s / params_.chamber_capacitance_m3_per_pa;
 
   // Neighbourhood: every XOR mask of weight 1 .. d over the nP + nT bits.
   const std::uint32_t all = (1u << n) - 1u;
@@ -138,6 +148,10 @@ MbdcController::MbdcController(const MbdcParams& params, const ValveBank& supply
   for (std::uint32_t c = 0; c < cp; ++c) s_.open_p[c] = static_cast<std::uint8_t>(std::popcount(c));
   for (std::uint32_t c = 0; c < ct; ++c) s_.open_t[c] = static_cast<std::uint8_t>(std::popcount(c));
   s_.inv_area = 1.0 / params_.area_a_m2;
+  k_sum_p_.assign(cp, 0.0);
+  k_sum_t_.assign(ct, 0.0);
+  s_.j_buffer.assign(cp, 0.0);
+  has_min_times_ = params_.min_on_s > 0.0 || params_.min_off_s > 0.0;
   Reset();
 }
 
@@ -160,6 +174,8 @@ void MbdcController::RefreshFaultData() {
                    std::span<const double>(k_closed_p_.data(), n_p_), 0.0);
   table_t_.Rebuild(std::span<const double>(k_open_t_.data(), n_t_),
                    std::span<const double>(k_closed_t_.data(), n_t_), 0.0);
+  for (std::uint32_t c = 0; c < (1u << n_p_); ++c) k_sum_p_[c] = table_p_.KSum(c);
+  for (std::uint32_t c = 0; c < (1u << n_t_); ++c) k_sum_t_[c] = table_t_.KSum(c);
   stuck_p_ = stuck_t_ = 0;
   for (int i = 0; i < n_p_; ++i) {
     if (IsStuck(state_p_.valves[i].fault)) stuck_p_ |= 1u << i;
@@ -206,14 +222,12 @@ void MbdcController::Prepare(const MbdcSearchInput& in) const {
   s.g_t = OrificeG(in.p_a_pa - in.p_tank_pa, params_.transition_dp_pa);
 
   bool any_held = false;
-  auto edge = [&](const ValveBank& bank, const ValveBankState& st, std::uint32_t stuck,
-                  const std::array<double, kMaxBankValves>& k_open,
-                  const std::array<double, kMaxBankValves>& k_closed, int n,
+  auto edge = [&](const ValveBank& bank, const ValveBankState& st, std::uint32_t stuck, int n,
                   std::array<double, kMaxBankValves>* k_on,
                   std::array<double, kMaxBankValves>* k_off, std::uint32_t* base,
                   std::uint32_t* free_bits) {
     std::uint32_t fixed_mask = 0, fixed_value = 0;
-    for (int i = 0; i < n; ++i) {
+    for (int i = 0; i < n && has_min_times_; ++i) {
       const std::uint32_t bit = 1u << i;
       if (stuck & bit) continue;
       const OnOffValveState& v = st.valves[i];
@@ -228,11 +242,7 @@ void MbdcController::Prepare(const MbdcSearchInput& in) const {
     any_held = any_held || fixed_mask != 0;
     *base = fixed_value;
     *free_bits = ((1u << n) - 1u) & ~stuck & ~fixed_mask;
-    if (settled_prediction_) {
-      *k_on = k_open;
-      *k_off = k_closed;
-      return;
-    }
+    if (settled_prediction_) return;  // flows come from the tables' K_sum
     const double a = t_apply + lead_s_;
     const double b = a + params_.period_s;
     for (int i = 0; i < n; ++i) {
@@ -245,19 +255,20 @@ void MbdcController::Prepare(const MbdcSearchInput& in) const {
       (*k_off)[i] = MeanConductance(valve, off, a, b);
     }
   };
-  edge(bank_p_, state_p_, stuck_p_, k_open_p_, k_closed_p_, n_p_, &s.k_on_p, &s.k_off_p, &s.base_p,
-       &s.free_p);
-  edge(bank_t_, state_t_, stuck_t_, k_open_t_, k_closed_t_, n_t_, &s.k_on_t, &s.k_off_t, &s.base_t,
-       &s.free_t);
+  edge(bank_p_, state_p_, stuck_p_, n_p_, &s.k_on_p, &s.k_off_p, &s.base_p, &s.free_p);
+  edge(bank_t_, state_t_, stuck_t_, n_t_, &s.k_on_t, &s.k_off_t, &s.base_t, &s.free_t);
   s.tables_valid = settled_prediction_ && !any_held;
 
-  auto flows = [&](const FlowStateTable& table, const std::array<double, kMaxBankValves>& k_on,
+  auto flows = [&](const std::array<double, kMaxBankValves>& k_on,
                    const std::array<double, kMaxBankValves>& k_off, int n, double g,
-                   std::uint32_t prev, std::vector<double>* q, std::vector<double>* sw) {
+                   const std::vector<double>& k_sum, std::uint32_t prev, std::vector<double>* q,
+                   std::vector<double>* sw) {
     const std::uint32_t count = 1u << n;
     if (settled_prediction_) {
       // The table's own K_sum: the sorted search and exhaustive see identical numbers.
-      for (std::uint32_t c = 0; c < count; ++c) (*q)[c] = table.KSum(c) * g;
+      const double* k = k_sum.data();
+      double* qq = q->data();
+      for (std::uint32_t c = 0; c < count; ++c) qq[c] = k[c] * g;
     } else {
       double q0 = 0.0;
       for (int i = 0; i < n; ++i) q0 += k_off[i];
@@ -267,12 +278,10 @@ void MbdcController::Prepare(const MbdcSearchInput& in) const {
         (*q)[c] = (*q)[c & (c - 1)] + (k_on[i] - k_off[i]) * g;
       }
     }
-    for (std::uint32_t c = 0; c < count; ++c) {
-      (*sw)[c] = ws_ * static_cast<double>(std::popcount(c ^ prev));
-    }
+    for (std::uint32_t c = 0; c < count; ++c) (*sw)[c] = ws_ * kPopCount[c ^ prev];
   };
-  flows(table_p_, s.k_on_p, s.k_off_p, n_p_, s.g_p, prev_p_, &s.q_p, &s.sw_p);
-  flows(table_t_, s.k_on_t, s.k_off_t, n_t_, s.g_t, prev_t_, &s.q_t, &s.sw_t);
+  flows(s.k_on_p, s.k_off_p, n_p_, s.g_p, k_sum_p_, prev_p_, &s.q_p, &s.sw_p);
+  flows(s.k_on_t, s.k_off_t, n_t_, s.g_t, k_sum_t_, prev_t_, &s.q_t, &s.sw_t);
   s.evaluated = 0;
 }
 
@@ -288,10 +297,8 @@ double MbdcController::CostOf(std::uint32_t cp, std::uint32_t ct) const {
   j += s.sw_p[cp];
   j += s.sw_t[ct];
   if (wp_ > 0.0) {
-    const double dp = s.p_a +
-                      (q - params_.area_a_m2 * s.v_ref) * params_.period_s /
-                          params_.chamber_capacitance_m3_per_pa -
-                      params_.pressure_ref_pa;
+    const double dp =
+        s.p_a + (q - params_.area_a_m2 * s.v_ref) * p_per_q_ - params_.pressure_ref_pa;
     j += wp_ * dp * dp;
   }
   return j;
@@ -322,24 +329,23 @@ struct Best {
 
 void MbdcController::Exhaustive(std::uint32_t* cp, std::uint32_t* ct) const {
   const Scratch& s = s_;
+  const std::uint32_t all_p = (1u << n_p_) - 1u, all_t = (1u << n_t_) - 1u;
+  if (s.base_p == 0 && s.free_p == all_p && s.base_t == 0 && s.free_t == all_t) {
+    if (wp_ > 0.0) {
+      ExhaustiveFull<true>(cp, ct);
+    } else {
+      ExhaustiveFull<false>(cp, ct);
+    }
+    return;
+  }
+  // Some bits fixed (stuck valves, minimum on/off times): enumerate the allowed submasks.
   Best best;
   int evaluated = 0;
-  const bool pressure_term = wp_ > 0.0;
   for (std::uint32_t subt = s.free_t;; subt = (subt - 1) & s.free_t) {
     const std::uint32_t t = s.base_t | subt;
-    const double qt = s.q_t[t];
-    const double swt = s.sw_t[t];
     for (std::uint32_t subp = s.free_p;; subp = (subp - 1) & s.free_p) {
       const std::uint32_t p = s.base_p | subp;
-      double j;
-      if (pressure_term) {
-        j = CostOf(p, t);
-      } else {
-        const double qp = s.q_p[p];
-        const double e = s.v_req - (qp - qt) * s.inv_area;
-        const double x = std::max(0.0, std::min(qp, qt));
-        j = wv_ * e * e + wx_ * x * x + s.sw_p[p] + swt;
-      }
+      const double j = CostOf(p, t);
       ++evaluated;
       if (j <= best.j) best.Offer(j, p, t, s.open_p[p] + s.open_t[t], n_p_);
       if (subp == 0) break;
@@ -349,6 +355,65 @@ void MbdcController::Exhaustive(std::uint32_t* cp, std::uint32_t* ct) const {
   s_.evaluated += evaluated;
   *cp = best.cp;
   *ct = best.ct;
+}
+
+// All codes allowed: for each T code, J of every P code into a buffer (a branch-free loop the
+// compiler vectorizes), then the minimum in increasing combined-code order, so that on equal
+// J and equal open-valve count the first (lowest) code wins. Same arithmetic as CostOf().
+template <bool kPressure>
+void MbdcController::ExhaustiveFull(std::uint32_t* cp, std::uint32_t* ct) const {
+  const Scratch& s = s_;
+  const int np = 1 << n_p_, nt = 1 << n_t_;
+  const double* q_p = s.q_p.data();
+  const double* sw_p = s.sw_p.data();
+  double* jb = s_.j_buffer.data();
+  const double v = s.v_req, inv_a = s.inv_area, wv = wv_, wx = wx_, wp = wp_;
+  const double p_per_q = p_per_q_;
+  double best_j = kInf;
+  int best_open = 1 << 20;
+  std::uint32_t best_p = 0, best_t = 0;
+  for (int t = 0; t < nt; ++t) {
+    const double qt = s.q_t[t];
+    const double swt = s.sw_t[t];
+    for (int p = 0; p < np; ++p) {
+      const double qp = q_p[p];
+      const double q = qp - qt;
+      const double e = v - q * inv_a;
+      double x = qp < qt ? qp : qt;
+      x = x > 0.0 ? x : 0.0;
+      double j = wv * e * e + wx * x * x + sw_p[p] + swt;
+      if constexpr (kPressure) {
+        const double dp =
+            s.p_a + (q - params_.area_a_m2 * s.v_ref) * p_per_q - params_.pressure_ref_pa;
+        j += wp * dp * dp;
+      }
+      jb[p] = j;
+    }
+    // Row minimum first (branch-free); the tie-aware scan only runs for a row that can win.
+    double m0 = jb[0], m1 = jb[np - 1];
+    for (int p = 1; p + 1 < np; p += 2) {
+      m0 = jb[p] < m0 ? jb[p] : m0;
+      m1 = jb[p + 1] < m1 ? jb[p + 1] : m1;
+    }
+    const double row_min = m0 < m1 ? m0 : m1;
+    if (!(row_min <= best_j)) continue;
+    const int open_t = s.open_t[t];
+    for (int p = 0; p < np; ++p) {
+      const double j = jb[p];
+      if (j <= best_j) {
+        const int open = s.open_p[p] + open_t;
+        if (j < best_j || open < best_open) {
+          best_j = j;
+          best_open = open;
+          best_p = static_cast<std::uint32_t>(p);
+          best_t = static_cast<std::uint32_t>(t);
+        }
+      }
+    }
+  }
+  s_.evaluated += np * nt;
+  *cp = best_p;
+  *ct = best_t;
 }
 
 void MbdcController::CrossFree(std::uint32_t* cp, std::uint32_t* ct) const {
@@ -496,8 +561,12 @@ double MbdcController::PredictedFlow(const MbdcSearchInput& in, std::uint32_t cp
 }
 
 void MbdcController::Step(const Measurements& m, const ReferenceSample& ref, ValveCommand* out) {
-  ModelBasedGains g;
-  table_gains_.Lookup(ref.max_lift_m, m.rpm, &g);
+  if (ref.max_lift_m != gains_lift_m_ || m.rpm != gains_rpm_) {
+    table_gains_.Lookup(ref.max_lift_m, m.rpm, &gains_);
+    gains_lift_m_ = ref.max_lift_m;
+    gains_rpm_ = m.rpm;
+  }
+  const ModelBasedGains& g = gains_;
   double v_req = VelocityRequest(g, ref, m.position_m);
   v_req = boost_.Apply(v_req, g.start_velocity_m_s, ref.phase, m.position_m);
   last_v_req_ = v_req;

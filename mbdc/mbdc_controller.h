@@ -180,6 +180,8 @@ class MbdcController final : public Controller {
   void RunSearch(MbdcSearch mode, std::uint32_t* cp, std::uint32_t* ct) const;
   double CostOf(std::uint32_t cp, std::uint32_t ct) const;
   void Exhaustive(std::uint32_t* cp, std::uint32_t* ct) const;
+  template <bool kPressure>
+  void ExhaustiveFull(std::uint32_t* cp, std::uint32_t* ct) const;
   void CrossFree(std::uint32_t* cp, std::uint32_t* ct) const;
   void Sorted(std::uint32_t* cp, std::uint32_t* ct) const;
   void Neighbourhood(std::uint32_t* cp, std::uint32_t* ct) const;
@@ -193,6 +195,7 @@ class MbdcController final : public Controller {
   bool settled_prediction_ = true;  // lead covers every valve's full response
   // Scaled weights.
   double wv_ = 0.0, wx_ = 0.0, ws_ = 0.0, wp_ = 0.0;
+  double p_per_q_ = 0.0;              // T / C_A: pressure change per unit net flow over one period
   std::vector<std::uint32_t> flips_;  // neighbourhood: XOR masks of weight 1..d
 
   // Model state.
@@ -202,12 +205,15 @@ class MbdcController final : public Controller {
   FlowStateTable table_p_, table_t_;
   std::array<double, kMaxBankValves> k_open_p_{}, k_closed_p_{}, k_open_t_{}, k_closed_t_{};
   std::uint32_t stuck_p_ = 0, stuck_t_ = 0;  // bits held 0
+  std::vector<double> k_sum_p_, k_sum_t_;    // K_sum of every code (faults included)
+  bool has_min_times_ = false;
 
   // Per-step scratch (preallocated in the constructor).
   struct Scratch {
     std::vector<double> q_p, q_t;              // predicted edge flow of every code [m^3/s]
     std::vector<double> sw_p, sw_t;            // w_s * switches of every code
     std::vector<std::uint8_t> open_p, open_t;  // commanded-open valves of every code
+    std::vector<double> j_buffer;              // J of every P code for one T code
     std::array<double, kMaxBankValves> k_on_p{}, k_off_p{}, k_on_t{}, k_off_t{};
     std::uint32_t base_p = 0, free_p = 0, base_t = 0, free_t = 0;
     bool tables_valid = true;  // prediction == table K_sum and nothing held
@@ -219,6 +225,9 @@ class MbdcController final : public Controller {
   mutable Scratch s_;
   mutable int last_evaluated_ = 0;
   double last_v_req_ = 0.0;
+  // Gains of the last (lift, rpm) looked up (the table is only read when they change).
+  ModelBasedGains gains_;
+  double gains_lift_m_ = -1.0, gains_rpm_ = -1.0;
 };
 
 }  // namespace digihyd

@@ -3,3 +3,5 @@ foreach(name reference_generator delay_compensation p_controller velocity_reques
              mbdc_controller computation_delay controller_config)
   digihyd_add_test(mbdc_${name}_test SOURCES ${name}_test.cpp DEPS digihyd::mbdc)
 endforeach()
+# Replaces the global operator new/delete: its own executable.
+digihyd_add_test(mbdc_allocation_test SOURCES allocation_test.cpp DEPS digihyd::mbdc)

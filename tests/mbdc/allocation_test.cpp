@@ -1,0 +1,197 @@
+// Step() of every controller allocates nothing (controllers.md: "the step allocates
+// nothing"). This executable replaces the global operator new/delete with counting versions,
+// so it is kept apart from the other tests.
+
+#include <atomic>
+#include <cstdlib>
+#include <memory>
+#include <new>
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "mbdc/computation_delay.h"
+#include "mbdc/controller_config.h"
+#include "mbdc/delay_compensation.h"
+#include "mbdc/reference_generator.h"
+#include "valvebank/bank_config.h"
+
+namespace {
+std::atomic<bool> g_counting{false};
+std::atomic<long> g_allocations{0};
+
+void* Allocate(std::size_t n) {
+  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1);
+  if (void* p = std::malloc(n == 0 ? 1 : n)) return p;
+  throw std::bad_alloc();
+}
+void* AllocateAligned(std::size_t n, std::align_val_t a) {
+  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1);
+  const std::size_t al = static_cast<std::size_t>(a);
+  const std::size_t size = ((n == 0 ? 1 : n) + al - 1) / al * al;
+  if (void* p = std::aligned_alloc(al, size)) return p;
+  throw std::bad_alloc();
+}
+}  // namespace
+
+void* operator new(std::size_t n) { return Allocate(n); }
+void* operator new[](std::size_t n) { return Allocate(n); }
+void* operator new(std::size_t n, const std::nothrow_t&) noexcept {
+  try {
+    return Allocate(n);
+  } catch (...) {
+    return nullptr;
+  }
+}
+void* operator new[](std::size_t n, const std::nothrow_t&) noexcept {
+  try {
+    return Allocate(n);
+  } catch (...) {
+    return nullptr;
+  }
+}
+void* operator new(std::size_t n, std::align_val_t a) { return AllocateAligned(n, a); }
+void* operator new[](std::size_t n, std::align_val_t a) { return AllocateAligned(n, a); }
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete[](void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+void operator delete(void* p, std::align_val_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::align_val_t) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
+
+namespace digihyd {
+namespace {
+
+class CountAllocations {
+ public:
+  CountAllocations() {
+    g_allocations = 0;
+    g_counting = true;
+  }
+  ~CountAllocations() { g_counting = false; }
+  long count() const { return g_allocations.load(); }
+};
+
+TEST(AllocationCounterTest, CountsWhenEnabled) {
+  long n;
+  {
+    CountAllocations c;
+    auto p = std::make_unique<int>(3);
+    n = c.count();
+  }
+  EXPECT_EQ(n, 1);
+}
+
+// Drives `c` through whole cycles at 900 rpm with noisy measurements; returns the number of
+// allocations inside Step().
+long AllocationsInSteps(Controller& c, int steps, unsigned seed) {
+  const ReferenceGenerator gen(LiftProfile::Polynomial(PolynomialProfileParams{}), {1e-3, 1.5e-3});
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> noise(0.0, 0.3e-3);
+  std::uniform_real_distribution<double> pa(1e6, 20e6);
+  Measurements m;
+  m.p_supply_pa = 25e6;
+  m.p_tank_pa = 0.3e6;
+  ReferenceSample r;
+  ValveCommand out;
+  // Pre-draw everything outside the counted region.
+  std::vector<Measurements> ms(steps);
+  std::vector<ReferenceSample> rs(steps);
+  for (int k = 0; k < steps; ++k) {
+    m.time_s = k * 0.2e-3;
+    m.crank_deg = 5400.0 * m.time_s;
+    gen.Sample(m.crank_deg, 900.0, &r);
+    m.position_m = std::max(0.0, r.target_m + noise(rng));
+    m.p_a_pa = pa(rng);
+    ms[k] = m;
+    rs[k] = r;
+  }
+  CountAllocations counter;
+  for (int k = 0; k < steps; ++k) c.Step(ms[k], rs[k], &out);
+  return counter.count();
+}
+
+TEST(AllocationTest, PControllerStep) {
+  PController c({80.0, 1.2});
+  EXPECT_EQ(AllocationsInSteps(c, 4000, 1), 0);
+}
+
+TEST(AllocationTest, MbcStep) {
+  MbcParams p;
+  MbcController c(p);
+  EXPECT_EQ(AllocationsInSteps(c, 4000, 2), 0);
+  p.states = 50;
+  MbcController c50(p);
+  EXPECT_EQ(AllocationsInSteps(c50, 2000, 3), 0);
+}
+
+TEST(AllocationTest, MbdcStepInEveryModeWithFaultsAndTimingConstraints) {
+  const ValveBanksConfig cfg = DefaultValveBanksConfig();
+  const ValveBank supply(cfg.supply_bank), tank(cfg.tank_bank);
+  for (MbdcSearch mode : {MbdcSearch::kExhaustive, MbdcSearch::kCrossFree, MbdcSearch::kSorted,
+                          MbdcSearch::kNeighbourhood}) {
+    for (double lead : {-1.0, 0.4e-3}) {
+      MbdcParams p;
+      p.search = mode;
+      if (mode == MbdcSearch::kSorted) p.weights = {1.0, 1000.0, 0.0, 0.0};
+      if (mode != MbdcSearch::kSorted) p.weights.pressure = 0.1;
+      p.min_on_s = 0.6e-3;
+      p.min_off_s = 0.4e-3;
+      p.prediction_lead_s = lead;
+      MbdcController c(p, supply, tank);
+      EXPECT_EQ(AllocationsInSteps(c, 3000, 4), 0) << MbdcSearchName(mode);
+      long n;
+      {
+        CountAllocations counter;
+        c.SetValveFault(ValveEdge::kSupply, 1, ValveFault::kStuckClosed);
+        c.SetValveFault(ValveEdge::kTank, 0, ValveFault::kDegraded, 0.5);
+        n = counter.count();
+      }
+      EXPECT_EQ(n, 0) << "SetValveFault";
+      EXPECT_EQ(AllocationsInSteps(c, 3000, 5), 0) << MbdcSearchName(mode) << " with faults";
+      {
+        CountAllocations counter;
+        c.Reset();
+        n = counter.count();
+      }
+      EXPECT_EQ(n, 0) << "Reset";
+    }
+  }
+}
+
+TEST(AllocationTest, FactoryControllersAndTheComputationDelay) {
+  ControllerConfig cfg;
+  cfg.computation_delay = true;
+  const ValveBanksConfig banks = DefaultValveBanksConfig();
+  const ValveBank supply(banks.supply_bank), tank(banks.tank_bank);
+  ControllerContext ctx;
+  ctx.supply_bank = &supply;
+  ctx.tank_bank = &tank;
+  for (ControllerKind kind : {ControllerKind::kP, ControllerKind::kMbc, ControllerKind::kMbdc}) {
+    cfg.kind = kind;
+    auto c = MakeController(cfg, ctx);
+    EXPECT_EQ(AllocationsInSteps(*c, 2000, 6), 0) << ControllerKindName(kind);
+  }
+}
+
+TEST(AllocationTest, ReferenceAndDelayCompensationPerStepParts) {
+  ReferenceGenerator gen(LiftProfile::Polynomial(PolynomialProfileParams{}), {1e-3, 2e-3});
+  DelayCompensation dc(DelayCompensationParams{});
+  FlankLagMeter meter(0.017, 0.5);
+  ReferenceSample r;
+  CountAllocations counter;
+  for (int k = 0; k < 700; ++k) {
+    const double t = k * 0.2e-3;
+    gen.Sample(5400.0 * t, 900.0, &r);
+    meter.Add(t, r.target_m, r.position_m);
+  }
+  dc.Update(meter.Lags());
+  gen.SetAdvance(dc.Advance());
+  meter.Restart();
+  EXPECT_EQ(counter.count(), 0);
+}
+
+}  // namespace
+}  // namespace digihyd
