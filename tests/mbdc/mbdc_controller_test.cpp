@@ -430,3 +430,99 @@ TEST(MbdcSearchProperty, CrossFreeDiffersWhenCrossFlowIsAllowed) {
 
 }  // namespace
 }  // namespace digihyd
+
+namespace digihyd {
+namespace {
+
+// The same equivalences on the constrained path (some bits fixed): a stuck valve on each
+// edge, and valves held by minimum on/off times after real Step() calls.
+TEST(MbdcSearchProperty, ModesAgreeWithStuckValves) {
+  std::mt19937 rng(31);
+  for (int n = 3; n <= 5; ++n) {
+    MbdcParams p;
+    p.weights = {1.0, 1e6, 0.0, 0.0};
+    p.hamming_distance = 2 * n;
+    Rig rig(p, n, n);
+    MbdcController& c = rig.controller;
+    c.SetValveFault(ValveEdge::kSupply, 1, ValveFault::kStuckClosed);
+    c.SetValveFault(ValveEdge::kTank, n - 1, ValveFault::kStuckClosed);
+    std::uniform_int_distribution<std::uint32_t> code(0, (1u << n) - 1);
+    for (int i = 0; i < 1000; ++i) {
+      c.SetSettledCode(code(rng), code(rng));
+      const MbdcSearchInput in = RandomInput(rng);
+      std::uint32_t ep, et;
+      c.Search(in, MbdcSearch::kExhaustive, &ep, &et);
+      ASSERT_EQ(c.last_evaluated_codes(), 1 << (2 * n - 2));  // stuck bits held 0
+      ASSERT_EQ(ep & 0b10u, 0u);
+      ASSERT_EQ(et >> (n - 1), 0u);
+      for (MbdcSearch mode :
+           {MbdcSearch::kCrossFree, MbdcSearch::kSorted, MbdcSearch::kNeighbourhood}) {
+        std::uint32_t fp, ft;
+        c.Search(in, mode, &fp, &ft);
+        ASSERT_EQ(fp, ep) << MbdcSearchName(mode) << " n=" << n << " trial " << i;
+        ASSERT_EQ(ft, et) << MbdcSearchName(mode) << " n=" << n << " trial " << i;
+      }
+    }
+  }
+}
+
+TEST(MbdcSearchProperty, ExhaustiveIsOptimalOverTheCodesMinimumTimesAllow) {
+  MbdcParams p;
+  p.min_on_s = 0.8e-3;
+  p.min_off_s = 0.6e-3;
+  p.weights.pressure = 0.05;
+  p.hamming_distance = 8;
+  Rig rig(p, 4, 4);
+  MbdcController& c = rig.controller;
+  std::mt19937 rng(41);
+  Measurements m;
+  ReferenceSample r;
+  r.phase = ProfilePhase::kDwell;
+  int constrained = 0;
+  for (int k = 0; k < 1500; ++k) {
+    m.time_s = k * p.period_s;
+    const MbdcSearchInput in0 = RandomInput(rng);
+    m.p_supply_pa = in0.p_supply_pa;
+    m.p_a_pa = in0.p_a_pa;
+    m.p_tank_pa = in0.p_tank_pa;
+    r.velocity_m_s = in0.v_req_m_s;
+    ValveCommand out;
+    c.Step(m, r, &out);
+    // Next step's search from this (partly held) state.
+    MbdcSearchInput in = RandomInput(rng);
+    in.time_s = m.time_s + p.period_s;
+    std::uint32_t ep, et, np, nt;
+    c.Search(in, MbdcSearch::kExhaustive, &ep, &et);
+    c.Search(in, MbdcSearch::kNeighbourhood, &np, &nt);
+    ASSERT_EQ(np, ep) << "step " << k;
+    ASSERT_EQ(nt, et) << "step " << k;
+    // Brute force over every code that keeps the held valves as they are.
+    auto allowed = [&](const ValveBankState& st, std::uint32_t code) {
+      for (int i = 0; i < 4; ++i) {
+        const OnOffValveState& v = st.valves[i];
+        const double since = in.time_s - v.last_edge_s;
+        const bool held = v.commanded_open ? since < p.min_on_s : since < p.min_off_s;
+        if (held && (((code >> i) & 1u) != 0) != v.commanded_open) return false;
+      }
+      return true;
+    };
+    const double j_best = c.Cost(in, ep, et).total;
+    ASSERT_TRUE(allowed(c.model_state(ValveEdge::kSupply), ep));
+    ASSERT_TRUE(allowed(c.model_state(ValveEdge::kTank), et));
+    int n_allowed = 0;
+    for (std::uint32_t cp = 0; cp < 16; ++cp) {
+      if (!allowed(c.model_state(ValveEdge::kSupply), cp)) continue;
+      for (std::uint32_t ct = 0; ct < 16; ++ct) {
+        if (!allowed(c.model_state(ValveEdge::kTank), ct)) continue;
+        ++n_allowed;
+        ASSERT_LE(j_best, c.Cost(in, cp, ct).total);
+      }
+    }
+    ASSERT_EQ(c.last_evaluated_codes(), n_allowed);
+    constrained += n_allowed < 256;
+  }
+  EXPECT_GT(constrained, 500);  // the holds were active in many steps
+}
+
+}  // namespace
+}  // namespace digihyd
