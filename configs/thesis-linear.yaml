@@ -8,10 +8,10 @@ linear:
   rating_dp_mpa: 3.5
   mass_kg: 2.7                  # m_vt = m_a + m_v
   bulk_modulus_mpa: 1200        # B_eff
-  spring_stiffness_n_mm: 120    # k_s = 1.2e5 N/m (2 x 60 N/mm)
+  spring_stiffness_n_per_mm: 120  # k_s = 1.2e5 N/m (2 x 60 N/mm)
   dead_volume_a_l: 0.047        # V_A0 = 4.7e-5 m^3
   # r_vt: twice the nonlinear viscous sum, standing in for the valve's pressure-flow damping.
-  viscous_damping_n_s_m: 330
+  viscous_damping_n_s_per_m: 330
   area_a_m2: 7.1e-4             # A_A
   spring_preload_n: 2000        # F_pre
   area_b_m2: 9.1e-5             # A_B, chamber B at the rail: p_B = p_P

@@ -488,11 +488,11 @@ LinearModelParams LoadLinearModelParams(const ConfigNode& s) {
   p.bulk_modulus_pa =
       units::MPa(s.Number("bulk_modulus_mpa", units::ToMPa(p.bulk_modulus_pa), pos));
   p.spring_rate_n_per_m =
-      s.Number("spring_stiffness_n_mm", p.spring_rate_n_per_m * 1e-3, nonneg) * 1e3;
+      s.Number("spring_stiffness_n_per_mm", p.spring_rate_n_per_m * 1e-3, nonneg) * 1e3;
   // Litres, as in the plant section (plant/plant_config.h).
   p.dead_volume_a_m3 = 1e-3 * s.Number("dead_volume_a_l", 1e3 * p.dead_volume_a_m3, pos);
   p.viscous_damping_n_per_m_s =
-      s.Number("viscous_damping_n_s_m", p.viscous_damping_n_per_m_s, nonneg);
+      s.Number("viscous_damping_n_s_per_m", p.viscous_damping_n_per_m_s, nonneg);
   p.area_a_m2 = s.Number("area_a_m2", p.area_a_m2, pos);
   p.spring_preload_n = s.Number("spring_preload_n", p.spring_preload_n, nonneg);
   p.area_b_m2 = s.Number("area_b_m2", p.area_b_m2, nonneg);

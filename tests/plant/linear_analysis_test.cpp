@@ -281,7 +281,8 @@ TEST(LinearAnalysisTest, ShippedConfigIsTheSection7Set) {
 TEST(LinearAnalysisTest, ConfigErrorsNameTheKey) {
   {
     const ConfigNode root = ConfigNode::FromString(
-        "linear:\n  mass_kg: 3.0\n  spring_stiffness_n_mm: \"150 N/mm\"\n  supply_pressure_mpa: "
+        "linear:\n  mass_kg: 3.0\n  spring_stiffness_n_per_mm: \"150 N/mm\"\n  "
+        "supply_pressure_mpa: "
         "\"250 bar\"\n");
     const LinearModelParams p = LoadLinearModelParams(root.Section("linear"));
     LoadLinearAnalysisOptions(root.Section("linear"));
