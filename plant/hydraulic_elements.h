@@ -14,7 +14,8 @@
 // Series orifice + pipe (control edge + control-valve-to-actuator line): the branch pressure
 // drop splits into dp_o over the orifice and dp_p over the pipe,
 //   dp_total = dp_o + dp_pipe(Q),  Q = K*g(dp_o)        (core/orifice.h)
-// solved for dp_o by Newton from dp_o = dp_total (pipe drop usually a few % of the total).
+// solved for dp_o by Newton from dp_o = dp_total (pipe drop usually a few % of the total), a
+// fixed maximum of iterations with an exit once the residual is at rounding level.
 
 #include <cmath>
 
@@ -44,7 +45,6 @@ struct PipeConstants {
 // Friction factor lambda(Re) (Darcy) and phi(Re) = lambda*Re with d(phi)/d(Re).
 template <typename T>
 T FrictionPhi(const T& re, double haaland_roughness_term, T* dphi_dre) {
-  using std::log;
   using std::log10;
   if (internal::Value(re) <= kLaminarReynolds) {
     *dphi_dre = T(0.0);
@@ -106,6 +106,8 @@ T PipeFlowFromDrop(const PipeConstants& c, const T& dp, int iterations = 6) {
     T slope;
     const T r = PipePressureDrop(c, q, &slope) - abs_dp;
     q = q - r / slope;
+    // Converged to rounding: further iterations change nothing (value or Jet part).
+    if (std::abs(internal::Value(r)) <= 1e-13 * internal::Value(abs_dp)) break;
   }
   return q * sign;
 }
@@ -142,6 +144,7 @@ SeriesFlow<T> SolveSeriesOrificePipe(const T& k_open, const T& dp_total, double 
     const T r = dp_o + dp_p - dp_total;
     const T dr = 1.0 + pipe_slope * k_open * OrificeGDerivative(dp_o, dpt);
     dp_o = dp_o - r / dr;
+    if (std::abs(internal::Value(r)) <= 1e-13 * std::abs(total)) break;  // converged
     // The root lies between 0 and dp_total (both drops have the sign of the flow).
     if (total >= 0.0) {
       if (internal::Value(dp_o) < 0.0) dp_o = T(0.0);
