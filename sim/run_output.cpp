@@ -207,27 +207,32 @@ std::string PlotScript(const RunResult& r, const std::string& dir) {
   s += "set multiplot layout 2,1 title 'Last cycle: lift and tracking error'\n";
   s += "set ylabel 'lift [mm]'\nunset xlabel\n";
   s += fmt::format(
-      "plot {0} every ::1 using (${1}*1e3):(${1}>={2} ? ${3}*1e3 : 1/0) w l lw 2 t 'target', "
-      "'' every ::1 using (${1}*1e3):(${1}>={2} ? ${4}*1e3 : 1/0) w l dt 2 t 'reference', "
-      "'' every ::1 using (${1}*1e3):(${1}>={2} ? ${5}*1e3 : 1/0) w l t 'actuator', "
-      "'' every ::1 using (${1}*1e3):(${1}>={2} ? ${6}*1e3 : 1/0) w l t 'valve train'\n",
+      "plot {0} every ::1 using (${1}>={2} ? $2 : 1/0):(${1}>={2} ? ${3}*1e3 : 1/0) w l lw 2 t "
+      "'target', "
+      "'' every ::1 using (${1}>={2} ? $2 : 1/0):(${1}>={2} ? ${4}*1e3 : 1/0) w l dt 2 t "
+      "'reference', "
+      "'' every ::1 using (${1}>={2} ? $2 : 1/0):(${1}>={2} ? ${5}*1e3 : 1/0) w l t 'actuator', "
+      "'' every ::1 using (${1}>={2} ? $2 : 1/0):(${1}>={2} ? ${6}*1e3 : 1/0) w l t 'valve "
+      "train'\n",
       trace, ct, t0, Col(t, "target_m"), Col(t, "reference_m"), Col(t, "y_actuator_m"),
       Col(t, "y_valve_m"));
-  s += "set ylabel 'error [mm]'\nset xlabel 'time [ms]'\n";
+  s += "set ylabel 'error [mm]'\nset xlabel 'crank angle [deg]'\n";
   s += "set arrow 1 from graph 0, first 0.5 to graph 1, first 0.5 nohead dt 3 lc 'red'\n";
   s += "set arrow 2 from graph 0, first -0.5 to graph 1, first -0.5 nohead dt 3 lc 'red'\n";
   s += fmt::format(
-      "plot {0} every ::1 using (${1}*1e3):(${1}>={2} ? ${3}*1e3 : 1/0) w l t 'target - "
+      "plot {0} every ::1 using (${1}>={2} ? $2 : 1/0):(${1}>={2} ? ${3}*1e3 : 1/0) w l t 'target "
+      "- "
       "actuator'\n",
       trace, ct, t0, Col(t, "tracking_error_m"));
   s += "unset arrow 1\nunset arrow 2\nunset multiplot\n";
   // Pressures.
   s += fmt::format("set output {}\n", GnuplotQuote(dir + "/pressures.png"));
-  s += "set title 'Last cycle: pressures'\nset ylabel 'pressure [MPa]'\nset xlabel 'time [ms]'\n";
+  s += "set title 'Last cycle: pressures'\nset ylabel 'pressure [MPa]'\nset xlabel 'crank angle "
+       "[deg]'\n";
   s += fmt::format(
-      "plot {0} every ::1 using (${1}*1e3):(${1}>={2} ? ${3}*1e-6 : 1/0) w l t 'p_A', "
-      "'' every ::1 using (${1}*1e3):(${1}>={2} ? ${4}*1e-6 : 1/0) w l t 'p_rail', "
-      "'' every ::1 using (${1}*1e3):(${1}>={2} ? ${5}*1e-6 : 1/0) w l t 'p_T'\n",
+      "plot {0} every ::1 using (${1}>={2} ? $2 : 1/0):(${1}>={2} ? ${3}*1e-6 : 1/0) w l t 'p_A', "
+      "'' every ::1 using (${1}>={2} ? $2 : 1/0):(${1}>={2} ? ${4}*1e-6 : 1/0) w l t 'p_rail', "
+      "'' every ::1 using (${1}>={2} ? $2 : 1/0):(${1}>={2} ? ${5}*1e-6 : 1/0) w l t 'p_T'\n",
       trace, ct, t0, Col(t, "p_a_pa"), Col(t, "p_rail_pa"), Col(t, "p_tank_pa"));
   // Valve states.
   s += fmt::format("set output {}\n", GnuplotQuote(dir + "/valves.png"));
@@ -248,18 +253,18 @@ std::string PlotScript(const RunResult& r, const std::string& dir) {
       const std::string cmd =
           fmt::format("cmd_{}{}", sup ? "p" : "t", sup ? i + 1 : i - r.supply_valves + 1);
       s += fmt::format(
-          "{}{} every ::1 using (${}*1e3):(${}>={} ? {} + 0.8*${} : 1/0) w l lc {} notitle, "
-          "'' every ::1 using (${}*1e3):(${}>={} ? {} + 0.8*${} : 1/0) w l dt 2 lc 'gray' "
+          "{}{} every ::1 using (${}>={} ? $2 : 1/0):({} + 0.8*${}) w l lc {} notitle, "
+          "'' every ::1 using (${}>={} ? $2 : 1/0):({} + 0.8*${}) w l dt 2 lc 'gray' "
           "notitle",
-          i ? ", " : "", i ? "''" : trace, ct, ct, t0, i + 0.1, Col(t, name), sup ? 1 : 2, ct, ct,
-          t0, i + 0.1, Col(t, cmd));
+          i ? ", " : "", i ? "''" : trace, ct, t0, i + 0.1, Col(t, name), sup ? 1 : 2, ct, t0,
+          i + 0.1, Col(t, cmd));
     }
     s += "\nset yrange [*:*]\nset ytics auto\n";
   } else {
     s += "set title 'Last cycle: proportional valve'\nset ylabel 'spool [-]'\n";
     s += fmt::format(
-        "plot {0} every ::1 using (${1}*1e3):(${1}>={2} ? ${3} : 1/0) w l t 'demand', "
-        "'' every ::1 using (${1}*1e3):(${1}>={2} ? ${4} : 1/0) w l t 'spool'\n",
+        "plot {0} every ::1 using (${1}>={2} ? $2 : 1/0):(${1}>={2} ? ${3} : 1/0) w l t 'demand', "
+        "'' every ::1 using (${1}>={2} ? $2 : 1/0):(${1}>={2} ? ${4} : 1/0) w l t 'spool'\n",
         trace, ct, t0, Col(t, "spool_demand"), Col(t, "spool_position"));
   }
   return s;

@@ -1,0 +1,4 @@
+digihyd_add_test(cli_test SOURCES cli_test.cpp DEPS nlohmann_json::nlohmann_json)
+add_dependencies(cli_test digihyd)
+target_compile_definitions(cli_test PRIVATE DIGIHYD_EXE="$<TARGET_FILE:digihyd>"
+                                            DIGIHYD_SOURCE="${PROJECT_SOURCE_DIR}")

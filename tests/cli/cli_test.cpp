@@ -1,0 +1,195 @@
+// End-to-end tests of the digihyd program: exit statuses, one clear message per bad input, no
+// output folder left behind, and the documented outputs of the good paths.
+
+#include <sys/wait.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+namespace fs = std::filesystem;
+
+namespace {
+
+struct Result {
+  int status = -1;
+  std::string out, err;
+};
+
+std::string Slurp(const fs::path& p) {
+  std::ifstream f(p);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
+}
+
+class CliTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("digihyd-cli-" +
+            std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  Result Run(const std::string& args) {
+    const fs::path out = dir_ / "stdout.txt", err = dir_ / "stderr.txt";
+    const std::string cmd =
+        std::string(DIGIHYD_EXE) + " " + args + " >" + out.string() + " 2>" + err.string();
+    const int raw = std::system(cmd.c_str());
+    Result r;
+    r.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
+    r.out = Slurp(out);
+    r.err = Slurp(err);
+    return r;
+  }
+
+  fs::path Write(const std::string& name, const std::string& text) {
+    const fs::path p = dir_ / name;
+    std::ofstream(p) << text;
+    return p;
+  }
+
+  static std::string Config(const std::string& name) {
+    return std::string(DIGIHYD_SOURCE) + "/configs/" + name;
+  }
+
+  // One line on stderr.
+  static void ExpectOneLine(const std::string& err) {
+    ASSERT_FALSE(err.empty());
+    EXPECT_EQ(err.find('\n'), err.size() - 1) << err;
+  }
+
+  fs::path dir_;
+};
+
+TEST_F(CliTest, MissingConfigFile) {
+  const fs::path out = dir_ / "out";
+  const Result r =
+      Run("simulate --config " + (dir_ / "nope.yaml").string() + " --out " + out.string());
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("nope.yaml"), std::string::npos) << r.err;
+  ExpectOneLine(r.err);
+  EXPECT_FALSE(fs::exists(out));
+}
+
+TEST_F(CliTest, MalformedYamlNamesLine) {
+  const fs::path cfg = Write("bad.yaml", "plant:\n  actuator_mass_kg: 0.5\n  [oops\n");
+  const fs::path out = dir_ / "out";
+  const Result r = Run("simulate --config " + cfg.string() + " --out " + out.string());
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("bad.yaml:"), std::string::npos) << r.err;
+  ExpectOneLine(r.err);
+  EXPECT_FALSE(fs::exists(out));
+}
+
+TEST_F(CliTest, UnknownKeyNamesFileLineAndKey) {
+  const fs::path cfg =
+      Write("typo.yaml", "plant:\n  actuator_mass_kg: 0.5\n  actuator_mas_kg: 1\n");
+  const fs::path out = dir_ / "out";
+  const Result r = Run("simulate --config " + cfg.string() + " --out " + out.string());
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("typo.yaml:3"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("actuator_mas_kg"), std::string::npos) << r.err;
+  ExpectOneLine(r.err);
+  EXPECT_FALSE(fs::exists(out));
+}
+
+TEST_F(CliTest, OutOfRangeValueNamesKeyAndExpectation) {
+  const fs::path cfg = Write("range.yaml", "supply:\n  supply_pressure_mpa: -3\n");
+  const Result r = Run("simulate --config " + cfg.string() + " --out " + (dir_ / "o").string());
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("supply_pressure_mpa"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("range.yaml:2"), std::string::npos) << r.err;
+  ExpectOneLine(r.err);
+  EXPECT_FALSE(fs::exists(dir_ / "o"));
+}
+
+TEST_F(CliTest, WrongUnitString) {
+  const fs::path cfg = Write("unit.yaml", "supply:\n  supply_pressure_mpa: \"25 mm\"\n");
+  const Result r = Run("simulate --config " + cfg.string() + " --out " + (dir_ / "o").string());
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("supply_pressure_mpa"), std::string::npos) << r.err;
+  ExpectOneLine(r.err);
+}
+
+TEST_F(CliTest, UnknownSubcommandAndFlag) {
+  Result r = Run("simulat");
+  EXPECT_EQ(r.status, 2);
+  ExpectOneLine(r.err);
+  r = Run("simulate --cycels 3");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("cycels"), std::string::npos) << r.err;
+  ExpectOneLine(r.err);
+  r = Run("");
+  EXPECT_EQ(r.status, 2);
+}
+
+TEST_F(CliTest, BadBankConfig) {
+  const fs::path cfg = Write("bank.yaml",
+                             "valves:\n  kind: banks\n  supply_bank:\n    coding: binary\n"
+                             "    count: 9\n    first_rating_lpm: 2.5\n");
+  const Result r = Run("simulate --config " + cfg.string() + " --out " + (dir_ / "o").string());
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("count"), std::string::npos) << r.err;
+  ExpectOneLine(r.err);
+  EXPECT_FALSE(fs::exists(dir_ / "o"));
+}
+
+TEST_F(CliTest, DivergenceNamesTimeCrankAngleAndState) {
+  // A 100 us RK4 step is far outside the stability region of the contact and chamber modes.
+  const fs::path cfg =
+      Write("diverge.yaml", "controller:\n  period_ms: 1\nsimulation:\n  step_us: 100\n");
+  const fs::path out = dir_ / "out";
+  const Result r = Run("simulate --config " + cfg.string() + " --cycles 1 --out " + out.string());
+  EXPECT_EQ(r.status, 3) << r.err;
+  EXPECT_NE(r.err.find("t = "), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("crank angle"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("state"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(out));
+}
+
+TEST_F(CliTest, SimulateWritesTraceSummaryAndJson) {
+  const fs::path out = dir_ / "out";
+  const Result r = Run("simulate --config " + Config("w20-exhaust-p.yaml") +
+                       " --cycles 2 --json --out " + out.string());
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_TRUE(fs::exists(out / "trace.csv"));
+  ASSERT_TRUE(fs::exists(out / "summary.json"));
+  const auto j = nlohmann::json::parse(Slurp(out / "summary.json"));
+  for (const char* k : {"max_abs_tracking_error_m", "rms_tracking_error_m", "opening_duration_s",
+                        "closing_duration_s", "seating_velocity_m_s", "pump_energy_j"}) {
+    EXPECT_TRUE(j["last_cycle"].contains(k)) << k;
+  }
+  EXPECT_EQ(j["per_cycle"].size(), 2u);
+  EXPECT_TRUE(j.contains("events"));
+  EXPECT_TRUE(j.contains("config"));
+  // --json prints the same summary on stdout.
+  const auto printed = nlohmann::json::parse(r.out);
+  EXPECT_EQ(printed["last_cycle"]["pump_energy_j"], j["last_cycle"]["pump_energy_j"]);
+  // No staging folder remains next to the output.
+  for (const auto& e : fs::directory_iterator(dir_)) {
+    EXPECT_EQ(e.path().filename().string().find(".out.tmp"), std::string::npos);
+  }
+}
+
+TEST_F(CliTest, LinearizeJsonHasTheAnalysisKeys) {
+  const Result r = Run("linearize --json");
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  for (const char* k : {"natural_frequency_hz", "gain_margin_db", "phase_crossover_hz", "kp_6db",
+                        "phase_margin_deg", "closed_loop_bandwidth_hz",
+                        "closed_loop_phase_deg_at_25hz", "closed_loop_delay_s_at_25hz"}) {
+    EXPECT_TRUE(j.contains(k)) << k;
+  }
+}
+
+}  // namespace
