@@ -28,7 +28,7 @@ void FillCycle(CycleMetricsRecorder* rec, double lag, double seat_velocity) {
     s.valve_lift_m = s.position_m;
     // Valve-train velocity: slope of the lagged trapezoid; at the seat the given value.
     const double tl = t - lag;
-    s.valve_velocity_m_s = (tl >= 0.030 && tl < 0.040) ? -seat_velocity : 0.0;
+    s.valve_velocity_m_s = (tl >= 0.030 && tl <= 0.0401) ? -seat_velocity : 0.0;
     s.valve_seated = s.valve_lift_m <= 0.0;
     s.yoke_contact = true;
     s.piston_curve_m = 0.05;
