@@ -2,4 +2,7 @@
 digihyd_add_library(calibration
   SOURCES
     rig_log.cpp
+    signal_conditioning.cpp
+    valve_fit.cpp
+    rig_log_synthesis.cpp
   DEPS digihyd::core digihyd::plant digihyd::valvebank Ceres::ceres Eigen3::Eigen)
