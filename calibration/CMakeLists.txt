@@ -5,4 +5,6 @@ digihyd_add_library(calibration
     signal_conditioning.cpp
     valve_fit.cpp
     rig_log_synthesis.cpp
-  DEPS digihyd::core digihyd::plant digihyd::valvebank Ceres::ceres Eigen3::Eigen)
+    fit_report.cpp
+  DEPS digihyd::core digihyd::plant digihyd::valvebank Ceres::ceres Eigen3::Eigen
+       nlohmann_json::nlohmann_json)

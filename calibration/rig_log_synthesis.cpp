@@ -240,7 +240,7 @@ SynthesizedRigLog SynthesizeRigLog(const PlantParams& plant_params, const ValveB
   const double t_end = (static_cast<double>(n_samples) - 1.0) * sample_s;
   const bool pulses = o.excitation != RigExcitation::kTracking;
   const bool tracking = o.excitation != RigExcitation::kPulses;
-  const double pulse_end = tracking && pulses ? 0.5 * t_end : t_end;
+  const double pulse_end = !pulses ? 0.0 : (tracking ? 0.5 * t_end : t_end);
   std::vector<CommandStep> program;
   if (pulses) program = PulseProgram(truth, banks, 0.0, pulse_end, sample_s, levels);
 
@@ -272,7 +272,7 @@ SynthesizedRigLog SynthesizeRigLog(const PlantParams& plant_params, const ValveB
   for (std::size_t k = 0; k < n_samples; ++k) {
     const double t = static_cast<double>(k) * sample_s;
     // Commands for [t, t + sample).
-    if (t < pulse_end || !tracking) {
+    if (!tracking || t < pulse_end) {
       while (next_step < program.size() && program[next_step].t_s <= t + 0.25 * sample_s) {
         code_s = program[next_step].supply_code;
         code_t = program[next_step].tank_code;

@@ -93,7 +93,13 @@ void LocalPolynomialFit(const std::vector<double>& t_s, const std::vector<double
     if (lo + width > n) lo = n > width ? n - width : 0;
     const std::size_t hi = std::min(n, lo + width);
     // Scale time by the window span for conditioning.
-    const double span = std::max(std::abs(t_s[hi - 1] - t_s[lo]), 1e-300);
+    double t_first = kNaN, t_last = kNaN;
+    for (std::size_t j = lo; j < hi; ++j) {
+      if (!std::isfinite(t_s[j])) continue;
+      if (std::isnan(t_first)) t_first = t_s[j];
+      t_last = t_s[j];
+    }
+    const double span = std::max(std::abs(t_last - t_first), 1e-300);
     normal.setZero();
     rhs.setZero();
     int used = 0;

@@ -875,7 +875,7 @@ FitSummary FitValveBanks(const FitModel& model, const std::vector<RigLog>& logs,
         ++count;
       }
     }
-    summary.equation_error_rms_m3s = count > 0 ? std::sqrt(sum / count) : 0.0;
+    summary.equation_error_rms_m3s = count > 0 ? std::sqrt(sum / static_cast<double>(count)) : 0.0;
   }
 
   // ---- Stage 2: output error ----
@@ -1011,7 +1011,7 @@ FitSummary FitValveBanks(const FitModel& model, const std::vector<RigLog>& logs,
   for (const auto& d : discounted) {
     for (std::uint8_t x : d) summary.samples_discounted += x;
   }
-  summary.residual_rms = rms_count > 0 ? std::sqrt(sum_sq / rms_count) : 0.0;
+  summary.residual_rms = rms_count > 0 ? std::sqrt(sum_sq / static_cast<double>(rms_count)) : 0.0;
 
   // ---- Covariance of the fitted parameters (robust objective at the solution) ----
   struct Entry {

@@ -1,1 +1,3 @@
-digihyd_add_test(calibration_rig_log_test SOURCES rig_log_test.cpp DEPS digihyd::calibration)
+foreach(name rig_log signal_conditioning valve_response_model rig_log_synthesis valve_fit fit_report)
+  digihyd_add_test(calibration_${name}_test SOURCES ${name}_test.cpp DEPS digihyd::calibration)
+endforeach()

@@ -1,0 +1,270 @@
+#include "calibration/fit_report.h"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "core/config.h"
+#include "core/csv.h"
+#include "core/gnuplot.h"
+#include "core/units.h"
+
+namespace digihyd {
+namespace {
+
+std::string Number(double v, const char* format = "%.6g") {
+  if (!std::isfinite(v)) return "-";
+  char buffer[64];
+  std::snprintf(buffer, sizeof(buffer), format, v);
+  return buffer;
+}
+
+nlohmann::json JsonNumber(double v) {
+  if (!std::isfinite(v)) return nullptr;
+  return v;
+}
+
+double Median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  const std::size_t n = v.size();
+  if (n == 0) return 0.0;
+  return n % 2 == 1 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+}  // namespace
+
+std::string FitSummaryTable(const FitSummary& s) {
+  std::ostringstream out;
+  char line[256];
+  std::snprintf(line, sizeof(line), "%-22s %14s %12s %12s  %s\n", "parameter", "estimate",
+                "+-1 sigma", "initial", "unit");
+  out << line;
+  for (const FitParameter& p : s.parameters) {
+    if (!p.fitted) continue;
+    std::snprintf(line, sizeof(line), "%-22s %14s %12s %12s  %s\n", p.name.c_str(),
+                  Number(p.estimate).c_str(), Number(p.sigma, "%.3g").c_str(),
+                  Number(p.initial).c_str(), p.unit.c_str());
+    out << line;
+  }
+  bool fixed_header = false;
+  for (const FitParameter& p : s.parameters) {
+    if (p.fitted) continue;
+    if (!fixed_header) {
+      out << "held at the configured value (not fitted or not excited):";
+      fixed_header = true;
+    }
+    out << " " << p.name;
+  }
+  if (fixed_header) out << "\n";
+  out << "final stage: " << s.final_stage << ", residual RMS " << Number(s.residual_rms, "%.4g")
+      << " " << s.residual_unit << " (robust scale " << Number(s.robust_scale, "%.4g") << ")\n";
+  out << "samples: " << s.samples_total << " in the logs, " << s.samples_used << " used, "
+      << s.samples_discounted << " discounted (" << s.samples_unusable << " unusable, "
+      << s.input_glitches << " input glitches, " << s.residual_outliers
+      << " beyond the robust threshold)\n";
+  if (!s.correlations.empty()) {
+    out << "strongest correlations:";
+    for (const CorrelatedPair& c : s.correlations) {
+      out << " " << c.first << "/" << c.second << " " << Number(c.correlation, "%+.3f") << ";";
+    }
+    out << "\n";
+  }
+  out << "solver: " << s.iterations << " iterations, "
+      << (s.converged ? "converged" : "not converged") << " (" << s.solver_message << ")\n";
+  return out.str();
+}
+
+std::string FitSummaryJson(const FitSummary& s, int indent) {
+  nlohmann::json j;
+  nlohmann::json valves = nlohmann::json::array();
+  for (const FitValveEstimate& v : s.valves) {
+    valves.push_back({{"edge", std::string(1, v.edge)},
+                      {"index", v.index},
+                      {"rating_lpm", v.rating_lpm},
+                      {"rating_dp_mpa", units::ToMPa(v.rating_dp_pa)},
+                      {"rating_lpm_sigma", JsonNumber(v.rating_lpm_sigma)},
+                      {"delay_on_s", v.delay_on_s},
+                      {"transition_on_s", v.transition_on_s},
+                      {"delay_off_s", v.delay_off_s},
+                      {"transition_off_s", v.transition_off_s},
+                      {"delay_on_s_sigma", JsonNumber(v.delay_on_s_sigma)},
+                      {"transition_on_s_sigma", JsonNumber(v.transition_on_s_sigma)},
+                      {"delay_off_s_sigma", JsonNumber(v.delay_off_s_sigma)},
+                      {"transition_off_s_sigma", JsonNumber(v.transition_off_s_sigma)}});
+  }
+  j["valves"] = valves;
+  j["bulk_modulus_pa"] = s.bulk_modulus_pa;
+  j["bulk_modulus_pa_sigma"] = JsonNumber(s.bulk_modulus_pa_sigma);
+  j["dead_volume_a_m3"] = s.dead_volume_a_m3;
+  j["dead_volume_a_m3_sigma"] = JsonNumber(s.dead_volume_a_m3_sigma);
+  j["transition_dp_pa"] = s.transition_dp_pa;
+  j["transition_dp_pa_sigma"] = JsonNumber(s.transition_dp_pa_sigma);
+  j["samples_total"] = s.samples_total;
+  j["samples_used"] = s.samples_used;
+  j["samples_discounted"] = s.samples_discounted;
+  j["samples_unusable"] = s.samples_unusable;
+  j["input_glitches"] = s.input_glitches;
+  j["residual_outliers"] = s.residual_outliers;
+  j["residual_rms"] = s.residual_rms;
+  j["residual_unit"] = s.residual_unit;
+  j["robust_scale"] = s.robust_scale;
+  j["final_stage"] = s.final_stage;
+  nlohmann::json params = nlohmann::json::array();
+  for (const FitParameter& p : s.parameters) {
+    params.push_back({{"name", p.name},
+                      {"unit", p.unit},
+                      {"estimate", p.estimate},
+                      {"sigma", JsonNumber(p.sigma)},
+                      {"initial", p.initial},
+                      {"fitted", p.fitted}});
+  }
+  j["parameters"] = params;
+  nlohmann::json corr = nlohmann::json::array();
+  for (const CorrelatedPair& c : s.correlations) {
+    corr.push_back({{"first", c.first}, {"second", c.second}, {"correlation", c.correlation}});
+  }
+  j["correlations"] = corr;
+  j["solver"] = {
+      {"iterations", s.iterations}, {"converged", s.converged}, {"message", s.solver_message}};
+  return j.dump(indent);
+}
+
+std::string FitYamlFragment(const FitSummary& s, const FitModel& model) {
+  std::ostringstream out;
+  out << "# Valve banks fitted by `digihyd fit` (" << s.final_stage << ", residual RMS "
+      << Number(s.residual_rms, "%.4g") << " " << s.residual_unit << ").\n"
+      << "# Effective bulk modulus " << Number(units::ToMPa(s.bulk_modulus_pa), "%.6g")
+      << " MPa: plant.bulk_modulus_mpa.\n"
+      << "valves:\n  kind: banks\n";
+  auto bank = [&](const char* name, char edge, const std::vector<FitValveInitial>& initial) {
+    std::vector<const FitValveEstimate*> v;
+    for (const FitValveEstimate& e : s.valves) {
+      if (e.edge == edge) v.push_back(&e);
+    }
+    out << "  " << name << ":\n    coding: custom\n    ratings_lpm: [";
+    for (std::size_t i = 0; i < v.size(); ++i) {
+      out << (i ? ", " : "") << Number(v[i]->rating_lpm, "%.6g");
+    }
+    out << "]\n";
+    const double dp = v.empty() ? 0.5e6 : v[0]->rating_dp_pa;
+    out << "    rating_dp_mpa: " << Number(units::ToMPa(dp), "%.6g") << "\n";
+    std::vector<double> t[4];
+    for (const FitValveEstimate* e : v) {
+      t[0].push_back(units::ToMs(e->delay_on_s));
+      t[1].push_back(units::ToMs(e->transition_on_s));
+      t[2].push_back(units::ToMs(e->delay_off_s));
+      t[3].push_back(units::ToMs(e->transition_off_s));
+    }
+    const char* keys[4] = {"delay_on_ms", "transition_on_ms", "delay_off_ms", "transition_off_ms"};
+    for (int q = 0; q < 4; ++q) {
+      out << "    " << keys[q] << ": " << Number(Median(t[q]), "%.4g") << "  # per valve:";
+      for (double x : t[q]) out << " " << Number(x, "%.4g");
+      out << "\n";
+    }
+    const bool smooth = !initial.empty() && initial[0].smooth_ramp;
+    out << "    ramp: " << (smooth ? "smooth" : "linear") << "\n";
+  };
+  bank("supply_bank", 'P', model.supply_valves);
+  bank("tank_bank", 'T', model.tank_valves);
+  return out.str();
+}
+
+FitOutputFiles WriteFitOutputs(const std::string& out_dir, const FitSummary& s,
+                               const FitModel& model) {
+  namespace fs = std::filesystem;
+  FitOutputFiles result;
+  const fs::path target = fs::absolute(fs::path(out_dir));
+  const fs::path temp = target.parent_path() /
+                        (target.filename().string() + ".partial-" + std::to_string(::getpid()));
+  std::error_code ec;
+  fs::remove_all(temp, ec);
+  if (!fs::create_directories(temp, ec) || ec) {
+    throw InputError(out_dir + ": cannot create the output folder (" + ec.message() + ")");
+  }
+  try {
+    auto write_text = [&](const std::string& name, const std::string& text) {
+      std::ofstream f(temp / name, std::ios::binary);
+      f << text;
+      f.close();
+      if (!f) throw InputError((target / name).string() + ": cannot write");
+      result.files.push_back(name);
+    };
+    write_text("fit.json", FitSummaryJson(s) + "\n");
+    write_text("valves_fit.yaml", FitYamlFragment(s, model));
+    write_text("fit_table.txt", FitSummaryTable(s));
+    {
+      const std::string unit = s.residual_unit == "Pa" ? "pa" : "m3s";
+      CsvWriter csv((temp / "residuals.csv").string(),
+                    {"time_s", "log", "measured_p_a_pa", "fitted_p_a_pa", "residual_" + unit},
+                    {"final_stage = " + s.final_stage});
+      double row[5];
+      for (std::size_t i = 0; i < s.trace.time_s.size(); ++i) {
+        row[0] = s.trace.time_s[i];
+        row[1] = s.trace.log_index[i];
+        row[2] = s.trace.measured_pa[i];
+        row[3] = s.trace.fitted_pa[i];
+        row[4] = s.trace.residual[i];
+        csv.WriteRow(row);
+      }
+      csv.Close();
+      result.files.push_back("residuals.csv");
+    }
+    if (!GnuplotAvailable()) {
+      result.plot_message = "gnuplot not found on PATH: residual plot skipped";
+    } else {
+      const bool oe = s.residual_unit == "Pa";
+      std::string script =
+          "set datafile separator ','\nset terminal pngcairo size 1000,700 font ',10'\n"
+          "set output " +
+          GnuplotQuote((temp / "residuals.png").string()) +
+          "\nset multiplot layout 2,1\nset grid\nset xlabel 'time [s]'\n";
+      const std::string data = GnuplotQuote((temp / "residuals.csv").string());
+      if (oe) {
+        script += "set ylabel 'p_A [MPa]'\nplot " + data +
+                  " using 1:($3/1e6) with lines title 'measured', '' using 1:($4/1e6) with lines "
+                  "title 'fitted'\n";
+        script += "set ylabel 'residual [kPa]'\nplot " + data +
+                  " using 1:($5/1e3) with lines title 'fitted - measured'\n";
+      } else {
+        script += "set ylabel 'p_A [MPa]'\nplot " + data +
+                  " using 1:($3/1e6) with lines title 'measured (smoothed)'\n";
+        script += "set ylabel 'residual [L/min]'\nplot " + data +
+                  " using 1:($5*6e4) with lines title 'continuity residual'\n";
+      }
+      script += "unset multiplot\n";
+      std::string error;
+      if (RunGnuplot(script, &error)) {
+        result.plot_written = true;
+        result.files.push_back("residuals.png");
+      } else {
+        result.plot_message = "residual plot skipped: " + error;
+      }
+    }
+    // Into place.
+    if (!fs::exists(target)) {
+      fs::rename(temp, target, ec);
+      if (ec)
+        throw InputError(out_dir + ": cannot move the output into place (" + ec.message() + ")");
+    } else {
+      if (!fs::is_directory(target)) throw InputError(out_dir + ": exists and is not a folder");
+      for (const std::string& name : result.files) {
+        fs::rename(temp / name, target / name, ec);
+        if (ec)
+          throw InputError((target / name).string() + ": cannot write (" + ec.message() + ")");
+      }
+      fs::remove_all(temp, ec);
+    }
+  } catch (...) {
+    fs::remove_all(temp, ec);
+    throw;
+  }
+  return result;
+}
+
+}  // namespace digihyd

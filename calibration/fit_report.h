@@ -1,0 +1,38 @@
+#pragma once
+// Reports of a valve-bank fit: the text table, the JSON object of `digihyd fit --json`, the
+// YAML fragment for the simulator configuration's `valves` section, and the output folder.
+//
+// JSON: {valves: [{edge: "P"|"T", index (1-based), rating_lpm, rating_dp_mpa, rating_lpm_sigma,
+//        delay_on_s, transition_on_s, delay_off_s, transition_off_s, ..._sigma}],
+//        bulk_modulus_pa, bulk_modulus_pa_sigma, samples_used, samples_discounted, residual_rms,
+//        residual_unit, ...}. Unknown sigmas are null.
+//
+// YAML: valves: {kind: banks, supply_bank: {coding: custom, ratings_lpm: [...], rating_dp_mpa,
+//        delay_on_ms, transition_on_ms, delay_off_ms, transition_off_ms, ramp}, tank_bank: ...}.
+// The bank sections carry one set of switching times per bank (valvebank/bank_config.h); the
+// fragment gives the median over the bank's valves and lists the per-valve times in comments.
+
+#include <string>
+#include <vector>
+
+#include "calibration/valve_fit.h"
+
+namespace digihyd {
+
+std::string FitSummaryTable(const FitSummary& summary);
+std::string FitSummaryJson(const FitSummary& summary, int indent = 2);
+std::string FitYamlFragment(const FitSummary& summary, const FitModel& model);
+
+struct FitOutputFiles {
+  std::vector<std::string> files;  // written, relative to the folder
+  bool plot_written = false;
+  std::string plot_message;  // why the plot was skipped
+};
+
+// Writes fit.json, valves_fit.yaml, residuals.csv and (with gnuplot) residuals.svg into
+// `out_dir`: all into a sibling temporary folder first, then renamed into place, so that a
+// failure leaves no partial output. Throws InputError when the folder cannot be written.
+FitOutputFiles WriteFitOutputs(const std::string& out_dir, const FitSummary& summary,
+                               const FitModel& model);
+
+}  // namespace digihyd
