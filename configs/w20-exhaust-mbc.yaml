@@ -1,0 +1,44 @@
+# W20 exhaust valve, 900 rpm, dp_evo 2.0 MPa, supply 25 MPa: proportional valve with the
+# model-based controller MBC (controllers.md §5): velocity request from feedforward + P with
+# the adaptive parameter table, inverse valve model over 2 % spool steps, start boost.
+# Every key is optional; the values below are the defaults of the "w20-exhaust" set
+# (ehva-model.md §6) written out for reference.
+engine:
+  rpm: 900
+profile:
+  kind: polynomial
+  open_start_deg: 110
+  open_end_deg: 190
+  close_start_deg: 290
+  close_end_deg: 370
+  max_lift_mm: 17
+load:
+  kind: generated
+  dp_evo_mpa: 2.0
+  port_pressure_mpa: 0.3
+supply:
+  supply_pressure_mpa: 25
+  pump_max_flow_lpm: 40
+  accumulator_volume_l: 0.35
+  accumulator_precharge_ratio: 0.8
+valves:
+  kind: proportional
+  proportional:
+    rating_lpm: 100
+    rating_dp_mpa: 3.5
+    natural_frequency_hz: 200
+    damping_ratio: 0.5
+controller:
+  kind: mbc
+  period_ms: 0.2
+  mbc:
+    states: 101             # spool openings -1 .. 1 in 2 % steps
+  advance:
+    open_ms: 0.5
+    close_ms: 0.5
+    adapt: true
+    gain: 0.5
+simulation:
+  cycles: 5
+  step_us: 10
+  trace_interval_ms: 0.05
