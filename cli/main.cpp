@@ -9,7 +9,9 @@
 
 #include <CLI/CLI.hpp>
 
+#include "cli/fit_command.h"
 #include "cli/linearize_command.h"
+#include "cli/rig_log_command.h"
 #include "cli/simulate_command.h"
 #include "core/config.h"
 #include "sim/closed_loop.h"
@@ -50,6 +52,55 @@ int main(int argc, char** argv) {
   linearize->add_flag("--json", lin.json, "Print one JSON object");
   linearize->add_option("--out", lin.out_dir, "Folder for Bode plots (PNG)");
 
+  digihyd::FitCommandOptions fit;
+  fit.config_path = ConfigPath("w20-exhaust-3p3.yaml");
+  auto* fit_cmd =
+      app.add_subcommand("fit", "Fit valve ratings, switching times and bulk modulus to rig logs");
+  fit_cmd->add_option("--config", fit.config_path, "YAML configuration (geometry, bank layout)")
+      ->capture_default_str();
+  fit_cmd->add_option("--log", fit.log_paths, "Rig log CSV (repeat for several)")->required();
+  fit_cmd->add_flag("--json", fit.json, "Print one JSON object");
+  fit_cmd->add_option("--out", fit.out_dir, "Folder for fit.json, valves_fit.yaml and plots");
+  fit_cmd->add_option("--loss", fit.loss, "Robust loss")
+      ->check(CLI::IsMember({"huber", "cauchy", "none"}))
+      ->capture_default_str();
+  fit_cmd->add_option("--loss-scale", fit.loss_scale, "Robust threshold in residual scales")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  fit_cmd->add_flag("--fit-dead-volume", fit.fit_dead_volume, "Also estimate V_A0");
+  fit_cmd->add_flag("--fit-transition-pressure", fit.fit_transition_pressure,
+                    "Also estimate the laminar transition dp_t");
+  fit_cmd->add_flag("--equation-error-only", fit.equation_error_only,
+                    "Skip the output-error refinement");
+  fit_cmd->add_option("--threads", fit.threads, "Solver threads (0: every core)")
+      ->check(CLI::NonNegativeNumber);
+
+  digihyd::RigLogOptions rig;
+  rig.config_path = ConfigPath("w20-exhaust-3p3.yaml");
+  auto* rig_cmd = app.add_subcommand("rig-log", "Synthesize a rig log from a simulated rig test");
+  rig_cmd->add_option("--config", rig.config_path, "YAML configuration")->capture_default_str();
+  rig_cmd->add_option("--out", rig.out_path, "Log file to write")->required();
+  rig_cmd->add_option("--duration", rig.duration_s, "Duration [s]")
+      ->check(CLI::Range(0.01, 600.0))
+      ->capture_default_str();
+  rig_cmd->add_option("--noise", rig.noise_level, "Sensor noise scale (0: none)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  rig_cmd->add_flag("--glitches", rig.glitches, "Add position dropouts and pressure spikes");
+  rig_cmd->add_option("--glitch-rate", rig.glitch_rate, "Glitches per sample")
+      ->check(CLI::Range(0.0, 0.1))
+      ->capture_default_str();
+  rig_cmd->add_option("--excitation", rig.excitation, "Valve excitation")
+      ->check(CLI::IsMember({"pulses", "tracking", "both"}))
+      ->capture_default_str();
+  rig_cmd->add_option("--seed", rig.seed, "Random seed")->capture_default_str();
+  rig_cmd
+      ->add_option("--perturb", rig.rating_perturbation,
+                   "Perturb each rating uniformly within +-fraction (truth in metadata)")
+      ->check(CLI::Range(0.0, 0.5))
+      ->capture_default_str();
+  rig_cmd->add_flag("--json", rig.json, "Print the truth as JSON");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -63,6 +114,8 @@ int main(int argc, char** argv) {
   try {
     if (*simulate) return digihyd::RunSimulate(sim);
     if (*linearize) return digihyd::RunLinearize(lin);
+    if (*fit_cmd) return digihyd::RunFit(fit);
+    if (*rig_cmd) return digihyd::RunRigLog(rig);
   } catch (const digihyd::InputError& e) {
     return Fail(e.what(), 2);
   } catch (const digihyd::SimulationDiverged& e) {
