@@ -242,7 +242,9 @@ SynthesizedRigLog SynthesizeRigLog(const PlantParams& plant_params, const ValveB
   const bool tracking = o.excitation != RigExcitation::kPulses;
   const double pulse_end = !pulses ? 0.0 : (tracking ? 0.5 * t_end : t_end);
   std::vector<CommandStep> program;
-  if (pulses) program = PulseProgram(truth, banks, 0.0, pulse_end, sample_s, levels);
+  // The log starts at rest with every valve closed (5 ms), as a rig test would.
+  const double rest_s = 5e-3;
+  if (pulses) program = PulseProgram(truth, banks, rest_s, pulse_end, sample_s, levels);
 
   StateVector x = plants[0]->EquilibriumState();
   RigLog& log = out.log;

@@ -18,7 +18,9 @@
 //      every valve alone and in combination, flow balanced against A_A*v;
 //   3. a short pulse of one A->T valve (partial pressure drop at rest, lifted);
 //   4. an A->T code (a permutation of 1..2^M-1) until the actuator is back, then rest;
-//   and the supply set pressure steps through supply_pressures_pa, one level per cycle.
+//   and the supply set pressure steps through supply_pressures_pa, one level per cycle. The log
+//   starts with 5 ms at rest, every valve closed (the fit assumes every valve at rest at its
+//   first logged command).
 
 #include <cstdint>
 #include <string>

@@ -43,22 +43,35 @@ std::size_t HampelFilter(const std::vector<double>& x, int half_width, double n_
   const std::size_t n = x.size();
   cleaned->assign(x.begin(), x.end());
   flagged->assign(n, 0);
-  std::vector<double> window, deviation;
-  window.reserve(static_cast<std::size_t>(2 * half_width + 1));
-  deviation.reserve(window.capacity());
+  const std::size_t width = static_cast<std::size_t>(2 * half_width + 1);
+  std::vector<double> slopes, detrended, deviation;
+  slopes.reserve(width);
+  detrended.reserve(width);
+  deviation.reserve(width);
   std::size_t count = 0;
   for (std::size_t k = 0; k < n; ++k) {
     if (!std::isfinite(x[k])) continue;
     const std::size_t lo = k >= static_cast<std::size_t>(half_width) ? k - half_width : 0;
     const std::size_t hi = std::min(n - 1, k + static_cast<std::size_t>(half_width));
-    window.clear();
-    for (std::size_t j = lo; j <= hi; ++j) {
-      if (std::isfinite(x[j])) window.push_back(x[j]);
+    // Local trend: median of the first differences that do not involve sample k.
+    slopes.clear();
+    for (std::size_t j = lo; j < hi; ++j) {
+      if (j == k || j + 1 == k) continue;
+      if (std::isfinite(x[j]) && std::isfinite(x[j + 1])) slopes.push_back(x[j + 1] - x[j]);
     }
-    if (window.size() < 3) continue;
-    deviation = window;
+    const double slope = slopes.size() >= 2 ? MedianInPlace(&slopes) : 0.0;
+    detrended.clear();
+    for (std::size_t j = lo; j <= hi; ++j) {
+      if (std::isfinite(x[j])) {
+        detrended.push_back(x[j] - slope * (static_cast<double>(j) - static_cast<double>(k)));
+      }
+    }
+    if (detrended.size() < 3) continue;
+    deviation = detrended;
     const double median = MedianInPlace(&deviation);
-    for (std::size_t j = 0; j < window.size(); ++j) deviation[j] = std::abs(window[j] - median);
+    for (std::size_t j = 0; j < detrended.size(); ++j) {
+      deviation[j] = std::abs(detrended[j] - median);
+    }
     const double scale = std::max(kMadToSigma * MedianInPlace(&deviation), sigma_floor);
     if (std::abs(x[k] - median) > n_sigma * scale) {
       (*cleaned)[k] = median;

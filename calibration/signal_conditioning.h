@@ -5,9 +5,12 @@
 //     sigma = 1.4826 * median|x[k+1] - 2 x[k] + x[k-1]| / sqrt(6),
 //   insensitive to the smooth signal (at 10 kHz its second difference is far below the noise)
 //   and to isolated glitches (median).
-// - HampelFilter: a sample is a glitch when |x[k] - median_w(x)| > n_sigma * max(1.4826*MAD_w,
-//   sigma_floor) over the window w = k-h..k+h; a glitch is replaced by the window median. A
-//   monotone ramp is never flagged (its median is the centre sample).
+// - HampelFilter (detrended): over the window w = k-h..k+h, remove the local trend s = median of
+//   the first differences not involving sample k, d_j = x_j - s (j - k); a sample is a glitch
+//   when |x_k - median(d)| > n_sigma * max(1.4826*MAD(d), sigma_floor), and is replaced by
+//   median(d). The detrending keeps a glitch on a fast ramp (a position dropout while the
+//   actuator moves) from hiding in the ramp's own spread; ramps and their corners are not
+//   flagged.
 // - LocalPolynomialFit: Savitzky-Golay generalised to the actual sample times: a least-squares
 //   polynomial of degree `order` in (t - t_k) over the samples k-h..k+h that are finite (the
 //   window is shifted inside the record at the ends); value and slope at t_k. Non-uniform

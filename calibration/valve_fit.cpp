@@ -330,6 +330,10 @@ PreparedLog Prepare(const RigLog& log, const FitModel& model, const FitOptions& 
       if (std::isfinite(v)) range = std::max(range, std::abs(v));
     }
     const double floor = std::max(sigma, 1e-6 * range + 1e-300);
+    if (!o.reject_input_glitches) {
+      flags->assign(x.size(), 0);
+      return x;
+    }
     std::vector<double> cleaned;
     HampelFilter(x, o.hampel_half_width, o.hampel_threshold, floor, &cleaned, flags);
     return cleaned;

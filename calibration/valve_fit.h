@@ -91,7 +91,9 @@ struct FitOptions {
   int position_half_width = 0;
   int input_half_width = 4;
   int input_order = 3;
-  // Hampel filter on the inputs.
+  // Explicit outlier rejection on the regressors (detrended Hampel filter on y, p_S, p_T, and
+  // on p_A where stage 1 differentiates it). Off: every sample as measured.
+  bool reject_input_glitches = true;
   int hampel_half_width = 3;
   double hampel_threshold = 6.0;
   double window_s = 0.01;  // stage 2 window length

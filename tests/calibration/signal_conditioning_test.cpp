@@ -46,6 +46,19 @@ TEST(SignalConditioningTest, HampelFlagsSpikesAndDropoutsButNotRampsOrSteps) {
   for (int k = 45; k < 65; ++k) EXPECT_FALSE(flagged[k]) << k;  // the ramp and its corners
 }
 
+TEST(SignalConditioningTest, HampelFindsADropoutOnAFastRamp) {
+  // Actuator moving at 0.3 mm per sample (3 m/s at 10 kHz), one sample reads 0.
+  std::vector<double> y;
+  for (int k = 0; k < 40; ++k) y.push_back(6.2e-3 - 0.3e-3 * k + 1e-5 * k * k);
+  std::vector<double> glitched = y;
+  glitched[15] = 0.0;
+  std::vector<double> cleaned;
+  std::vector<std::uint8_t> flagged;
+  EXPECT_EQ(HampelFilter(glitched, 3, 6.0, 1e-6, &cleaned, &flagged), 1u);
+  EXPECT_TRUE(flagged[15]);
+  EXPECT_NEAR(cleaned[15], y[15], 1e-4);  // within the local curvature
+}
+
 TEST(SignalConditioningTest, LocalPolynomialIsExactForPolynomialsOnAnIrregularGrid) {
   std::vector<double> t, x;
   double tk = 0.0;

@@ -65,9 +65,10 @@ Errors Compare(const FitSummary& fit, const SynthesizedRigLog& truth) {
   return e;
 }
 
-FitSummary Fit(const Case& c, FitLoss loss = FitLoss::kHuber) {
+FitSummary Fit(const Case& c, FitLoss loss = FitLoss::kHuber, bool reject_glitches = true) {
   FitOptions o;
   o.loss = loss;
+  o.reject_input_glitches = reject_glitches;
   const FitModel model = FitModelFromConfig(PlantParams{}, Banks(c.valves));
   return FitValveBanks(model, {Log(c).log}, o);
 }
@@ -110,33 +111,41 @@ TEST(ValveFitTest, RecoversRatingsAndBulkModulus2plus2Noisy) { ExpectRecovered({
 TEST(ValveFitTest, RecoversRatingsAndBulkModulus3plus3Clean) { ExpectRecovered({3, false, 0, 5}); }
 TEST(ValveFitTest, RecoversRatingsAndBulkModulus3plus3Noisy) { ExpectRecovered({3, true, 0, 6}); }
 
-TEST(ValveFitTest, RobustLossToleratesGlitchesWherePlainLeastSquaresDoesWorse) {
+TEST(ValveFitTest, RobustFitToleratesGlitchesWherePlainLeastSquaresDoesWorse) {
   const Case c{3, true, 0.005, 2};
   const SynthesizedRigLog& truth = Log(c);
   ASSERT_GT(truth.pressure_spikes, 20u);
   ASSERT_GT(truth.position_dropouts, 5u);
-  const FitSummary robust = Fit(c, FitLoss::kHuber);
+  // Robust: glitches on the regressors rejected (Hampel), p_A spikes under a robust loss.
+  const FitSummary huber = Fit(c, FitLoss::kHuber);
   const FitSummary cauchy = Fit(c, FitLoss::kCauchy);
-  const FitSummary plain = Fit(c, FitLoss::kNone);
-  const Errors er = Compare(robust, truth);
+  // Plain least squares on the same data: no loss, no rejection.
+  const FitSummary plain = Fit(c, FitLoss::kNone, false);
+  // Least squares with the regressors cleaned, p_A spikes unweighted.
+  const FitSummary cleaned_plain = Fit(c, FitLoss::kNone, true);
+  const Errors eh = Compare(huber, truth);
   const Errors ec = Compare(cauchy, truth);
   const Errors ep = Compare(plain, truth);
+  const Errors ecp = Compare(cleaned_plain, truth);
   std::printf(
-      "  glitches: huber %.3f %% / %.3f %%, cauchy %.3f %% / %.3f %%, plain %.3f %% / %.3f %%"
-      " (worst rating / bulk modulus)\n",
-      100 * er.worst_rating, 100 * er.bulk, 100 * ec.worst_rating, 100 * ec.bulk,
-      100 * ep.worst_rating, 100 * ep.bulk);
-  EXPECT_LT(er.worst_rating, 0.02);
-  EXPECT_LT(er.bulk, 0.05);
+      "  glitches (worst rating / bulk modulus error): huber %.3f %% / %.3f %%, cauchy %.3f %% / "
+      "%.3f %%, plain least squares %.3f %% / %.3f %%, least squares on cleaned inputs %.3f %% / "
+      "%.3f %%\n",
+      100 * eh.worst_rating, 100 * eh.bulk, 100 * ec.worst_rating, 100 * ec.bulk,
+      100 * ep.worst_rating, 100 * ep.bulk, 100 * ecp.worst_rating, 100 * ecp.bulk);
+  EXPECT_LT(eh.worst_rating, 0.02);
+  EXPECT_LT(eh.bulk, 0.05);
   EXPECT_LT(ec.worst_rating, 0.02);
   EXPECT_LT(ec.bulk, 0.05);
-  EXPECT_GT(ep.worst_rating, 2.0 * er.worst_rating);
-  EXPECT_GT(ep.bulk, 2.0 * er.bulk);
-  // The glitches are counted: position glitches flagged on the input, pressure spikes on p_A
-  // beyond the robust threshold.
-  EXPECT_GT(robust.input_glitches, 0u);
-  EXPECT_GE(robust.samples_discounted, robust.input_glitches + robust.residual_outliers);
-  EXPECT_GE(robust.residual_outliers, truth.pressure_spikes / 6);
+  EXPECT_GT(ep.worst_rating, 3.0 * eh.worst_rating);
+  EXPECT_GT(ep.bulk, 3.0 * eh.bulk);
+  EXPECT_GT(ep.worst_rating, 0.02);  // fails the bound that the robust fit meets
+  // The glitches are counted: position and pressure-input glitches flagged, p_A spikes beyond
+  // the robust threshold.
+  EXPECT_GT(huber.input_glitches, truth.position_dropouts / 3);
+  EXPECT_GE(huber.samples_discounted, huber.input_glitches + huber.residual_outliers);
+  EXPECT_GE(huber.residual_outliers, truth.pressure_spikes / 6);
+  EXPECT_EQ(plain.input_glitches, 0u);
 }
 
 TEST(ValveFitTest, UnusableSamplesAreSkippedAndCounted) {

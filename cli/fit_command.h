@@ -1,0 +1,34 @@
+#pragma once
+// `digihyd fit --config FILE --log A.csv [--log B.csv ...] [--json] [--out DIR]
+//               [--loss huber|cauchy|none] [--loss-scale 3] [--fit-dead-volume]
+//               [--fit-transition-pressure] [--equation-error-only] [--threads N]`
+//
+// Fits the valve banks (ratings at the configured rating dp, switching times) and the effective
+// bulk modulus to rig logs (rig-log-format.md) with the geometry and bank layout of the YAML
+// configuration (calibration/valve_fit.h). Prints the table, or with --json one JSON object;
+// --out writes fit.json, valves_fit.yaml (drops into the configuration's `valves` section),
+// residuals.csv, fit_table.txt and residuals.png. Every log is read and checked before
+// anything is written.
+
+#include <string>
+#include <vector>
+
+namespace digihyd {
+
+struct FitCommandOptions {
+  std::string config_path;
+  std::vector<std::string> log_paths;
+  bool json = false;
+  std::string out_dir;         // empty: nothing written
+  std::string loss = "huber";  // huber | cauchy | none
+  double loss_scale = 3.0;     // robust threshold in robust residual scales
+  bool fit_dead_volume = false;
+  bool fit_transition_pressure = false;
+  bool equation_error_only = false;
+  int threads = 0;  // 0: every core
+};
+
+// Returns the exit status (0). Throws InputError (exit 2) for bad input.
+int RunFit(const FitCommandOptions& options);
+
+}  // namespace digihyd
