@@ -7,6 +7,7 @@ digihyd_add_library(mbdc
     p_controller.cpp
     velocity_request.cpp
     mbc_controller.cpp
+    valve_prediction.cpp
     mbdc_controller.cpp
     computation_delay.cpp
     controller_config.cpp

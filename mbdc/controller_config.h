@@ -8,14 +8,15 @@
 //     advance: {open_ms: 0, close_ms: 0, adapt: true, gain: 0.5, deadband_ms: 0.05,
 //               lift_fraction: 0.5, max_ms: 5, tolerance_ms: 0.02}
 //     p:   {kp_open_per_m: 50, close_factor: 1.0}
-//     mbc: {states: 101, start_boost_lift_mm: 1.0,
+//     mbc: {states: 101, start_boost_lift_mm: 0.3,
 //           table: [[lift_m, rpm, kp_open, kp_close, kff_open, kff_close, start_velocity_m_s],
 //                   ...]}                      (default: controllers.md §5)
 //     mbdc: {search: exhaustive|crossfree|sorted|neighbourhood, hamming_distance: 2,
 //            weights: {velocity: 1, cross_flow: 1000, switching: 0.02, pressure: 0},
 //            velocity_scale_m_s: 0.1, pressure_scale_mpa: 1, pressure_ref_mpa: 8,
 //            chamber_volume_l: 0.047, bulk_modulus_mpa: 1200, min_on_ms: 0, min_off_ms: 0,
-//            prediction_lead_ms: (absent: the banks' longest full response)}
+//            prediction_lead_ms: (absent: the banks' longest full response),
+//            request_lead_ms: (absent: latency + the valves' delay + half transition; 0: off)}
 //
 // The mbc table and start_boost_lift_mm also serve MBDC (same velocity request). Every key is
 // read whatever the kind, so a valid key is never reported as unknown; the composer calls

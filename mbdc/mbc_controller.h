@@ -29,7 +29,7 @@ struct MbcParams {
   double k_vpa = FlowCoefficientFromRating(units::Lpm(100.0), units::MPa(3.5));
   double transition_dp_pa = units::MPa(0.05);  // dp_t of g
   std::vector<AdaptiveGainRow> gain_rows = AdaptiveGainTable::DefaultRows();
-  double start_boost_lift_m = 1.0e-3;  // boost while the measured lift is below this
+  double start_boost_lift_m = 0.3e-3;  // boost while the measured lift is below this
 };
 
 class MbcController final : public Controller {

@@ -9,6 +9,7 @@
 
 #include "core/config.h"
 #include "core/orifice.h"
+#include "mbdc/valve_prediction.h"
 
 namespace digihyd {
 namespace {
@@ -54,6 +55,7 @@ const MbdcParams& Validated(const MbdcParams& p) {
   CheckFiniteAtLeast(p.pressure_ref_pa, 0.0, false, "pressure reference");
   CheckFiniteAtLeast(p.chamber_capacitance_m3_per_pa, 0.0, true, "chamber capacitance");
   if (!std::isfinite(p.prediction_lead_s)) Bad("prediction lead must be finite");
+  if (!std::isfinite(p.request_lead_s)) Bad("request lead must be finite");
   if (p.search == MbdcSearch::kSorted && (p.weights.switching > 0.0 || p.weights.pressure > 0.0)) {
     Bad("search 'sorted' uses the velocity term only: set the switching and pressure weights "
         "to 0, or use exhaustive, crossfree or neighbourhood");
@@ -62,24 +64,6 @@ const MbdcParams& Validated(const MbdcParams& p) {
 }
 
 bool IsStuck(ValveFault f) { return f == ValveFault::kStuckClosed || f == ValveFault::kStuckOpen; }
-
-// Mean of K_eff * x(t) over [a, b] (Simpson between the kinks: exact for linear ramps).
-double MeanConductance(const OnOffValve& v, const OnOffValveState& s, double a, double b) {
-  double sum = 0.0;
-  double t0 = a;
-  double c0 = v.Conductance(t0, s);
-  for (int k = 0; k < 8 && t0 < b; ++k) {
-    double t1 = std::min(b, v.NextKinkTime(t0, s));
-    if (!(t1 > t0)) t1 = b;
-    const double cm = v.Conductance(0.5 * (t0 + t1), s);
-    const double c1 = v.Conductance(t1, s);
-    sum += (t1 - t0) * (c0 + 4.0 * cm + c1) / 6.0;
-    t0 = t1;
-    c0 = c1;
-  }
-  if (t0 < b) sum += (b - t0) * c0;
-  return sum / (b - a);
-}
 
 }  // namespace
 
@@ -120,6 +104,22 @@ MbdcController::MbdcController(const MbdcParams& params, const ValveBank& supply
   }
   lead_s_ = params_.prediction_lead_s < 0.0 ? longest_response : params_.prediction_lead_s;
   settled_prediction_ = lead_s_ >= longest_response;
+  // Effective dead time of a command: it reaches the valve after the latency, and the valve is
+  // half way through its stroke after its delay plus half its transition (mean over valves
+  // and directions).
+  double dead_time = 0.0;
+  int valves = 0;
+  for (const ValveBank* b : {&bank_p_, &bank_t_}) {
+    for (int i = 0; i < b->valve_count(); ++i) {
+      const OnOffValveParams& v = b->valve(i).params();
+      dead_time +=
+          0.5 * (v.delay_on_s + 0.5 * v.transition_on_s + v.delay_off_s + 0.5 * v.transition_off_s);
+      ++valves;
+    }
+  }
+  dead_time /= valves;
+  request_lead_s_ =
+      params_.request_lead_s < 0.0 ? params_.command_latency_s + dead_time : params_.request_lead_s;
 
   const double vs = params_.velocity_scale_m_s;
   const double qs = params_.area_a_m2 * vs;
@@ -218,8 +218,11 @@ void MbdcController::Prepare(const MbdcSearchInput& in) const {
   s.v_req = in.v_req_m_s;
   s.v_ref = in.v_ref_m_s;
   s.p_a = in.p_a_pa;
-  s.g_p = OrificeG(in.p_supply_pa - in.p_a_pa, params_.transition_dp_pa);
-  s.g_t = OrificeG(in.p_a_pa - in.p_tank_pa, params_.transition_dp_pa);
+  if (!s.g_valid) {  // (Step() may have computed them for the same pressures)
+    s.g_p = OrificeG(in.p_supply_pa - in.p_a_pa, params_.transition_dp_pa);
+    s.g_t = OrificeG(in.p_a_pa - in.p_tank_pa, params_.transition_dp_pa);
+  }
+  s.g_valid = false;
 
   bool any_held = false;
   auto edge = [&](const ValveBank& bank, const ValveBankState& st, std::uint32_t stuck, int n,
@@ -567,7 +570,29 @@ void MbdcController::Step(const Measurements& m, const ReferenceSample& ref, Val
     gains_rpm_ = m.rpm;
   }
   const ModelBasedGains& g = gains_;
-  double v_req = VelocityRequest(g, ref, m.position_m);
+  double v_req;
+  const double tau = request_lead_s_;
+  if (tau > 0.0) {
+    // Dead-time compensation: the code chosen now acts from about t + tau. Request for that
+    // time: the reference extrapolated with its analytic derivatives, the position predicted
+    // from the flow the commands already issued will pass until then (own valve model).
+    ReferenceSample ahead = ref;
+    ahead.position_m = ref.position_m + tau * (ref.velocity_m_s + 0.5 * tau * ref.accel_m_s2);
+    ahead.velocity_m_s = ref.velocity_m_s + tau * ref.accel_m_s2;
+    const double g_p = s_.g_p = OrificeG(m.p_supply_pa - m.p_a_pa, params_.transition_dp_pa);
+    const double g_t = s_.g_t = OrificeG(m.p_a_pa - m.p_tank_pa, params_.transition_dp_pa);
+    s_.g_valid = true;
+    const double t0 = m.time_s, t1 = m.time_s + tau;
+    double k_p = 0.0, k_t = 0.0;
+    for (int i = 0; i < n_p_; ++i)
+      k_p += MeanConductance(bank_p_.valve(i), state_p_.valves[i], t0, t1);
+    for (int i = 0; i < n_t_; ++i)
+      k_t += MeanConductance(bank_t_.valve(i), state_t_.valves[i], t0, t1);
+    const double y_ahead = m.position_m + (k_p * g_p - k_t * g_t) * tau / params_.area_a_m2;
+    v_req = VelocityRequest(g, ahead, y_ahead);
+  } else {
+    v_req = VelocityRequest(g, ref, m.position_m);
+  }
   v_req = boost_.Apply(v_req, g.start_velocity_m_s, ref.phase, m.position_m);
   last_v_req_ = v_req;
 

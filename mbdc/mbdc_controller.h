@@ -34,6 +34,17 @@
 // window and Q(c) is the K_sum of the flow-state table; a shorter lead (prediction_lead_s)
 // uses the transient model.
 //
+// Dead-time compensation of the request (request_lead_s = tau, default: command latency +
+// the valves' mean delay + half transition, 0.75 ms for the default valves): the code chosen
+// now acts from about t + tau, so the request is made for that time, Smith-predictor style:
+//   v_req = Kff_dir * (v_ref + tau a_ref) + Kp_dir * (y_ref + tau v_ref + tau^2/2 a_ref - y_hat)
+//   y_hat = y + tau / A_A * (mean over [t, t + tau] of the flow the commands already issued
+//           pass at the measured pressures; own valve model)
+// (the reference extrapolated with its analytic derivatives). In closed loop on the w20-exhaust
+// plant with the 3+3 banks this cut the seating velocity from ~0.56 to ~0.12 m/s and the rms
+// error from ~1.1 to ~0.5 mm (Kff = 1); the reference advance then only has to cover the
+// hydraulic lag.
+//
 // Minimum on/off time: a valve commanded open (closed) less than min_on_s (min_off_s) ago
 // keeps its command; those bits are fixed for the step.
 //
@@ -96,12 +107,13 @@ struct MbdcParams {
   double period_s = 0.2e-3;                    // control period T
   double command_latency_s = 0.0;              // computation delay: commands act this much later
   double prediction_lead_s = -1.0;             // < 0: the banks' longest full response
+  double request_lead_s = -1.0;  // dead-time compensation of v_req; < 0: automatic, 0: off
   double min_on_s = 0.0;
   double min_off_s = 0.0;
   double pressure_ref_pa = units::MPa(8.0);               // p_A_ref of the pressure term
   double chamber_capacitance_m3_per_pa = 4.7e-5 / 1.2e9;  // C_A = V_A / B_eff
   std::vector<AdaptiveGainRow> gain_rows = AdaptiveGainTable::DefaultRows();
-  double start_boost_lift_m = 1.0e-3;
+  double start_boost_lift_m = 0.3e-3;
 };
 
 // Terms of J for one code (already weighted and scaled).
@@ -169,6 +181,7 @@ class MbdcController final : public Controller {
     return edge == ValveEdge::kSupply ? table_p_ : table_t_;
   }
   double prediction_lead_s() const { return lead_s_; }
+  double request_lead_s() const { return request_lead_s_; }
   // Codes evaluated by the last search (diagnostics, benchmarks).
   int last_evaluated_codes() const { return last_evaluated_; }
   double last_velocity_request_m_s() const { return last_v_req_; }
@@ -192,6 +205,7 @@ class MbdcController final : public Controller {
   AdaptiveGainTable table_gains_;
   StartBoost boost_;
   double lead_s_ = 0.0;
+  double request_lead_s_ = 0.0;
   bool settled_prediction_ = true;  // lead covers every valve's full response
   // Scaled weights.
   double wv_ = 0.0, wx_ = 0.0, ws_ = 0.0, wp_ = 0.0;
@@ -218,6 +232,7 @@ class MbdcController final : public Controller {
     std::uint32_t base_p = 0, free_p = 0, base_t = 0, free_t = 0;
     bool tables_valid = true;  // prediction == table K_sum and nothing held
     double g_p = 0.0, g_t = 0.0;
+    bool g_valid = false;  // g_p, g_t already computed for this step's pressures
     double v_req = 0.0, v_ref = 0.0, p_a = 0.0;
     double inv_area = 0.0;
     int evaluated = 0;

@@ -4,6 +4,7 @@
 //   BM_MbdcStep/<mode>/<nP>/<nT>  one MBDC Step(): gains, velocity request, prediction of every
 //                                 code, the search, and the update of the controller's own
 //                                 valve models. Binary banks, P 2.5 and T 4.5 L/min first.
+//   BM_MbdcSearch/<mode>/<nP>/<nT> the code search alone (Search()).
 //   BM_MbcStep/<states>           one MBC Step() over `states` spool openings.
 //
 // Measurement sequences (positions, pressures, reference velocities and phases) are drawn
@@ -85,6 +86,35 @@ void BM_MbdcStep(benchmark::State& state, MbdcSearch mode, int n_p, int n_t) {
   state.counters["codes"] = c.last_evaluated_codes();
 }
 
+// The code search alone (Search() from a settled previous code), without the request and the
+// valve-model update: what the search modes cost by themselves.
+void BM_MbdcSearch(benchmark::State& state, MbdcSearch mode, int n) {
+  MbdcParams p;
+  p.search = mode;
+  if (mode == MbdcSearch::kSorted) p.weights = {1.0, 1000.0, 0.0, 0.0};
+  const ValveBank supply = BinaryBank(n, 2.5), tank = BinaryBank(n, 4.5);
+  MbdcController c(p, supply, tank);
+  c.SetSettledCode((1u << n) / 2, 0);
+  const Sequence s = MakeSequence(44);
+  std::vector<MbdcSearchInput> in(kSequence);
+  for (int k = 0; k < kSequence; ++k) {
+    in[k].v_req_m_s = s.r[k].velocity_m_s;
+    in[k].v_ref_m_s = s.r[k].velocity_m_s;
+    in[k].p_supply_pa = s.m[k].p_supply_pa;
+    in[k].p_a_pa = s.m[k].p_a_pa;
+    in[k].p_tank_pa = s.m[k].p_tank_pa;
+  }
+  std::uint32_t cp = 0, ct = 0;
+  std::size_t k = 0;
+  for (auto _ : state) {
+    c.Search(in[k], mode, &cp, &ct);
+    benchmark::DoNotOptimize(cp);
+    benchmark::DoNotOptimize(ct);
+    k = (k + 1) & (kSequence - 1);
+  }
+  state.counters["codes"] = c.last_evaluated_codes();
+}
+
 void BM_MbcStep(benchmark::State& state) {
   MbcParams p;
   p.states = static_cast<int>(state.range(0));
@@ -102,6 +132,10 @@ const bool kRegistered = [] {
                                std::to_string(n) + "/" + std::to_string(n);
       benchmark::RegisterBenchmark(
           name.c_str(), [mode, n](benchmark::State& st) { BM_MbdcStep(st, mode, n, n); });
+      const std::string search = "BM_MbdcSearch/" + std::string(MbdcSearchName(mode)) + "/" +
+                                 std::to_string(n) + "/" + std::to_string(n);
+      benchmark::RegisterBenchmark(search.c_str(),
+                                   [mode, n](benchmark::State& st) { BM_MbdcSearch(st, mode, n); });
     }
   }
   return true;

@@ -355,6 +355,7 @@ TEST(MbdcControllerTest, ShortPredictionLeadSeesTheValveDelays) {
 
 TEST(MbdcControllerTest, StartBoostForcesTheStartVelocity) {
   MbdcParams p;
+  p.request_lead_s = 0.0;  // plain request (dead-time compensation tested below)
   Rig rig(p, 3, 3);
   Measurements m;
   m.rpm = 820.0;
@@ -384,6 +385,44 @@ TEST(MbdcControllerTest, StartBoostForcesTheStartVelocity) {
   rig.controller.Step(m, r, &out);
   EXPECT_FALSE(rig.controller.start_boost_active());
   EXPECT_NEAR(rig.controller.last_velocity_request_m_s(), 0.86 * 0.05, 1e-12);
+}
+
+TEST(MbdcControllerTest, DeadTimeCompensationRequestsForWhenTheCodeActs) {
+  MbdcParams p;
+  Rig rig(p, 3, 3);
+  MbdcController& c = rig.controller;
+  // Default: latency 0 + 0.5 ms delay + half of the 0.5 ms transition.
+  ASSERT_DOUBLE_EQ(c.request_lead_s(), 0.75e-3);
+  const double tau = 0.75e-3;
+  Measurements m;
+  m.rpm = 820.0;
+  m.p_supply_pa = 25e6;
+  m.p_a_pa = 8e6;
+  m.p_tank_pa = 0.3e6;
+  m.position_m = 0.010;
+  ReferenceSample r;
+  r.max_lift_m = 0.017;
+  r.phase = ProfilePhase::kDwell;  // open gains: Kp 130, Kff 0.86
+  r.position_m = 0.0102;
+  r.velocity_m_s = 0.3;
+  r.accel_m_s2 = -400.0;
+  // Valve P1 has been open for long: it keeps passing K1 g(17 MPa) over [t, t + tau].
+  c.SetSettledCode(0b001, 0);
+  const double q =
+      rig.supply.valve(0).NominalFlowCoefficient() * OrificeG(17e6, p.transition_dp_pa);
+  const double y_hat = m.position_m + q * tau / p.area_a_m2;
+  const double y_ref = r.position_m + tau * r.velocity_m_s + 0.5 * tau * tau * r.accel_m_s2;
+  const double v_ref = r.velocity_m_s + tau * r.accel_m_s2;
+  ValveCommand out;
+  c.Step(m, r, &out);
+  EXPECT_NEAR(c.last_velocity_request_m_s(), 0.86 * v_ref + 130.0 * (y_ref - y_hat), 1e-9);
+  // Off: the plain request.
+  p.request_lead_s = 0.0;
+  Rig plain(p, 3, 3);
+  plain.controller.SetSettledCode(0b001, 0);
+  plain.controller.Step(m, r, &out);
+  EXPECT_NEAR(plain.controller.last_velocity_request_m_s(),
+              0.86 * 0.3 + 130.0 * (r.position_m - m.position_m), 1e-12);
 }
 
 TEST(MbdcControllerTest, RejectsBadParams) {
