@@ -36,7 +36,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
 
   digihyd::SimulateOptions sim;
-  sim.config_path = ConfigPath("w20-exhaust-p.yaml");
+  sim.config_path = ConfigPath("w20-exhaust-3p3.yaml");
   auto* simulate = app.add_subcommand("simulate", "Closed-loop simulation of engine cycles");
   simulate->add_option("--config", sim.config_path, "YAML run configuration")
       ->capture_default_str();
