@@ -8,7 +8,7 @@
 //     advance: {open_ms: 0, close_ms: 0, adapt: true, gain: 0.5, deadband_ms: 0.05,
 //               lift_fraction: 0.5, max_ms: 5, tolerance_ms: 0.02}
 //     p:   {kp_open_per_m: 50, close_factor: 1.0}
-//     mbc: {states: 101, start_boost_lift_mm: 0.3,
+//     mbc: {states: 101, start_boost_lift_mm: 0 (off),
 //           table: [[lift_m, rpm, kp_open, kp_close, kff_open, kff_close, start_velocity_m_s],
 //                   ...]}                      (default: controllers.md §5)
 //     mbdc: {search: exhaustive|crossfree|sorted|neighbourhood, hamming_distance: 2,

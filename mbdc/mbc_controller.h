@@ -29,7 +29,10 @@ struct MbcParams {
   double k_vpa = FlowCoefficientFromRating(units::Lpm(100.0), units::MPa(3.5));
   double transition_dp_pa = units::MPa(0.05);  // dp_t of g
   std::vector<AdaptiveGainRow> gain_rows = AdaptiveGainTable::DefaultRows();
-  double start_boost_lift_m = 0.3e-3;  // boost while the measured lift is below this
+  // Boost while the measured lift is below this; 0 (default) disables it. On the w20-exhaust
+  // plant any boost with the table's start velocities overshoots the rise (see
+  // velocity_request.h), so it is off unless configured.
+  double start_boost_lift_m = 0.0;
 };
 
 class MbcController final : public Controller {

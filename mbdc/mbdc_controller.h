@@ -113,7 +113,7 @@ struct MbdcParams {
   double pressure_ref_pa = units::MPa(8.0);               // p_A_ref of the pressure term
   double chamber_capacitance_m3_per_pa = 4.7e-5 / 1.2e9;  // C_A = V_A / B_eff
   std::vector<AdaptiveGainRow> gain_rows = AdaptiveGainTable::DefaultRows();
-  double start_boost_lift_m = 0.3e-3;
+  double start_boost_lift_m = 0.0;  // 0: no start boost (see MbcParams)
 };
 
 // Terms of J for one code (already weighted and scaled).

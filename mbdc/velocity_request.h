@@ -11,6 +11,9 @@
 // threshold, the request is at least the table's start velocity (it overcomes the delay the
 // cylinder pressure causes). It ends for the event once the lift has passed the threshold or
 // the reference has left the rise, and re-arms when the reference falls or is closed.
+// Default threshold 0 (off): in closed loop on the w20-exhaust plant (3+3 banks, MBDC, Kff 1,
+// dp_evo 2 and 2.8 MPa, 400 and 900 rpm) every threshold tried (0.1, 0.3, 0.5, 1 mm) made the
+// rise overshoot, e.g. max error 0.64 mm without and 0.87 .. 1.27 mm with a boost at 900 rpm.
 
 #include <vector>
 

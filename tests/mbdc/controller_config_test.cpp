@@ -39,8 +39,8 @@ TEST(ControllerConfigTest, DefaultsWhenTheSectionIsAbsent) {
   EXPECT_EQ(c.mbc.gain_rows.size(), 6u);
   EXPECT_EQ(c.mbdc.search, MbdcSearch::kExhaustive);
   EXPECT_DOUBLE_EQ(c.mbdc.weights.pressure, 0.0);
-  EXPECT_LT(c.mbdc.request_lead_s, 0.0);  // automatic
-  EXPECT_DOUBLE_EQ(c.mbc.start_boost_lift_m, 0.3e-3);
+  EXPECT_LT(c.mbdc.request_lead_s, 0.0);            // automatic
+  EXPECT_DOUBLE_EQ(c.mbc.start_boost_lift_m, 0.0);  // boost off by default
   EXPECT_GT(c.mbdc.weights.cross_flow, 100.0 * c.mbdc.weights.switching);
 }
 

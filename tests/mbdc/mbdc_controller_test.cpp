@@ -356,6 +356,7 @@ TEST(MbdcControllerTest, ShortPredictionLeadSeesTheValveDelays) {
 TEST(MbdcControllerTest, StartBoostForcesTheStartVelocity) {
   MbdcParams p;
   p.request_lead_s = 0.0;  // plain request (dead-time compensation tested below)
+  p.start_boost_lift_m = 1e-3;
   Rig rig(p, 3, 3);
   Measurements m;
   m.rpm = 820.0;
