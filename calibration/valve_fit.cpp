@@ -73,6 +73,8 @@ struct ModelConstants {
   int valve_count = 0;
   std::vector<double> k_per_lpm;  // K per unit rating [m^3/s/sqrt(Pa) per L/min]
   std::vector<bool> smooth_ramp;
+  std::vector<double> leakage;  // laminar conductance of each closed valve [m^3/s/Pa]
+  double leak_supply_closed = 0.0, leak_tank_closed = 0.0;  // all valves of the edge closed
   bool IsSupply(int valve) const { return valve < supply_count; }
 };
 
@@ -166,6 +168,45 @@ void ReadTimes(const T* block, ValveTimes<T>* times) {
 
 constexpr int kMaxValves = 2 * 8;
 
+// Edge conductances at one time (valvebank/valve_bank.h): K_edge = sum K_i x_i and the laminar
+// leakage L_edge = sum L_i (1 - x_i); valves without a track rest closed.
+template <typename T>
+struct EdgeConductances {
+  T k_supply, k_tank, leak_supply, leak_tank;
+};
+
+template <typename T>
+void EvaluateEdges(double t, const Segment& s, const ModelConstants& mc,
+                   std::array<ValveResponseReplay<T>, kMaxValves>* replay,
+                   const std::array<T, kMaxValves>& k, EdgeConductances<T>* out) {
+  out->k_supply = T(0.0);
+  out->k_tank = T(0.0);
+  out->leak_supply = T(mc.leak_supply_closed);
+  out->leak_tank = T(mc.leak_tank_closed);
+  for (std::size_t j = 0; j < s.tracks.size(); ++j) {
+    const int v = s.tracks[j].valve;
+    const T x = (*replay)[j].At(t);
+    const double leak = mc.leakage[static_cast<std::size_t>(v)];
+    if (mc.IsSupply(v)) {
+      out->k_supply = out->k_supply + k[j] * x;
+      if (leak > 0.0) out->leak_supply = out->leak_supply - leak * x;
+    } else {
+      out->k_tank = out->k_tank + k[j] * x;
+      if (leak > 0.0) out->leak_tank = out->leak_tank - leak * x;
+    }
+  }
+}
+
+// Q_in - Q_out [m^3/s] through both edges (orifice + line, and leakage) at chamber pressure p.
+template <typename T>
+T NetInflow(const EdgeConductances<T>& e, const T& p_a, double p_supply, double p_tank,
+            const T& dpt, const ModelConstants& mc) {
+  const T dp_in = p_supply - p_a;
+  const T dp_out = p_a - p_tank;
+  return EdgeFlow(e.k_supply, dp_in, dpt, mc) + e.leak_supply * dp_in -
+         EdgeFlow(e.k_tank, dp_out, dpt, mc) - e.leak_tank * dp_out;
+}
+
 // Stage 1: r_k = V(y_k)/B * dp_A/dt + A_A v - Q_in + Q_out   [m^3/s], per sample.
 struct EquationErrorCost {
   const Segment* segment;
@@ -198,20 +239,12 @@ struct EquationErrorCost {
         out = T(0.0);
         continue;
       }
-      T k_supply(0.0), k_tank(0.0);
-      for (std::size_t j = 0; j < n_tracks; ++j) {
-        const T x = replay[j].At(log.t[i]);
-        if (mc.IsSupply(s.tracks[j].valve)) {
-          k_supply = k_supply + k[j] * x;
-        } else {
-          k_tank = k_tank + k[j] * x;
-        }
-      }
+      EdgeConductances<T> edges;
+      EvaluateEdges(log.t[i], s, mc, &replay, k, &edges);
       const double pa = std::max(log.pa1[i], mc.p_min_pa);
-      const T q_in = EdgeFlow(k_supply, T(log.ps1[i] - pa), dpt, mc);
-      const T q_out = EdgeFlow(k_tank, T(pa - log.pt1[i]), dpt, mc);
+      const T q_net = NetInflow(edges, T(pa), log.ps1[i], log.pt1[i], dpt, mc);
       const T volume = ChamberVolume(dead_volume, T(mc.area_m2), T(log.y1[i]));
-      const T r = volume / bulk * log.dpa1[i] + mc.area_m2 * log.v1[i] - q_in + q_out;
+      const T r = volume / bulk * log.dpa1[i] + mc.area_m2 * log.v1[i] - q_net;
       out = RobustResidual(T(r * inv_scale), context->loss);
     }
     return true;
@@ -243,23 +276,11 @@ struct OutputErrorCost {
       replay[j].Start(tr.edges, tr.count, tr.initially_open, times, mc.smooth_ramp[tr.valve]);
       k[j] = p[s.rating_block[j]][0] * mc.k_per_lpm[tr.valve];
     }
-    auto edge_sums = [&](double t, T* k_supply, T* k_tank) {
-      *k_supply = T(0.0);
-      *k_tank = T(0.0);
-      for (std::size_t j = 0; j < n_tracks; ++j) {
-        const T x = replay[j].At(t);
-        if (mc.IsSupply(s.tracks[j].valve)) {
-          *k_supply = *k_supply + k[j] * x;
-        } else {
-          *k_tank = *k_tank + k[j] * x;
-        }
-      }
-    };
     const double inv_scale = 1.0 / context->scale;
     const double p_min = mc.p_min_pa;
     T pressure(s.p_a0);
-    T ks0, kt0, ksm, ktm, ks1, kt1;
-    edge_sums(log.t[s.begin], &ks0, &kt0);
+    EdgeConductances<T> e0, em, e1;
+    EvaluateEdges(log.t[s.begin], s, mc, &replay, k, &e0);
     for (std::size_t i = s.begin; i + 1 < s.end; ++i) {
       const double t0 = log.t[i];
       const double dt = log.t[i + 1] - t0;
@@ -269,28 +290,26 @@ struct OutputErrorCost {
       const T velocity(dy / dt);  // piecewise-constant: integrates to the measured y exactly
       const int substeps = s.substeps[i - s.begin];
       const double h = dt / substeps;
-      auto rate = [&](double t, const T& p_a, const T& k_supply, const T& k_tank) {
+      auto rate = [&](double t, const T& p_a, const EdgeConductances<T>& e) {
         const double f = (t - t0) / dt;
         const T p_f = Value(p_a) < p_min ? T(p_min) : p_a;
-        const T q_in = EdgeFlow(k_supply, T(ps0 + f * dps - p_f), dpt, mc);
-        const T q_out = EdgeFlow(k_tank, T(p_f - pt0 - f * dpt_tank), dpt, mc);
-        T r = ChamberPressureRate(bulk, dead_volume, T(mc.area_m2), T(y0 + f * dy), velocity,
-                                  T(q_in - q_out));
+        const T q_net = NetInflow(e, p_f, ps0 + f * dps, pt0 + f * dpt_tank, dpt, mc);
+        T r =
+            ChamberPressureRate(bulk, dead_volume, T(mc.area_m2), T(y0 + f * dy), velocity, q_net);
         if (Value(p_a) <= p_min && Value(r) < 0.0) r = T(0.0);  // cavitation floor
         return r;
       };
       for (int sub = 0; sub < substeps; ++sub) {
         const double ta = t0 + sub * h;
-        edge_sums(ta + 0.5 * h, &ksm, &ktm);
-        edge_sums(sub + 1 == substeps ? log.t[i + 1] : ta + h, &ks1, &kt1);
-        const T r1 = rate(ta, pressure, ks0, kt0);
-        const T r2 = rate(ta + 0.5 * h, T(pressure + (0.5 * h) * r1), ksm, ktm);
-        const T r3 = rate(ta + 0.5 * h, T(pressure + (0.5 * h) * r2), ksm, ktm);
-        const T r4 = rate(ta + h, T(pressure + h * r3), ks1, kt1);
+        EvaluateEdges(ta + 0.5 * h, s, mc, &replay, k, &em);
+        EvaluateEdges(sub + 1 == substeps ? log.t[i + 1] : ta + h, s, mc, &replay, k, &e1);
+        const T r1 = rate(ta, pressure, e0);
+        const T r2 = rate(ta + 0.5 * h, T(pressure + (0.5 * h) * r1), em);
+        const T r3 = rate(ta + 0.5 * h, T(pressure + (0.5 * h) * r2), em);
+        const T r4 = rate(ta + h, T(pressure + h * r3), e1);
         pressure = pressure + (h / 6.0) * (r1 + 2.0 * r2 + 2.0 * r3 + r4);
         if (Value(pressure) < p_min) pressure = T(p_min);
-        ks0 = ks1;
-        kt0 = kt1;
+        e0 = e1;
       }
       const double measured = log.pa_meas[i + 1];
       T& out = residuals[i - s.begin];
@@ -434,6 +453,8 @@ ModelConstants MakeConstants(const FitModel& m) {
                                     : m.tank_valves[static_cast<std::size_t>(v - c.supply_count)];
     c.k_per_lpm.push_back(units::kM3sPerLpm / std::sqrt(iv.rating_dp_pa));
     c.smooth_ramp.push_back(iv.smooth_ramp);
+    c.leakage.push_back(iv.leakage_m3s_per_pa);
+    (v < c.supply_count ? c.leak_supply_closed : c.leak_tank_closed) += iv.leakage_m3s_per_pa;
   }
   return c;
 }
@@ -696,6 +717,9 @@ bool FitModel::Validate(std::string* why) const {
       for (double t : {v.delay_on_s, v.transition_on_s, v.delay_off_s, v.transition_off_s}) {
         if (!std::isfinite(t) || t < 0.0) return fail("valve times must be >= 0");
       }
+      if (!std::isfinite(v.leakage_m3s_per_pa) || v.leakage_m3s_per_pa < 0.0) {
+        return fail("valve leakage must be >= 0");
+      }
     }
   }
   if (model_actuator_line &&
@@ -768,6 +792,7 @@ FitModel FitModelFromConfig(const PlantParams& plant, const ValveBanksConfig& ba
       f.delay_off_s = v.delay_off_s;
       f.transition_off_s = v.transition_off_s;
       f.smooth_ramp = v.ramp == ValveRamp::kSmooth;
+      f.leakage_m3s_per_pa = v.leakage_m3s_per_pa;
       out->push_back(f);
     }
   };

@@ -6,6 +6,8 @@
 //
 //   dp_A/dt = B / (V_A0 + A_A*y) * (Q_in - Q_out - A_A*v)                 plant/chamber.h
 //   Q_in  = sum_i K_i x_i(t) g(p_S - p_A),  Q_out = sum_j K_j x_j(t) g(p_A - p_T)   core/orifice.h
+//           (each edge in series with the actuator line, plus the closed valves' leakage,
+//            exactly as the plant computes it)
 //   K_i = Q_N,i / sqrt(dp_N),  x_i(t) = valve response to the command history
 //                                (delay, transition; calibration/valve_response_model.h)
 //
@@ -44,7 +46,8 @@ struct FitValveInitial {
   double transition_on_s = 0.5e-3;
   double delay_off_s = 0.5e-3;
   double transition_off_s = 0.5e-3;
-  bool smooth_ramp = false;  // ramp shape of valvebank (linear or 3-4-5 smooth)
+  bool smooth_ramp = false;         // ramp shape of valvebank (linear or 3-4-5 smooth)
+  double leakage_m3s_per_pa = 0.0;  // laminar leakage of the closed valve (fixed, as configured)
 };
 
 // Geometry and initial values, from the same YAML configuration the simulator uses.

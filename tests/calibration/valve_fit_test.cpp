@@ -184,6 +184,33 @@ TEST(ValveFitTest, SeveralLogsShareTheParameters) {
   EXPECT_LT(e.bulk, 0.05);
 }
 
+TEST(ValveFitTest, ConfiguredLeakageOfClosedValvesIsPartOfTheModel) {
+  ValveBanksConfig leaky = Banks(2);
+  for (ValveBankParams* bank : {&leaky.supply_bank, &leaky.tank_bank}) {
+    for (OnOffValveParams& v : bank->valves) {
+      v.leakage_m3s_per_pa = units::Lpm(0.05) / 1e6;  // 0.05 L/min per MPa: ~1 L/min at 20 MPa
+    }
+  }
+  RigLogSynthesisOptions o;
+  o.duration_s = 0.5;
+  o.rating_perturbation = 0.1;
+  o.seed = 21;
+  const SynthesizedRigLog truth = SynthesizeRigLog(PlantParams{}, leaky, o);
+  const FitSummary with = FitValveBanks(FitModelFromConfig(PlantParams{}, leaky), {truth.log}, {});
+  FitModel no_leak = FitModelFromConfig(PlantParams{}, leaky);
+  for (auto* bank : {&no_leak.supply_valves, &no_leak.tank_valves}) {
+    for (FitValveInitial& v : *bank) v.leakage_m3s_per_pa = 0.0;
+  }
+  const FitSummary without = FitValveBanks(no_leak, {truth.log}, {});
+  const Errors ew = Compare(with, truth);
+  const Errors en = Compare(without, truth);
+  std::printf("  leakage modelled: %.3f %% / %.3f %%, ignored: %.3f %% / %.3f %% (rating / bulk)\n",
+              100 * ew.worst_rating, 100 * ew.bulk, 100 * en.worst_rating, 100 * en.bulk);
+  EXPECT_LT(ew.worst_rating, 0.02);
+  EXPECT_LT(ew.bulk, 0.05);
+  EXPECT_GT(en.worst_rating + en.bulk, 3.0 * (ew.worst_rating + ew.bulk));
+}
+
 TEST(ValveFitTest, EquationErrorStageAloneGivesAGoodStart) {
   const Case c{2, false, 0, 3};
   FitOptions o;
