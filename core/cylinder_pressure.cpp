@@ -48,6 +48,21 @@ CylinderPressureTable::CylinderPressureTable(std::vector<double> theta_deg,
   }
   theta_deg_ = std::move(theta_deg);
   p_pa_ = std::move(p_cyl_pa);
+  if (theta_deg_.size() > 1) {
+    // About one bucket per table interval, so that the lookup scans one or two points. Each
+    // bucket starts a little below its edge, so rounding in the bucket index never skips the
+    // right interval (the scan only moves forward).
+    const std::size_t buckets = theta_deg_.size();
+    buckets_per_deg_ = static_cast<double>(buckets) / kDegPerCycle;
+    bucket_first_.resize(buckets);
+    const double t0 = theta_deg_.front();
+    for (std::size_t b = 0; b < buckets; ++b) {
+      const double edge = t0 + static_cast<double>(b) / buckets_per_deg_ - 1e-9;
+      auto it = std::upper_bound(theta_deg_.begin(), theta_deg_.end(), edge);
+      bucket_first_[b] =
+          it == theta_deg_.begin() ? 0 : static_cast<int>(it - theta_deg_.begin()) - 1;
+    }
+  }
 }
 
 CylinderPressureTable CylinderPressureTable::NoLoad(double port_pressure_pa) {
@@ -67,10 +82,15 @@ CylinderPressureTable CylinderPressureTable::ConstantDifferential(double dp_pa,
 double CylinderPressureTable::PressurePa(double theta_deg) const {
   if (theta_deg_.size() == 1) return p_pa_[0];
   const double t0 = theta_deg_.front();
-  const double x = t0 + WrapCrankAngleDeg(theta_deg - t0);
-  auto it = std::upper_bound(theta_deg_.begin(), theta_deg_.end(), x);
-  std::size_t k = static_cast<std::size_t>(it - theta_deg_.begin());
-  k = (k == 0) ? 0 : std::min(k - 1, theta_deg_.size() - 2);
+  double a = theta_deg - t0;
+  if (!(a >= 0.0 && a < kDegPerCycle)) a = WrapCrankAngleDeg(a);  // (no-op inside one period)
+  const double x = t0 + a;
+  // The interval [theta_k, theta_k+1) holding x, as upper_bound - 1 clamped to the last one.
+  const std::size_t bucket =
+      std::min(static_cast<std::size_t>(a * buckets_per_deg_), bucket_first_.size() - 1);
+  std::size_t k = static_cast<std::size_t>(bucket_first_[bucket]);
+  const std::size_t last = theta_deg_.size() - 2;
+  while (k < last && theta_deg_[k + 1] <= x) ++k;
   const double f = (x - theta_deg_[k]) / (theta_deg_[k + 1] - theta_deg_[k]);
   return p_pa_[k] + f * (p_pa_[k + 1] - p_pa_[k]);
 }

@@ -61,7 +61,9 @@ class CylinderPressureTable {
   // Constant differential p_cyl - p_port = dp_pa at every angle (p_port + dp_pa > 0).
   static CylinderPressureTable ConstantDifferential(double dp_pa, double port_pressure_pa);
 
-  // Linear interpolation in the periodic table; allocation-free, O(log n).
+  // Linear interpolation in the periodic table; allocation-free, O(1): a uniform bucket grid
+  // built at construction gives the interval to start from (the same interval a binary search
+  // finds, so the result is that of plain linear interpolation in the table as given).
   double PressurePa(double theta_deg) const;
   // p_cyl - p_port.
   double DifferentialPa(double theta_deg) const { return PressurePa(theta_deg) - port_pa_; }
@@ -72,6 +74,10 @@ class CylinderPressureTable {
 
  private:
   std::vector<double> theta_deg_, p_pa_;
+  // bucket_first_[b]: the last table index k with theta_deg_[k] <= the lower edge of bucket b
+  // (buckets of equal width over [theta_deg_[0], theta_deg_[0] + 720)).
+  std::vector<int> bucket_first_;
+  double buckets_per_deg_ = 0.0;
   double port_pa_;
 };
 

@@ -98,7 +98,7 @@ void ActuatorPlant::Evaluate(double t, const StateVectorT<T>& x, const PlantInpu
   // --- Loads --------------------------------------------------------------------------
   e->theta_deg = CrankAngleDeg(t, u);
   e->p_cyl_pa = cylinder_pressure_.PressurePa(e->theta_deg);
-  e->f_gas_n = GasForceN(e->theta_deg);
+  e->f_gas_n = (e->p_cyl_pa - cylinder_pressure_.PortPressurePa()) * gas_area_m2_;  // GasForceN
   const T f_spring = p.springs.stiffness_n_per_m * y_v + p.springs.preload_n;
   const T f_hydraulic = e->p_a * area_a - e->p_b * area_b;
 

@@ -14,10 +14,11 @@
 // Series orifice + pipe (control edge + control-valve-to-actuator line): the branch pressure
 // drop splits into dp_o over the orifice and dp_p over the pipe,
 //   dp_total = dp_o + dp_pipe(Q),  Q = K*g(dp_o)        (core/orifice.h)
-// solved for dp_o by Newton from dp_o = dp_total (pipe drop usually a few % of the total), a
-// fixed maximum of iterations with an exit once the residual is at rounding level.
+// solved for dp_o by Newton from the closed-form split of a square-root orifice and a laminar
+// pipe, a fixed maximum of iterations with an exit once the residual is at rounding level.
 
 #include <cmath>
+#include <type_traits>
 
 #include "core/orifice.h"
 #include "plant/plant_params.h"
@@ -90,7 +91,8 @@ T PipePressureDrop(const PipeConstants& c, const T& q, T* slope) {
   return c.laminar_coefficient * phi * q;
 }
 
-// Flow through the pipe for a given pressure drop (inverse of PipePressureDrop). Newton from
+// Flow through the pipe for a given pressure drop (inverse of PipePressureDrop). Laminar flow
+// (Re <= 2300 at the Hagen-Poiseuille flow) is returned directly; otherwise Newton from
 // the smaller of the laminar and the lowest-friction turbulent estimate: both overestimate
 // |q|, dp(q) is convex in |q|, so the iteration approaches the root monotonically from above.
 template <typename T>
@@ -100,6 +102,8 @@ T PipeFlowFromDrop(const PipeConstants& c, const T& dp, int iterations = 6) {
   if (sign == 0.0) return dp / (64.0 * c.laminar_coefficient);
   const T abs_dp = dp * sign;
   const T q_laminar = abs_dp / (64.0 * c.laminar_coefficient);
+  // Laminar at the laminar estimate: Hagen-Poiseuille is the exact inverse (value and Jet part).
+  if (c.reynolds_per_flow * internal::Value(q_laminar) <= kLaminarReynolds) return q_laminar * sign;
   const T q_turbulent = sqrt(abs_dp / c.turbulent_coefficient_min);
   T q = internal::Value(q_laminar) < internal::Value(q_turbulent) ? q_laminar : q_turbulent;
   for (int i = 0; i < iterations; ++i) {
@@ -120,31 +124,80 @@ struct SeriesFlow {
   T dp_pipe;     // drop across the pipe = dp_total - dp_orifice (exact split for energies)
 };
 
+// g(dp) and g'(dp) of the orifice law (core/orifice.h) sharing s = dp^2 + dp_t^2 and s^(1/4):
+// the same values as OrificeG and OrificeGDerivative at half the square roots.
+template <typename T>
+T OrificeGWithDerivative(const T& dp, const T& dp_t, T* dg_ddp) {
+  using std::sqrt;
+  const T s = dp * dp + dp_t * dp_t;
+  const T q = sqrt(sqrt(s));
+  *dg_ddp = (s - T(0.5) * dp * dp) / (s * q);
+  return dp / q;
+}
+
 // Flow through orifice (conductance k_open = K*x >= 0) and pipe in series under dp_total.
 // The loss split dp_orifice*q + dp_pipe*q equals dp_total*q exactly, whatever the residual of
 // the fixed Newton iterations.
+//
+// Start: the exact split for a square-root orifice (dp_t = 0) and a laminar pipe (dp = R*q,
+// R = 64*mu*L/(2*A*D^2)): q^2 + K^2 R q - K^2 dp_total = 0. Away from the orifice transition
+// and in laminar flow (the actuator line mostly is) it is already close; Newton corrects the
+// rest. Exit with doubles: Newton's error after a step of size d is about
+// |f''/(2 f')| d^2 <= (pipe share / |dp_total|) d^2 / 8 (the curvature comes from the pipe
+// term only), so a step with (pipe share) (d/dp_total)^2 <= 1e-15 leaves the residual at
+// rounding level and is taken as the last one, without another evaluation to confirm it.
+// Jets keep iterating to a residual at rounding and then take one more Newton step, so their
+// derivative parts are those of the converged solution (implicit function theorem).
 template <typename T>
 SeriesFlow<T> SolveSeriesOrificePipe(const T& k_open, const T& dp_total, double dp_t,
-                                     const PipeConstants& pipe, int iterations = 4) {
+                                     const PipeConstants& pipe, int iterations = 8) {
+  using std::sqrt;
+  constexpr bool kPlainDouble = std::is_arithmetic_v<T>;
   SeriesFlow<T> out;
   const T dpt(dp_t);
   if (internal::Value(k_open) <= 0.0) {
     // Closed edge: no flow, the whole drop is over the orifice. Q = K*g keeps dQ/dK for Jets.
-    out.q = k_open * OrificeG(dp_total, dpt);
+    if constexpr (kPlainDouble) {
+      out.q = 0.0;
+    } else {
+      out.q = k_open * OrificeG(dp_total, dpt);
+    }
     out.dp_orifice = dp_total;
     out.dp_pipe = T(0.0);
     return out;
   }
   const double total = internal::Value(dp_total);
-  T dp_o = dp_total;
+  const double abs_total = std::abs(total);
+  if (abs_total == 0.0) {
+    out.q = k_open * OrificeG(dp_total, dpt);
+    out.dp_orifice = dp_total;
+    out.dp_pipe = T(0.0);
+    return out;
+  }
+  const double sign = total > 0.0 ? 1.0 : -1.0;
+  const T abs_dp = sign * dp_total;
+  const double r_laminar = 64.0 * pipe.laminar_coefficient;
+  const T k2 = k_open * k_open;
+  const T a = k2 * r_laminar;
+  const T q_start = 2.0 * k2 * abs_dp / (a + sqrt(a * a + 4.0 * k2 * abs_dp));
+  T dp_o = sign * (abs_dp - r_laminar * q_start);
   for (int i = 0; i < iterations; ++i) {
-    const T q = k_open * OrificeG(dp_o, dpt);
+    T dg;
+    const T q = k_open * OrificeGWithDerivative(dp_o, dpt, &dg);
     T pipe_slope;
     const T dp_p = PipePressureDrop(pipe, q, &pipe_slope);
     const T r = dp_o + dp_p - dp_total;
-    const T dr = 1.0 + pipe_slope * k_open * OrificeGDerivative(dp_o, dpt);
-    dp_o = dp_o - r / dr;
-    if (std::abs(internal::Value(r)) <= 1e-13 * std::abs(total)) break;  // converged
+    const T step = r / (1.0 + pipe_slope * k_open * dg);
+    dp_o = dp_o - step;
+    bool last;
+    if constexpr (kPlainDouble) {
+      const double d = step / abs_total;
+      const double pipe_share = std::abs(total - dp_o) / abs_total;
+      last = pipe_share * d * d <= 1e-15;
+    } else {
+      last = std::abs(internal::Value(r)) <= 1e-13 * abs_total;
+    }
+    if (last) break;
     // The root lies between 0 and dp_total (both drops have the sign of the flow).
     if (total >= 0.0) {
       if (internal::Value(dp_o) < 0.0) dp_o = T(0.0);

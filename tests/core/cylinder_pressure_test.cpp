@@ -142,5 +142,34 @@ TEST(CylinderPressureTest, NoLoadAndConstantDifferential) {
   EXPECT_THROW(CylinderPressureTable::ConstantDifferential(-1e6, 0.9e6), InputError);
 }
 
+// Reference: linear interpolation with a binary search over the periodic table as stored.
+double InterpolateByBinarySearch(const CylinderPressureTable& table, double theta_deg) {
+  const std::vector<double>& th = table.ThetaDeg();
+  const std::vector<double>& p = table.PressuresPa();
+  const double x = th.front() + WrapCrankAngleDeg(theta_deg - th.front());
+  std::size_t k = static_cast<std::size_t>(std::upper_bound(th.begin(), th.end(), x) - th.begin());
+  k = (k == 0) ? 0 : std::min(k - 1, th.size() - 2);
+  return p[k] + (x - th[k]) / (th[k + 1] - th[k]) * (p[k + 1] - p[k]);
+}
+
+// The O(1) bucket lookup returns exactly what interpolation after a binary search returns, on
+// the generated table (uniform grid plus corner angles), on an irregular measured-style table
+// that does not start at 0 deg, at the table points themselves and for angles outside one period.
+TEST(CylinderPressureTableTest, BucketLookupEqualsBinarySearchInterpolation) {
+  const CylinderPressureTable generated = CylinderPressureTable::Generate({}, EngineGeometry{});
+  const CylinderPressureTable irregular({3.0, 3.5, 90.0, 91.0, 91.2, 400.0, 719.0},
+                                        {1e6, 2e6, 5e6, 4e6, 3.9e6, 0.4e6, 0.9e6}, 0.3e6);
+  for (const CylinderPressureTable* table : {&generated, &irregular}) {
+    for (double theta = -800.0; theta < 1500.0; theta += 0.0731) {
+      ASSERT_EQ(table->PressurePa(theta), InterpolateByBinarySearch(*table, theta)) << theta;
+    }
+    for (double theta : table->ThetaDeg()) {
+      ASSERT_EQ(table->PressurePa(theta), InterpolateByBinarySearch(*table, theta)) << theta;
+      const double below = std::nextafter(theta, -1e9);
+      ASSERT_EQ(table->PressurePa(below), InterpolateByBinarySearch(*table, below)) << below;
+    }
+  }
+}
+
 }  // namespace
 }  // namespace digihyd

@@ -133,3 +133,37 @@ TEST(SeriesOrificePipeTest, SplitsTheDropConsistently) {
 
 }  // namespace
 }  // namespace digihyd
+
+namespace digihyd {
+namespace {
+
+// The series solve ends at rounding level over the whole operating range, from the default
+// short actuator line (pipe share ~1 %, laminar) to long narrow rough lines where the pipe takes
+// most of the drop (turbulent), both flow directions, edges from nearly closed to wide open.
+TEST(SeriesOrificePipeTest, ConvergesToRoundingLevelOverTheOperatingRange) {
+  const OilParams oil;
+  const double dp_t = oil.orifice_transition_pa;
+  for (const PipeParams& line : {PipeParams{0.010, 0.2, 1e-5}, PipeParams{0.010, 2.0, 1e-5},
+                                 PipeParams{0.006, 2.0, 1e-3}, PipeParams{0.019, 2.0, 1e-5}}) {
+    const PipeConstants pipe = PipeConstants::From(line, oil);
+    double worst = 0.0;
+    for (double rating_lpm : {10.0, 100.0, 400.0}) {
+      const double k_full = FlowCoefficientFromRating(units::Lpm(rating_lpm), 3.5e6);
+      for (double x = 1e-4; x <= 1.0; x *= 1.7) {
+        for (double dp = 1.0; dp < 4e7; dp *= 1.4) {
+          for (double sign : {1.0, -1.0}) {
+            const SeriesFlow<double> s = SolveSeriesOrificePipe(k_full * x, sign * dp, dp_t, pipe);
+            double slope;
+            const double residual = PipePressureDrop(pipe, s.q, &slope) - s.dp_pipe;
+            worst = std::max(worst, std::abs(residual) / dp);
+            ASSERT_EQ(s.q, k_full * x * OrificeG(s.dp_orifice, dp_t));
+          }
+        }
+      }
+    }
+    EXPECT_LT(worst, 1e-11) << "D " << line.diameter_m << " m, L " << line.length_m << " m";
+  }
+}
+
+}  // namespace
+}  // namespace digihyd
