@@ -1,7 +1,7 @@
 #pragma once
 // MBDC: model-based digital control of two valve banks, P->A and A->T (controllers.md §6).
 //
-//   v_req = Kff_dir * v_ref + Kp_dir * (y_ref - y)                  (+ start boost)
+//   v_req = Kff_dir * v_ref + Kp_dir * (y_ref - y)   (+ start boost; made for t + tau, below)
 //   Q(c)  = K_P(c_P) * g(p_S - p_A) - K_T(c_T) * g(p_A - p_T)       c = (c_P, c_T)
 //   J(c)  = w_v * ((v_req - Q(c)/A_A) / v_s)^2                      velocity
 //         + w_x * (Q_x(c) / (A_A * v_s))^2                          cross-flow
@@ -29,10 +29,10 @@
 // transition): a code is judged by the flow it gives once it has fully acted, which keeps the
 // decision consistent from one step to the next (a shorter lead credits a freshly switched
 // valve with only part of its flow, so the search over-actuates and then backs off: chatter).
-// The dead time itself is compensated by the reference advance (ReferenceGenerator, separate
-// advances for opening and closing). With the default lead every valve has settled in the
-// window and Q(c) is the K_sum of the flow-state table; a shorter lead (prediction_lead_s)
-// uses the transient model.
+// The dead time itself is compensated by the request lead below and the reference advance
+// (ReferenceGenerator, separate advances for opening and closing). With the default lead every
+// valve has settled in the window and Q(c) is the K_sum of the flow-state table; a shorter lead
+// (prediction_lead_s) uses the transient model.
 //
 // Dead-time compensation of the request (request_lead_s = tau, default: command latency +
 // the valves' mean delay + half transition, 0.75 ms for the default valves): the code chosen
