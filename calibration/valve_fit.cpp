@@ -645,11 +645,11 @@ struct StageResult {
 };
 
 // Solves with the robust scale re-estimated from the residuals before each pass.
-StageResult SolveStage(StageProblem* stage, const FitOptions& o, int max_iterations) {
+StageResult SolveStage(StageProblem* stage, const FitOptions& o, int max_iterations, int passes) {
   StageResult result;
   const std::vector<std::uint8_t> exists = stage->ResidualExists();
   std::unique_ptr<ceres::LossFunction> loss;
-  for (int pass = 0; pass < std::max(1, o.robust_passes); ++pass) {
+  for (int pass = 0; pass < std::max(1, passes); ++pass) {
     const double scale = RobustScale(stage->RawResiduals(), exists);
     if (!(scale > 0.0) || !std::isfinite(scale)) break;  // an exact fit: nothing to do
     loss = MakeLoss(o.loss, o.loss_scale);
@@ -885,14 +885,17 @@ FitSummary FitValveBanks(const FitModel& model, const std::vector<RigLog>& logs,
   };
 
   // ---- Stage 1: equation error ----
-  std::vector<Segment> chunks = make_segments(200, 4);
+  // Chunks of 5 ms: few valves act in each, so the Jets stay narrow.
+  const std::vector<Segment>::size_type chunk_samples = 50;
+  std::vector<Segment> chunks = make_segments(chunk_samples, 4);
   if (chunks.empty()) throw InputError("fit: the rig logs have no usable samples");
   StageResult stage_result;
   {
     StageProblem stage1(false, &chunks, &mc, &store, options, model);
     stage_result = SolveStage(
         &stage1, options,
-        options.output_error ? options.equation_error_iterations : options.max_iterations);
+        options.output_error ? options.equation_error_iterations : options.max_iterations,
+        options.output_error ? 1 : options.robust_passes);
     const std::vector<double> r = stage1.RawResiduals();
     const std::vector<std::uint8_t> exists = stage1.ResidualExists();
     const double scale = RobustScale(r, exists);
@@ -971,7 +974,8 @@ FitSummary FitValveBanks(const FitModel& model, const std::vector<RigLog>& logs,
     }
     final_stage = std::make_unique<StageProblem>(true, &windows, &mc, &store, options, model);
     final_segments = &windows;
-    const StageResult r2 = SolveStage(final_stage.get(), options, options.max_iterations);
+    const StageResult r2 =
+        SolveStage(final_stage.get(), options, options.max_iterations, options.robust_passes);
     stage_result.iterations += r2.iterations;
     stage_result.converged = r2.converged;
     stage_result.message = r2.message;

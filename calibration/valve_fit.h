@@ -108,7 +108,7 @@ struct FitOptions {
   double max_delay_s = 3e-3;
   double max_transition_s = 3e-3;
   int max_iterations = 25;             // final stage, per pass
-  int equation_error_iterations = 12;  // stage 1 when it only initialises stage 2
+  int equation_error_iterations = 12;  // stage 1 when it only initialises stage 2 (one pass)
   double function_tolerance = 1e-7;    // Ceres: relative cost change
   int robust_passes = 2;               // re-estimate the residual scale and solve again
   int num_threads = 1;
