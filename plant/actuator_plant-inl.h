@@ -104,7 +104,7 @@ void ActuatorPlant::Evaluate(double t, const StateVectorT<T>& x, const PlantInpu
 
   // --- Contacts -----------------------------------------------------------------------
   const ContactParams& c = p.contact;
-  e->seat = EvaluateContact(c, T(-y_v), T(-v_v));
+  e->seat = EvaluateContact(seat_contact_, T(-y_v), T(-v_v));
   e->inner_stop = EvaluateContact(c, T(-lash - y_a), T(-v_a));
   e->outer_stop = EvaluateContact(c, T(y_a - p.geometry.stroke_max_m), v_a);
   const double tau = p.bodies.stick_restoring_time_s;

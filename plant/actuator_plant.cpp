@@ -41,6 +41,7 @@ ActuatorPlant::ActuatorPlant(const PlantParams& params, CylinderPressureTable cy
   gas_area_m2_ = params_.gas.PoppetAreaM2() * params_.gas.valve_count;
   relief_gain_ =
       params_.supply.relief_rating_flow_m3s / params_.supply.relief_rating_overpressure_pa;
+  seat_contact_ = params_.contact.Seat();
   const BodyParams& b = params_.bodies;
   lumped_mass_kg_ = b.actuator_mass_kg + b.valve_train_mass_kg;
   lumped_friction_.stiction_n = b.actuator_friction.stiction_n + b.valve_train_friction.stiction_n;
@@ -79,7 +80,7 @@ double ActuatorPlant::MechanicalStoredEnergyJ(const StateVector& x) const {
     e += EvaluateContact(p.contact, y_a - y_v - lash, 0.0).elastic_energy;
   }
   e += 0.5 * p.springs.stiffness_n_per_m * y_v * y_v + p.springs.preload_n * y_v;
-  e += EvaluateContact(p.contact, -y_v, 0.0).elastic_energy;
+  e += EvaluateContact(seat_contact_, -y_v, 0.0).elastic_energy;
   e += EvaluateContact(p.contact, -lash - y_a, 0.0).elastic_energy;
   e += EvaluateContact(p.contact, y_a - p.geometry.stroke_max_m, 0.0).elastic_energy;
   return e;
@@ -151,6 +152,7 @@ void ActuatorPlant::Outputs(double t, const StateVector& x, const PlantInput& u,
 StateVector ActuatorPlant::EquilibriumState(const EquilibriumOptions& options) const {
   const PlantParams& p = params_;
   const double k = p.contact.stiffness_n_per_m;
+  const double k_seat = p.contact.seat_stiffness_n_per_m;
   const double ks = p.springs.stiffness_n_per_m;
   const double lash = p.geometry.lash_m;
   const double s_max = p.geometry.stroke_max_m;
@@ -168,7 +170,7 @@ StateVector ActuatorPlant::EquilibriumState(const EquilibriumOptions& options) c
       const double yv = y - lash;
       double r = f_a - ks * yv - f0;
       double dr = -ks;
-      if (-yv > 0.0) r += k * -yv, dr -= k;
+      if (-yv > 0.0) r += k_seat * -yv, dr -= k_seat;
       if (-lash - y > 0.0) r += k * (-lash - y), dr -= k;
       if (y - s_max > 0.0) r -= k * (y - s_max), dr -= k;
       const double step = -r / dr;
@@ -188,11 +190,11 @@ StateVector ActuatorPlant::EquilibriumState(const EquilibriumOptions& options) c
                  seat = -y_v > 0.0;
       const double ra = f_a - (yoke ? k * xc : 0.0) + (inner ? k * (-lash - y_a) : 0.0) -
                         (outer ? k * (y_a - s_max) : 0.0);
-      const double rv = (yoke ? k * xc : 0.0) - ks * y_v - f0 + (seat ? k * -y_v : 0.0);
+      const double rv = (yoke ? k * xc : 0.0) - ks * y_v - f0 + (seat ? k_seat * -y_v : 0.0);
       double ja_a = -(yoke ? k : 0.0) - (inner ? k : 0.0) - (outer ? k : 0.0);
       double ja_v = yoke ? k : 0.0;
       double jv_a = yoke ? k : 0.0;
-      double jv_v = -(yoke ? k : 0.0) - ks - (seat ? k : 0.0);
+      double jv_v = -(yoke ? k : 0.0) - ks - (seat ? k_seat : 0.0);
       if (ja_a == 0.0) {
         if (ra > 0.0) {
           ja_a = -k, ja_v = k, jv_a = k, jv_v -= k;  // lean on the yoke

@@ -136,6 +136,7 @@ class ActuatorPlant {
   double relief_gain_ = 0.0;  // m^3/s per Pa above the crack pressure
   double lumped_mass_kg_ = 0.0;
   FrictionParams lumped_friction_;
+  ContactParams seat_contact_;  // params_.contact with the seat stiffness
 };
 
 // Energy balance between two states of one run (metrics.md "Energy"), all in J.

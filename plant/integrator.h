@@ -6,6 +6,10 @@
 //    h = 10 us; RK4's imaginary-axis stability limit is 2.83. The progressive damping (5e4 N s/m
 //    on 0.5 kg) adds a real eigenvalue of about -r/m = -1e5 1/s, lambda*h = 1.0 (two contacts on
 //    the actuator at once: 2.0), inside the real-axis limit of -2.79.
+//  - Seat (1e10 N/m, 3e5 N s/m critical on the 2.2 kg valve train, plant_params.h): modes at
+//    -8.6e4 and -4.7e4 1/s; the stiffest rest mode of the two bodies (actuator between inner
+//    stop and yoke, valve on its seat) is -2.24e5 1/s, lambda*h = -2.24 at 10 us (at 20 us it
+//    would be -4.5, outside the limit: the step cannot be doubled).
 //  - Chamber A closed: omega = sqrt(B A_A^2 / (V_A0 m_a)) = 5e3 rad/s, omega*h = 0.05.
 //  - Chamber A through a wide-open edge near zero pressure drop (the orifice's laminar
 //    transition): lambda = K g'(0) B / V_A0 = 1.0e5 1/s, lambda*h = 1.0. Tank node through its

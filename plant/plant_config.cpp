@@ -54,6 +54,10 @@ PlantParams LoadPlantParams(const ConfigNode& root) {
   ContactParams& c = p.contact;
   c.stiffness_n_per_m =
       s.Number("contact_stiffness_n_per_m", c.stiffness_n_per_m, Above(0.0, 1e11));
+  c.seat_stiffness_n_per_m =
+      s.Number("seat_stiffness_n_per_m", c.seat_stiffness_n_per_m, Above(0.0, 1e12));
+  c.seat_damping_n_s_per_m =
+      s.Number("seat_damping_n_s_per_m", c.seat_damping_n_s_per_m, Between(0.0, 1e8));
   c.damping_n_s_per_m =
       s.Number("contact_damping_n_s_per_m", c.damping_n_s_per_m, Between(0.0, 1e8));
   c.full_damping_penetration_m =

@@ -20,7 +20,9 @@
 //     valve_train_stick_velocity_m_s: 0.005
 //     valve_train_stribeck_velocity_m_s: 0.02
 //     stick_restoring_time_ms: 0.1
-//     contact_stiffness_n_per_m: 1.0e8
+//     contact_stiffness_n_per_m: 1.0e8      # tappet and end stops
+//     seat_stiffness_n_per_m: 1.0e10        # GEV seats (carry the firing load)
+//     seat_damping_n_s_per_m: 3.0e5         # critical on the valve train
 //     contact_damping_n_s_per_m: 5.0e4
 //     contact_full_damping_penetration_mm: 0.01
 //     area_a_m2: 7.07e-4

@@ -71,6 +71,8 @@ bool PlantParams::Validate(std::string* why) const {
   c.Friction(bodies.valve_train_friction, "valve-train friction");
   c.Positive(bodies.stick_restoring_time_s, "stick_restoring_time_s");
   c.Positive(contact.stiffness_n_per_m, "contact stiffness_n_per_m");
+  c.Positive(contact.seat_stiffness_n_per_m, "contact seat_stiffness_n_per_m");
+  c.NonNegative(contact.seat_damping_n_s_per_m, "contact seat_damping_n_s_per_m");
   c.NonNegative(contact.damping_n_s_per_m, "contact damping_n_s_per_m");
   c.Positive(contact.full_damping_penetration_m, "contact full_damping_penetration_m");
   c.Positive(geometry.area_a_m2, "area_a_m2");

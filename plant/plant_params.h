@@ -43,10 +43,35 @@ struct BodyParams {
 
 // Elastic contact with progressive damping (§2), used by every contact:
 //   F_c = k_c*x + r_c*(1 - exp(-3*x/e_c))*v_c  for x > 0, else 0;  F_c >= 0 (never pulls).
+// The GEV seat has its own stiffness and damping (seat_*); e_c is shared.
+//
+// Why the seat is stiffer than the spec's 1e8 N/m: the closed poppets carry the firing load.
+// The generated cylinder pressure (core/cylinder_pressure.h) peaks at about 50 MPa with the
+// spec's n = 1.35 expansion back from dp_evo = 2 MPa at EVO, i.e. about 240 kN on the two
+// poppets; at 1e8 N/m the valve train would sink 2.4 mm into its seat and, with lash 0, push
+// the actuator 0.6 mm below its inner stop (and store ~290 J of elastic energy that pollutes the
+// energy metrics). A steel poppet on its seat ring is a short, massive contact: 1e10 N/m (for the
+// pair) keeps the penetration at ~25 um at the default peak and ~35 um at the design-maximum
+// dp_evo = 2.8 MPa, below 0.05 mm. The seat damping keeps the character of the spec's contact:
+// 1e8 N/m with 5e4 N s/m is over-damped on the 2.2 kg valve train (zeta = 1.7, no rebound);
+// 1e10 N/m with the same 5e4 would ring (zeta = 0.17, a 3 m/s slam rebounds at ~1.7 m/s), so the
+// seat gets critical damping, 2 sqrt(k m_v) = 3e5 N s/m. RK4 at 10 us: the stiffest rest mode
+// (actuator between inner stop and yoke, valve on the seat) has lambda = -2.24e5 1/s, lambda*h =
+// -2.24 inside the real-axis limit -2.79; the seat modes are -8.6e4 and -4.7e4 1/s. The firing
+// curve itself stays as the spec defines it. (assumed)
 struct ContactParams {
-  double stiffness_n_per_m = 1e8;
+  double stiffness_n_per_m = 1e8;  // tappet (actuator-yoke) and the actuator's end stops
   double damping_n_s_per_m = 5e4;
   double full_damping_penetration_m = 1e-5;  // e_c = 0.01 mm
+  double seat_stiffness_n_per_m = 1e10;      // valve train on the GEV seats
+  double seat_damping_n_s_per_m = 3e5;       // critical on the 2.2 kg valve train
+  // The seat's contact (its stiffness and damping, the shared e_c).
+  ContactParams Seat() const {
+    ContactParams c = *this;
+    c.stiffness_n_per_m = seat_stiffness_n_per_m;
+    c.damping_n_s_per_m = seat_damping_n_s_per_m;
+    return c;
+  }
 };
 
 struct GeometryParams {

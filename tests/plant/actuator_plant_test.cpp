@@ -80,7 +80,7 @@ TEST(ActuatorPlantTest, EquilibriumIsStationaryAndStaysPut) {
   const StateVector x0 = plant.EquilibriumState();
   // At rest on the seat: actuator on its inner stop under p_B A_B, valve on the seat under F_pre.
   EXPECT_LT(x0[kYa], 0.0);
-  EXPECT_NEAR(x0[kYv], -2000.0 / (1e8 + 1.2e5), 1e-9);
+  EXPECT_NEAR(x0[kYv], -2000.0 / (1e10 + 1.2e5), 1e-12);  // the seat's stiffness
   EXPECT_NEAR(x0[kYa], -(25e6 * 9.1e-5 - 101325.0 * 7.07e-4) / 1e8, 1e-9);
   StateVector xdot;
   plant.Derivative(0.0, x0, PlantInput{}, &xdot);
@@ -304,6 +304,60 @@ TEST(ActuatorPlantTest, DefaultStepMatchesTightReference) {
       diff * 1e6, p_diff * 1e-6);
   EXPECT_LT(diff, 10e-6);
   EXPECT_LT(p_diff, 0.5e6);
+}
+
+// The default firing load (about 50 MPa peak, ~240 kN on the closed poppets) is carried by the
+// stiff seat: over a full cycle with an opening after EVO, the valve train sinks at most 0.05 mm
+// into its seat, and while the valve is closed the actuator stays within a few micrometres of
+// where it rests on its inner stop without gas load (the combustion does not push it through).
+TEST(ActuatorPlantTest, FiringLoadIsCarriedByTheSeatWithoutMovingTheActuator) {
+  const ActuatorPlant plant(PlantParams{}, CylinderPressureTable::Generate({}, EngineGeometry{}));
+  const ActuatorPlant unloaded(PlantParams{}, NoLoad());
+  const double y_a_rest = unloaded.EquilibriumState()[kYa];
+  // Drained until after EVO (110 deg = 20.4 ms), then the open/close sequence (closed by 35 ms).
+  auto demand = [](double t) { return t < 20e-3 ? -0.2 : OpenCloseDemand(t - 20e-3); };
+  EquilibriumOptions start;
+  start.theta_deg = 0.0;  // 10 deg before the firing peak: the cycle covers it
+  Rk4Integrator rk(plant, kDefaultPlantStepS);
+  StateVector x = plant.EquilibriumState(start);
+  PlantInput u;
+  u.crank_rate_deg_s = kCrankRate;
+  double max_seat_penetration = 0.0, max_offset_at_firing = 0.0, max_offset_after_closing = 0.0;
+  double peak_lift = 0.0;
+  double max_gas_force = 0.0;
+  const int periods = static_cast<int>(std::lround(kCycleS / kControlPeriodS));
+  for (int k = 0; k < periods; ++k) {
+    const double t = k * kControlPeriodS;
+    u.t0_s = t;
+    u.theta0_deg = kCrankRate * t;
+    u.spool_demand = demand(t);
+    ASSERT_TRUE(rk.Advance(t, t + kControlPeriodS, u, &x).ok());
+    max_gas_force = std::max(max_gas_force, plant.GasForceN(kCrankRate * (t + kControlPeriodS)));
+    max_seat_penetration = std::max(max_seat_penetration, -x[kYv]);
+    peak_lift = std::max(peak_lift, x[kYv]);
+    // Closed through the firing peak (before the opening), and seated again after the closing
+    // impact has settled.
+    if (t < 20e-3) {
+      max_offset_at_firing = std::max(max_offset_at_firing, std::abs(x[kYa] - y_a_rest));
+    } else if (t > 75e-3) {
+      ASSERT_LT(x[kYv], 0.0) << "seated again at t = " << t;
+      max_offset_after_closing = std::max(max_offset_after_closing, std::abs(x[kYa] - y_a_rest));
+    }
+  }
+  std::printf(
+      "[ measured ] peak gas force %.0f kN: max seat penetration %.1f um; actuator offset from "
+      "its rest on the inner stop: %.3f um through the firing peak, %.2f um after closing "
+      "(peak lift %.2f mm)\n",
+      max_gas_force * 1e-3, max_seat_penetration * 1e6, max_offset_at_firing * 1e6,
+      max_offset_after_closing * 1e6, peak_lift * 1e3);
+  EXPECT_GT(max_gas_force, 200e3);  // the firing load really acts
+  EXPECT_GT(peak_lift, 0.010);      // and the valve really opens and closes in the cycle
+  EXPECT_LT(max_seat_penetration, 0.05e-3);
+  EXPECT_LT(max_offset_at_firing, 1e-6);
+  // After a closing the actuator's stiction can hold it up to F_s/k_c off its elastic rest.
+  const PlantParams& pp = plant.params();
+  EXPECT_LT(max_offset_after_closing,
+            pp.bodies.actuator_friction.stiction_n / pp.contact.stiffness_n_per_m + 1e-6);
 }
 
 TEST(ActuatorPlantTest, LumpedModeMatchesTwoBodyAtLowAcceleration) {

@@ -2,8 +2,11 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
+#include <vector>
 
 #include "core/config.h"
 
@@ -98,28 +101,50 @@ TEST(Rk4IntegratorTest, ReportsOverPressure) {
 }
 
 TEST(Rk4IntegratorTest, ContactSubstepsResolveTheImpact) {
-  // The valve train slams onto its seat at ~3 m/s. The progressive-damping ramp (3.3 um) passes
-  // in ~1 us; refining the steps in which a contact starts keeps the 10 us result close to a
+  // The valve train slams onto its seat at several m/s. The progressive-damping ramp (3.3 um)
+  // passes in ~1 us; refining the steps in which a contact starts keeps the 10 us result close to a
   // 0.5 us reference, much closer than plain RK4 at 10 us.
   const ActuatorPlant plant(PlantParams{}, NoLoad());
-  auto after_impact = [&](double h, int substeps) {
+  // Both positions every 0.1 ms through the landing, the rebound and the rest on the seat.
+  auto landing = [&](double h, int substeps, StateVector* end) {
     Rk4Integrator rk(plant, h, substeps);
     StateVector x = plant.EquilibriumState();
     PlantInput u;
     u.spool_demand = 1.0;
     EXPECT_TRUE(rk.Advance(0.0, 3e-3, u, &x).ok());
     u.spool_demand = -1.0;
-    EXPECT_TRUE(rk.Advance(3e-3, 12e-3, u, &x).ok());
-    return x;
+    std::vector<double> samples;
+    // It lands at ~6 m/s near 11 ms; the stiff, critically damped seat throws it back once by
+    // ~0.3 mm (restitution ~0.1) and it rests again from ~14 ms.
+    for (int k = 0; k < 130; ++k) {
+      const double t = 3e-3 + k * 0.1e-3;
+      EXPECT_TRUE(rk.Advance(t, t + 0.1e-3, u, &x).ok());
+      samples.push_back(x[kYa]);
+      samples.push_back(x[kYv]);
+    }
+    *end = x;
+    return samples;
   };
-  const StateVector ref = after_impact(0.5e-6, 1);
-  ASSERT_LT(ref[kYv], 1e-4);  // it has landed
-  const StateVector fine = after_impact(10e-6, kDefaultContactSubsteps);
-  const StateVector plain = after_impact(10e-6, 1);
-  const double err_fine = std::abs(fine[kYa] - ref[kYa]) + std::abs(fine[kYv] - ref[kYv]);
-  const double err_plain = std::abs(plain[kYa] - ref[kYa]) + std::abs(plain[kYv] - ref[kYv]);
-  EXPECT_LT(err_fine, 1e-6);
-  EXPECT_LE(err_fine, err_plain);
+  StateVector ref_end, end;
+  const std::vector<double> ref = landing(0.5e-6, 1, &ref_end);
+  ASSERT_LT(ref_end[kYv], 1e-4);  // it has landed
+  auto max_error = [&](const std::vector<double>& s) {
+    double e = 0.0;
+    for (std::size_t i = 0; i < s.size(); ++i) e = std::max(e, std::abs(s[i] - ref[i]));
+    return e;
+  };
+  const double err_fine = max_error(landing(10e-6, kDefaultContactSubsteps, &end));
+  // At rest again the refined run sits where the reference does.
+  EXPECT_LT(std::abs(end[kYa] - ref_end[kYa]) + std::abs(end[kYv] - ref_end[kYv]), 1e-6);
+  const double err_plain = max_error(landing(10e-6, 1, &end));
+  std::printf(
+      "[ measured ] landing vs 0.5 us: max position error %.3f um with contact sub-steps, "
+      "%.3f um without\n",
+      err_fine * 1e6, err_plain * 1e6);
+  // Through the landing and the rebound: within the plant's 10 um lift accuracy, and several
+  // times closer than plain RK4 at 10 us.
+  EXPECT_LT(err_fine, 10e-6);
+  EXPECT_LT(5.0 * err_fine, err_plain);
   // The detector: a step across first contact is a transition, resting on the seat is not.
   StateVector a = plant.EquilibriumState(), b = a;
   EXPECT_FALSE(plant.ContactTransition(a, b));

@@ -28,6 +28,8 @@ plant:
   valve_train_stribeck_velocity_m_s: 0.02
   stick_restoring_time_ms: 0.1
   contact_stiffness_n_per_m: 1.0e8
+  seat_stiffness_n_per_m: 1.0e10
+  seat_damping_n_s_per_m: 3.0e5
   contact_damping_n_s_per_m: 5.0e4
   contact_full_damping_penetration_mm: 0.01
   area_a_m2: 7.07e-4
@@ -81,6 +83,8 @@ void ExpectSameParams(const PlantParams& a, const PlantParams& b) {
                    b.bodies.valve_train_friction.viscous_n_s_per_m);
   EXPECT_DOUBLE_EQ(a.bodies.stick_restoring_time_s, b.bodies.stick_restoring_time_s);
   EXPECT_DOUBLE_EQ(a.contact.full_damping_penetration_m, b.contact.full_damping_penetration_m);
+  EXPECT_DOUBLE_EQ(a.contact.seat_stiffness_n_per_m, b.contact.seat_stiffness_n_per_m);
+  EXPECT_DOUBLE_EQ(a.contact.seat_damping_n_s_per_m, b.contact.seat_damping_n_s_per_m);
   EXPECT_DOUBLE_EQ(a.geometry.dead_volume_a_m3, b.geometry.dead_volume_a_m3);
   EXPECT_DOUBLE_EQ(a.geometry.stroke_max_m, b.geometry.stroke_max_m);
   EXPECT_DOUBLE_EQ(a.springs.stiffness_n_per_m, b.springs.stiffness_n_per_m);
