@@ -12,12 +12,15 @@ namespace digihyd {
 
 template <typename T>
 T ActuatorPlant::RailCapacitance(const T& p) const {
-  using std::pow;
+  using std::exp;
+  using std::log;
   T cap = T(rail_oil_capacitance_);
-  // Gas accumulator above precharge: V_gas = V_0 (p_0/p)^(1/n), dV/dp = V_gas/(n p).
+  // Gas accumulator above precharge: V_gas = V_0 (p_0/p)^(1/n), dV/dp = V_gas/(n p). The power
+  // as exp((1/n) ln(p_0/p)): the same value to rounding, at about half the cost of pow.
   if (internal::Value(p) > precharge_pa_) {
     const double n = params_.supply.accumulator_polytropic_exponent;
-    const T v_gas = params_.supply.accumulator_volume_m3 * pow(T(precharge_pa_) / p, 1.0 / n);
+    const T v_gas =
+        params_.supply.accumulator_volume_m3 * exp(log(T(precharge_pa_) / p) * (1.0 / n));
     cap = cap + v_gas / (n * p);
   }
   return cap;

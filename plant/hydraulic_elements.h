@@ -145,7 +145,8 @@ T OrificeGWithDerivative(const T& dp, const T& dp_t, T* dg_ddp) {
 // rest. Exit with doubles: Newton's error after a step of size d is about
 // |f''/(2 f')| d^2 <= (pipe share / |dp_total|) d^2 / 8 (the curvature comes from the pipe
 // term only), so a step with (pipe share) (d/dp_total)^2 <= 1e-15 leaves the residual at
-// rounding level and is taken as the last one, without another evaluation to confirm it.
+// rounding level and is taken as the last one, without another evaluation to confirm it (the
+// flow then follows the step to first order, exact to rounding as well).
 // Jets keep iterating to a residual at rounding and then take one more Newton step, so their
 // derivative parts are those of the converged solution (implicit function theorem).
 template <typename T>
@@ -189,15 +190,20 @@ SeriesFlow<T> SolveSeriesOrificePipe(const T& k_open, const T& dp_total, double 
     const T r = dp_o + dp_p - dp_total;
     const T step = r / (1.0 + pipe_slope * k_open * dg);
     dp_o = dp_o - step;
-    bool last;
     if constexpr (kPlainDouble) {
       const double d = step / abs_total;
       const double pipe_share = std::abs(total - dp_o) / abs_total;
-      last = pipe_share * d * d <= 1e-15;
+      if (pipe_share * d * d <= 1e-15) {
+        // Last step. For a small one the flow follows to first order (the second-order term is
+        // about q d^2/8, below rounding for d^2 <= 1e-16), saving another evaluation of g.
+        out.q = d * d <= 1e-16 ? q - k_open * dg * step : k_open * OrificeG(dp_o, dpt);
+        out.dp_orifice = dp_o;
+        out.dp_pipe = dp_total - dp_o;
+        return out;
+      }
     } else {
-      last = std::abs(internal::Value(r)) <= 1e-13 * abs_total;
+      if (std::abs(internal::Value(r)) <= 1e-13 * abs_total) break;
     }
-    if (last) break;
     // The root lies between 0 and dp_total (both drops have the sign of the flow).
     if (total >= 0.0) {
       if (internal::Value(dp_o) < 0.0) dp_o = T(0.0);

@@ -156,7 +156,8 @@ TEST(SeriesOrificePipeTest, ConvergesToRoundingLevelOverTheOperatingRange) {
             double slope;
             const double residual = PipePressureDrop(pipe, s.q, &slope) - s.dp_pipe;
             worst = std::max(worst, std::abs(residual) / dp);
-            ASSERT_EQ(s.q, k_full * x * OrificeG(s.dp_orifice, dp_t));
+            const double q_orifice = k_full * x * OrificeG(s.dp_orifice, dp_t);
+            ASSERT_NEAR(s.q, q_orifice, 1e-13 * std::abs(q_orifice));
           }
         }
       }
