@@ -1,7 +1,5 @@
 #include "cli/linearize_command.h"
 
-#include <unistd.h>
-
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
@@ -17,6 +15,7 @@
 
 #include "core/config.h"
 #include "core/gnuplot.h"
+#include "core/staging_dir.h"
 #include "plant/linear_analysis.h"
 
 namespace digihyd {
@@ -269,25 +268,6 @@ std::string VerticalMark(double f_hz, const std::string& text, int index) {
       f_hz, index, GnuplotQuote(text), 0.92 - 0.08 * (index - 1));
 }
 
-// Removes the staging folder unless released.
-class StagingFolder {
- public:
-  explicit StagingFolder(fs::path path) : path_(std::move(path)) {}
-  ~StagingFolder() {
-    if (!path_.empty()) {
-      std::error_code ec;
-      fs::remove_all(path_, ec);
-    }
-  }
-  StagingFolder(const StagingFolder&) = delete;
-  StagingFolder& operator=(const StagingFolder&) = delete;
-  const fs::path& path() const { return path_; }
-  void Release() { path_.clear(); }
-
- private:
-  fs::path path_;
-};
-
 void WriteText(const fs::path& path, const std::string& text) {
   std::ofstream f(path, std::ios::binary);
   f << text;
@@ -298,32 +278,18 @@ void WriteText(const fs::path& path, const std::string& text) {
 // Writes the output folder; returns a note on the plots.
 std::string WriteOutputFolder(const LinearAnalysisResult& r, const json& summary,
                               const std::string& out_dir) {
-  const fs::path target = fs::absolute(fs::path(out_dir)).lexically_normal();
-  const fs::path final_path = target.has_filename() ? target : target.parent_path();
+  StagingDir stage(out_dir);
+  const fs::path staging_path(stage.path());
   std::error_code ec;
-  if (fs::exists(final_path, ec) && !fs::is_directory(final_path, ec)) {
-    throw InputError("linearize: --out " + out_dir + " exists and is not a folder");
-  }
-  const fs::path parent = final_path.parent_path();
-  if (!fs::is_directory(parent, ec)) {
-    throw InputError("linearize: the parent folder of --out " + out_dir + " does not exist");
-  }
-  const std::string stem = final_path.filename().string();
-  const std::string tag = std::to_string(::getpid());
-  StagingFolder staging(parent / ("." + stem + ".tmp-" + tag));
-  fs::remove_all(staging.path(), ec);
-  if (!fs::create_directory(staging.path(), ec)) {
-    throw InputError("linearize: cannot create " + staging.path().string() + ": " + ec.message());
-  }
 
   const BodeData open_loop = ComputeBode(r.model.open_loop, r.kp, r.options);
   const BodeData closed_loop = ComputeBode(CloseLoop(r.model.open_loop, r.kp), 1.0, r.options);
   const std::string kp_note = fmt::format("Kp = {:.6g} spool fraction per metre", r.kp);
-  WriteBodeCsv((staging.path() / "bode_open_loop.csv").string(), open_loop,
+  WriteBodeCsv((staging_path / "bode_open_loop.csv").string(), open_loop,
                {"open loop Kp*L1(jw), spool demand -> position, thesis-linear", kp_note});
-  WriteBodeCsv((staging.path() / "bode_closed_loop.csv").string(), closed_loop,
+  WriteBodeCsv((staging_path / "bode_closed_loop.csv").string(), closed_loop,
                {"closed loop T = L/(1+L), thesis-linear", kp_note});
-  WriteText(staging.path() / "linearize.json", summary.dump(2) + "\n");
+  WriteText(staging_path / "linearize.json", summary.dump(2) + "\n");
 
   std::string plot_note;
   if (!GnuplotAvailable()) {
@@ -352,42 +318,22 @@ std::string WriteOutputFolder(const LinearAnalysisResult& r, const json& summary
         VerticalMark(fe, fmt::format("{:g} Hz", fe), 2);
     const std::string cl_phase = VerticalMark(fe, fmt::format("{:g} Hz", fe), 2);
     std::string error;
-    const bool ok = RunGnuplot(BodeScript((staging.path() / "bode_open_loop.png").string(),
-                                          ol_title, open_loop, ol_marks, ol_phase),
+    const bool ok = RunGnuplot(BodeScript((staging_path / "bode_open_loop.png").string(), ol_title,
+                                          open_loop, ol_marks, ol_phase),
                                &error) &&
-                    RunGnuplot(BodeScript((staging.path() / "bode_closed_loop.png").string(),
+                    RunGnuplot(BodeScript((staging_path / "bode_closed_loop.png").string(),
                                           cl_title, closed_loop, cl_marks, cl_phase),
                                &error);
     if (ok) {
       plot_note = "plots: bode_open_loop.png, bode_closed_loop.png";
     } else {
       plot_note = "plots skipped: " + error;
-      fs::remove(staging.path() / "bode_open_loop.png", ec);
-      fs::remove(staging.path() / "bode_closed_loop.png", ec);
+      fs::remove(staging_path / "bode_open_loop.png", ec);
+      fs::remove(staging_path / "bode_closed_loop.png", ec);
     }
   }
 
-  // Move into place: an existing folder of that name is replaced only once the new one is
-  // complete (renamed aside first, removed after the swap).
-  fs::path old_aside;
-  if (fs::exists(final_path, ec)) {
-    old_aside = parent / ("." + stem + ".old-" + tag);
-    fs::remove_all(old_aside, ec);
-    fs::rename(final_path, old_aside, ec);
-    if (ec) {
-      throw InputError("linearize: cannot replace " + final_path.string() + ": " + ec.message());
-    }
-  }
-  fs::rename(staging.path(), final_path, ec);
-  if (ec) {
-    if (!old_aside.empty()) {
-      std::error_code ec2;
-      fs::rename(old_aside, final_path, ec2);
-    }
-    throw InputError("linearize: cannot create " + final_path.string() + ": " + ec.message());
-  }
-  staging.Release();
-  if (!old_aside.empty()) fs::remove_all(old_aside, ec);
+  stage.Commit();
   return plot_note;
 }
 

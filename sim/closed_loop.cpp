@@ -30,25 +30,6 @@ void NotifyFault(Controller* c, ValveEdge edge, int index, ValveFault fault, dou
   if (auto* m = dynamic_cast<MbdcController*>(c)) m->SetValveFault(edge, index, fault, factor);
 }
 
-const char* FaultName(ValveFault f) {
-  switch (f) {
-    case ValveFault::kHealthy:
-      return "healthy";
-    case ValveFault::kStuckClosed:
-      return "stuck_closed";
-    case ValveFault::kStuckOpen:
-      return "stuck_open";
-    case ValveFault::kDegraded:
-      return "degraded";
-  }
-  return "?";
-}
-
-struct TraceColumns {
-  std::vector<std::string> names;
-  void Add(const std::string& n) { names.push_back(n); }
-};
-
 class Runner {
  public:
   Runner(const RunConfig& cfg, const RunOptions& opt)
@@ -124,11 +105,11 @@ class Runner {
       rep.advance_close_s = refgen_.advance().close_s;
       while (t < t_end - 1e-12) {
         // Controller step at its own period; commands are held in between.
-        if (t >= k_ctrl * tc - 1e-12) {
+        if (t >= static_cast<double>(k_ctrl) * tc - 1e-12) {
           ControlStep(t, x, &cmd, &u);
           ++k_ctrl;
         }
-        double t_next = std::min({t + h, k_ctrl * tc, t_end});
+        double t_next = std::min({t + h, static_cast<double>(k_ctrl) * tc, t_end});
         if (banks_) {
           ApplyFaults(t, &r);
           t_next = std::min({t_next, supply_->NextKinkTime(t, supply_state_),
@@ -175,7 +156,8 @@ class Runner {
                                           s.valve_lift_m * 1e3)});
         }
         was_separated = separated;
-        if (opt_.record_trace && t >= k_trace * cfg_.simulation.trace_interval_s - 1e-12) {
+        if (opt_.record_trace &&
+            t >= static_cast<double>(k_trace) * cfg_.simulation.trace_interval_s - 1e-12) {
           ++k_trace;
           AppendTrace(t, x, u, ref, cmd, &r.trace);
         }
@@ -259,8 +241,9 @@ class Runner {
       for (int i = before; i < st->next_scheduled_fault; ++i) {
         const ScheduledValveFault& f = bank.fault_schedule()[i];
         NotifyFault(controller_.get(), edge, f.valve, f.kind, f.factor);
-        r->events.push_back({t, WrapCrankAngleDeg(clock_.AngleDeg(t)), "valve_fault",
-                             fmt::format("{} valve {} {}", nm, f.valve + 1, FaultName(f.kind))});
+        r->events.push_back(
+            {t, WrapCrankAngleDeg(clock_.AngleDeg(t)), "valve_fault",
+             fmt::format("{} valve {} {}", nm, f.valve + 1, ValveFaultName(f.kind))});
       }
     };
     apply(*supply_, &supply_state_, ValveEdge::kSupply, "supply");

@@ -3,7 +3,6 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
-#include <random>
 
 #include <fmt/format.h>
 
@@ -146,34 +145,6 @@ json SummaryJson(const RunResult& r, const std::string& config_echo, int settled
   }
   j["config"] = config_echo;
   return j;
-}
-
-StagingDir::StagingDir(const std::string& final_dir) : final_(final_dir) {
-  fs::path f = fs::absolute(fs::path(final_dir)).lexically_normal();
-  if (f.filename().empty()) f = f.parent_path();
-  final_ = f.string();
-  std::random_device rd;
-  tmp_ = (f.parent_path() / fmt::format(".{}.tmp-{:08x}", f.filename().string(), rd())).string();
-  std::error_code ec;
-  fs::create_directories(tmp_, ec);
-  if (ec) {
-    throw InputError(fmt::format("cannot create output folder {}: {}", final_dir, ec.message()));
-  }
-}
-
-StagingDir::~StagingDir() {
-  if (!committed_) {
-    std::error_code ec;
-    fs::remove_all(tmp_, ec);
-  }
-}
-
-void StagingDir::Commit() {
-  std::error_code ec;
-  if (fs::exists(final_)) fs::remove_all(final_, ec);
-  fs::rename(tmp_, final_, ec);
-  if (ec) throw InputError(fmt::format("cannot write output folder {}: {}", final_, ec.message()));
-  committed_ = true;
 }
 
 namespace {

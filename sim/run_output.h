@@ -8,6 +8,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "core/staging_dir.h"
 #include "sim/run_result.h"
 
 namespace digihyd {
@@ -26,23 +27,5 @@ struct OutputReport {
 // Throws InputError if the folder cannot be created or written.
 OutputReport WriteRunOutputs(const RunResult& r, const std::string& out_dir,
                              const nlohmann::json& summary);
-
-// A temporary folder next to `final_dir`, renamed onto it by Commit(); removed on destruction
-// unless committed.
-class StagingDir {
- public:
-  explicit StagingDir(const std::string& final_dir);
-  ~StagingDir();
-  StagingDir(const StagingDir&) = delete;
-  StagingDir& operator=(const StagingDir&) = delete;
-  const std::string& path() const { return tmp_; }
-  std::string File(const std::string& name) const { return tmp_ + "/" + name; }
-  void Commit();  // replaces final_dir
-
- private:
-  std::string final_;
-  std::string tmp_;
-  bool committed_ = false;
-};
 
 }  // namespace digihyd

@@ -39,29 +39,6 @@ TEST(RunOutputTest, SummaryHasTheContractKeysAndNullForNotReached) {
   EXPECT_EQ(j["settled"]["cycles"], 1);
 }
 
-TEST(RunOutputTest, StagingFolderIsRemovedUnlessCommitted) {
-  const fs::path base = fs::temp_directory_path() / "digihyd-staging-test";
-  fs::remove_all(base);
-  fs::create_directories(base);
-  const fs::path final_dir = base / "out";
-  std::string tmp;
-  {
-    StagingDir s(final_dir.string());
-    tmp = s.path();
-    std::ofstream(s.File("x.txt")) << "x";
-    EXPECT_TRUE(fs::exists(tmp));
-  }
-  EXPECT_FALSE(fs::exists(tmp));
-  EXPECT_FALSE(fs::exists(final_dir));
-  {
-    StagingDir s(final_dir.string());
-    std::ofstream(s.File("y.txt")) << "y";
-    s.Commit();
-  }
-  EXPECT_TRUE(fs::exists(final_dir / "y.txt"));
-  fs::remove_all(base);
-}
-
 TEST(RunOutputTest, WritesTraceAndSummary) {
   const fs::path dir = fs::temp_directory_path() / "digihyd-run-output-test";
   fs::remove_all(dir);
@@ -74,10 +51,6 @@ TEST(RunOutputTest, WritesTraceAndSummary) {
   std::getline(f, header);
   EXPECT_EQ(header, "time_s,crank_deg,target_m");
   fs::remove_all(dir);
-}
-
-TEST(RunOutputTest, UnwritableParentIsAnInputError) {
-  EXPECT_THROW(StagingDir("/proc/digihyd-cannot-exist/out"), InputError);
 }
 
 }  // namespace
