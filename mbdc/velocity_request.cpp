@@ -128,7 +128,9 @@ double StartBoost::Apply(double v_req, double v_start, ProfilePhase phase, doubl
       active_ = false;
       break;
     case ProfilePhase::kOpening:
-      if (armed_ && y < threshold_m_) {
+      // threshold_m_ > 0: a threshold of 0 disables the boost, also when the seated actuator
+      // reads a lift slightly below 0 (seat-contact penetration).
+      if (armed_ && threshold_m_ > 0.0 && y < threshold_m_) {
         active_ = true;
       } else {
         armed_ = false;

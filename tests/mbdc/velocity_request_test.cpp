@@ -113,6 +113,9 @@ TEST(StartBoostTest, ActiveFromTheStartOfTheRiseUntilTheThreshold) {
   // Threshold 0 disables the boost.
   StartBoost off(0.0);
   EXPECT_EQ(off.Apply(0.1, 1.2, ProfilePhase::kOpening, 0.0), 0.1);
+  // ... also when the seated actuator reads slightly below 0 (seat-contact penetration).
+  EXPECT_EQ(off.Apply(0.1, 1.2, ProfilePhase::kOpening, -2e-5), 0.1);
+  EXPECT_FALSE(off.active());
   EXPECT_THROW(StartBoost(-1e-3), InputError);
 }
 
