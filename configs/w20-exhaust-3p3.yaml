@@ -47,8 +47,19 @@ controller:
     close_ms: 1.0
     adapt: true
     gain: 0.5
+    lift_fraction: 0.3      # lag measured at 30 % lift (nearer the timing point than 50 %)
+  mbc:
+    # Tuned in closed loop at 900 rpm, dp_evo 2 MPa only (one row: the same gains at every lift
+    # and speed). Kp 650/300 1/s: the dwell dead band of the smallest valve (~0.35 m/s of
+    # velocity at the dwell pressure drop) is then about +-0.3 mm; Kff 0.9/0.85 below 1: the
+    # chamber's compression volume (0.055 mm of stroke per MPa of p_A) comes back out as p_A
+    # falls after the gas force collapses, so the feedforward flow is trimmed.
+    table:
+      - [0.017, 900, 650, 300, 0.9, 0.85, 0.6]
+    start_boost_lift_mm: 0.3  # fill chamber A (0.6 m/s request) until the valve has cracked
   mbdc:
     search: exhaustive
+    request_lead_ms: 0.5      # dead-time compensation shorter than the 0.75 ms default
 simulation:
   cycles: 5
   step_us: 10

@@ -1,11 +1,13 @@
 #include "sim/closed_loop.h"
 
 #include <cmath>
+#include <cstddef>
 #include <cstdlib>
 #include <string>
 
 #include <gtest/gtest.h>
 
+#include "mbdc/velocity_request.h"
 #include "sim/run_config.h"
 
 namespace digihyd {
@@ -89,6 +91,32 @@ TEST(ClosedLoopTest, BankRunCountsSwitchesAndHandlesAStuckValve) {
   bool fault_event = false;
   for (const RunEvent& e : r.events) fault_event |= e.kind == "valve_fault";
   EXPECT_TRUE(fault_event);
+}
+
+// ehva-model.md §8: GEV seating velocity < 0.5 m/s. The shipped 3+3 MBDC exhaust case (900 rpm,
+// dp_evo 2 MPa, 25 MPa supply) after the delay compensation has settled (20 cycles, as
+// `scripts/compare 20`). Negative control: the same run with the spec's default gain table
+// (Kff_close 1.2, which overdrives the closing in this model) lands the valve well above the
+// limit, so the check can fail.
+TEST(ClosedLoopTest, TheClosedLoop3p3RunMeetsTheSeatingVelocityRequirement) {
+  constexpr double kSeatingLimitMS = 0.5;
+  constexpr int kCycles = 20;
+  RunConfig cfg = LoadRunConfig(Configs() + "w20-exhaust-3p3.yaml");
+  RunOptions o;
+  o.cycles = kCycles;
+  o.record_trace = false;
+  const RunResult r = RunClosedLoop(cfg, o);
+  ASSERT_EQ(r.cycles.size(), static_cast<std::size_t>(kCycles));
+  const CycleMetrics& last = r.cycles.back().metrics;
+  ASSERT_TRUE(std::isfinite(last.seating_velocity_m_s));
+  EXPECT_LT(std::abs(last.seating_velocity_m_s), kSeatingLimitMS);
+  // It is a real landing: full lift reached and the valve came back to its seat.
+  EXPECT_GT(last.max_lift_m, 0.0165);
+
+  cfg.controller.mbc.gain_rows = AdaptiveGainTable::DefaultRows();
+  cfg.controller.mbdc.gain_rows = cfg.controller.mbc.gain_rows;
+  const RunResult spec_gains = RunClosedLoop(cfg, o);
+  EXPECT_GT(std::abs(spec_gains.cycles.back().metrics.seating_velocity_m_s), kSeatingLimitMS);
 }
 
 }  // namespace
