@@ -32,10 +32,11 @@ controller:
   period_ms: 0.2
   p:
     kp_open_per_m: 76.3   # kp_6db of `digihyd linearize` (6 dB gain margin)
-    close_factor: 1.0
-  advance:
-    open_ms: 3.0
-    close_ms: 3.0
+    close_factor: 1.6      # closed loop, 900 rpm: 1.0 lags the fall (max 1.3 mm, closing 17 ms);
+                           # 1.4 -> 0.54 mm / 13.4 ms, 1.6 -> 0.54 mm / 11.4 ms, seating 0.03 m/s
+  advance:                 # start at the settled advances (the outer loop keeps adapting)
+    open_ms: 2.65
+    close_ms: 2.5
     adapt: true
     gain: 0.5
 simulation:
