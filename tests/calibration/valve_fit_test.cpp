@@ -192,7 +192,7 @@ TEST(ValveFitTest, ConfiguredLeakageOfClosedValvesIsPartOfTheModel) {
     }
   }
   RigLogSynthesisOptions o;
-  o.duration_s = 0.5;
+  o.duration_s = 0.3;
   o.rating_perturbation = 0.1;
   o.seed = 21;
   const SynthesizedRigLog truth = SynthesizeRigLog(PlantParams{}, leaky, o);
