@@ -33,6 +33,12 @@ controller:
   period_ms: 0.2
   mbc:
     states: 101             # spool openings -1 .. 1 in 2 % steps
+    # Tuned in closed loop at 900 rpm, dp_evo 2 MPa only (one row: the same gains at every lift
+    # and speed). Kp above ~500 1/s limit-cycles in the dwell (spool 200 Hz + chamber lag);
+    # Kff 0.9/0.8 trims the feedforward for the chamber's decompression flow.
+    table:
+      - [0.017, 900, 400, 200, 0.9, 0.8, 0.3]
+    start_boost_lift_mm: 0.3  # fill chamber A (0.3 m/s request) until the valve has cracked
   advance:
     open_ms: 0.5
     close_ms: 0.5
