@@ -1,4 +1,4 @@
-add_executable(mbdc_bench mbdc_bench.cpp)
-target_link_libraries(mbdc_bench PRIVATE digihyd::mbdc benchmark::benchmark
+add_executable(bench_mbdc bench_mbdc.cpp)
+target_link_libraries(bench_mbdc PRIVATE digihyd::mbdc benchmark::benchmark
                                          benchmark::benchmark_main)
-digihyd_target_settings(mbdc_bench)
+digihyd_target_settings(bench_mbdc)

@@ -1,4 +1,4 @@
-add_executable(valvebank_bench valvebank_bench.cpp)
-target_link_libraries(valvebank_bench PRIVATE digihyd::valvebank benchmark::benchmark
+add_executable(bench_valvebank bench_valvebank.cpp)
+target_link_libraries(bench_valvebank PRIVATE digihyd::valvebank benchmark::benchmark
                                               benchmark::benchmark_main)
-digihyd_target_settings(valvebank_bench)
+digihyd_target_settings(bench_valvebank)
