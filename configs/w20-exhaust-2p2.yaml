@@ -41,8 +41,18 @@ controller:
     close_ms: 1.0
     adapt: true
     gain: 0.5
+    lift_fraction: 0.3
+  mbc:
+    # Tuned in closed loop at 900 rpm, dp_evo 2 MPa only (one row: the same gains at every lift
+    # and speed). The 2+2 banks are coarse: the smallest tank valve (10.5 L/min at 0.5 MPa)
+    # passes ~1 m/s of actuator velocity at p_A ~ 10 MPa, so the end of the fall (and the
+    # seating) is set by flow resolution; a high Kp only adds chatter.
+    table:
+      - [0.017, 900, 200, 300, 0.95, 1.0, 0.6]
+    start_boost_lift_mm: 0.3  # fill chamber A (0.6 m/s request) until the valve has cracked
   mbdc:
     search: exhaustive
+    request_lead_ms: 0.5
 simulation:
   cycles: 5
   step_us: 10
