@@ -41,8 +41,18 @@ controller:
     close_ms: 1.0
     adapt: true
     gain: 0.5
+    lift_fraction: 0.5
+  mbc:
+    # Tuned in closed loop at 900 rpm, dp_evo 2 MPa only (one row: the same gains at every lift
+    # and speed). The thesis tank bank (17.3 L/min at 0.5 MPa in all) is as small as the supply
+    # bank although the fall only has p_A ~ 6 to 9 MPa across it: the fall is flow-limited with
+    # every tank valve open (closing ~14 ms).
+    table:
+      - [0.017, 900, 300, 400, 0.95, 1.0, 0.3]
+    start_boost_lift_mm: 0.3  # fill chamber A (0.3 m/s request) until the valve has cracked
   mbdc:
     search: exhaustive
+    request_lead_ms: 0.75
 simulation:
   cycles: 5
   step_us: 10
