@@ -1,11 +1,8 @@
 #include "calibration/fit_report.h"
 
-#include <unistd.h>
-
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -13,6 +10,7 @@
 #include "core/config.h"
 #include "core/csv.h"
 #include "core/gnuplot.h"
+#include "core/staging_dir.h"
 #include "core/units.h"
 
 namespace digihyd {
@@ -177,93 +175,67 @@ std::string FitYamlFragment(const FitSummary& s, const FitModel& model) {
 
 FitOutputFiles WriteFitOutputs(const std::string& out_dir, const FitSummary& s,
                                const FitModel& model) {
-  namespace fs = std::filesystem;
   FitOutputFiles result;
-  const fs::path target = fs::absolute(fs::path(out_dir));
-  const fs::path temp = target.parent_path() /
-                        (target.filename().string() + ".partial-" + std::to_string(::getpid()));
-  std::error_code ec;
-  fs::remove_all(temp, ec);
-  if (!fs::create_directories(temp, ec) || ec) {
-    throw InputError(out_dir + ": cannot create the output folder (" + ec.message() + ")");
+  StagingDir staging(out_dir);  // all or nothing (core/staging_dir.h)
+  auto write_text = [&](const std::string& name, const std::string& text) {
+    std::ofstream f(staging.File(name), std::ios::binary);
+    f << text;
+    f.close();
+    if (!f) throw InputError(out_dir + "/" + name + ": cannot write");
+    result.files.push_back(name);
+  };
+  write_text("fit.json", FitSummaryJson(s) + "\n");
+  write_text("valves_fit.yaml", FitYamlFragment(s, model));
+  write_text("fit_table.txt", FitSummaryTable(s));
+  {
+    const std::string unit = s.residual_unit == "Pa" ? "pa" : "m3s";
+    CsvWriter csv(staging.File("residuals.csv"),
+                  {"time_s", "log", "measured_p_a_pa", "fitted_p_a_pa", "residual_" + unit},
+                  {"final_stage = " + s.final_stage});
+    double row[5];
+    for (std::size_t i = 0; i < s.trace.time_s.size(); ++i) {
+      row[0] = s.trace.time_s[i];
+      row[1] = s.trace.log_index[i];
+      row[2] = s.trace.measured_pa[i];
+      row[3] = s.trace.fitted_pa[i];
+      row[4] = s.trace.residual[i];
+      csv.WriteRow(row);
+    }
+    csv.Close();
+    result.files.push_back("residuals.csv");
   }
-  try {
-    auto write_text = [&](const std::string& name, const std::string& text) {
-      std::ofstream f(temp / name, std::ios::binary);
-      f << text;
-      f.close();
-      if (!f) throw InputError((target / name).string() + ": cannot write");
-      result.files.push_back(name);
-    };
-    write_text("fit.json", FitSummaryJson(s) + "\n");
-    write_text("valves_fit.yaml", FitYamlFragment(s, model));
-    write_text("fit_table.txt", FitSummaryTable(s));
-    {
-      const std::string unit = s.residual_unit == "Pa" ? "pa" : "m3s";
-      CsvWriter csv((temp / "residuals.csv").string(),
-                    {"time_s", "log", "measured_p_a_pa", "fitted_p_a_pa", "residual_" + unit},
-                    {"final_stage = " + s.final_stage});
-      double row[5];
-      for (std::size_t i = 0; i < s.trace.time_s.size(); ++i) {
-        row[0] = s.trace.time_s[i];
-        row[1] = s.trace.log_index[i];
-        row[2] = s.trace.measured_pa[i];
-        row[3] = s.trace.fitted_pa[i];
-        row[4] = s.trace.residual[i];
-        csv.WriteRow(row);
-      }
-      csv.Close();
-      result.files.push_back("residuals.csv");
-    }
-    if (!GnuplotAvailable()) {
-      result.plot_message = "gnuplot not found on PATH: residual plot skipped";
+  if (!GnuplotAvailable()) {
+    result.plot_message = "gnuplot not found on PATH: residual plot skipped";
+  } else {
+    const bool oe = s.residual_unit == "Pa";
+    std::string script =
+        "set datafile separator ','\nset terminal pngcairo size 1000,700 font ',10'\n"
+        "set output " +
+        GnuplotQuote(staging.File("residuals.png")) +
+        "\nset multiplot layout 2,1\nset grid\nset xlabel 'time [s]'\n";
+    const std::string data = GnuplotQuote(staging.File("residuals.csv"));
+    if (oe) {
+      script += "set ylabel 'p_A [MPa]'\nplot " + data +
+                " using 1:($3/1e6) with lines title 'measured', '' using 1:($4/1e6) with lines "
+                "title 'fitted'\n";
+      script += "set ylabel 'residual [kPa]'\nplot " + data +
+                " using 1:($5/1e3) with lines title 'fitted - measured'\n";
     } else {
-      const bool oe = s.residual_unit == "Pa";
-      std::string script =
-          "set datafile separator ','\nset terminal pngcairo size 1000,700 font ',10'\n"
-          "set output " +
-          GnuplotQuote((temp / "residuals.png").string()) +
-          "\nset multiplot layout 2,1\nset grid\nset xlabel 'time [s]'\n";
-      const std::string data = GnuplotQuote((temp / "residuals.csv").string());
-      if (oe) {
-        script += "set ylabel 'p_A [MPa]'\nplot " + data +
-                  " using 1:($3/1e6) with lines title 'measured', '' using 1:($4/1e6) with lines "
-                  "title 'fitted'\n";
-        script += "set ylabel 'residual [kPa]'\nplot " + data +
-                  " using 1:($5/1e3) with lines title 'fitted - measured'\n";
-      } else {
-        script += "set ylabel 'p_A [MPa]'\nplot " + data +
-                  " using 1:($3/1e6) with lines title 'measured (smoothed)'\n";
-        script += "set ylabel 'residual [L/min]'\nplot " + data +
-                  " using 1:($5*6e4) with lines title 'continuity residual'\n";
-      }
-      script += "unset multiplot\n";
-      std::string error;
-      if (RunGnuplot(script, &error)) {
-        result.plot_written = true;
-        result.files.push_back("residuals.png");
-      } else {
-        result.plot_message = "residual plot skipped: " + error;
-      }
+      script += "set ylabel 'p_A [MPa]'\nplot " + data +
+                " using 1:($3/1e6) with lines title 'measured (smoothed)'\n";
+      script += "set ylabel 'residual [L/min]'\nplot " + data +
+                " using 1:($5*6e4) with lines title 'continuity residual'\n";
     }
-    // Into place.
-    if (!fs::exists(target)) {
-      fs::rename(temp, target, ec);
-      if (ec)
-        throw InputError(out_dir + ": cannot move the output into place (" + ec.message() + ")");
+    script += "unset multiplot\n";
+    std::string error;
+    if (RunGnuplot(script, &error)) {
+      result.plot_written = true;
+      result.files.push_back("residuals.png");
     } else {
-      if (!fs::is_directory(target)) throw InputError(out_dir + ": exists and is not a folder");
-      for (const std::string& name : result.files) {
-        fs::rename(temp / name, target / name, ec);
-        if (ec)
-          throw InputError((target / name).string() + ": cannot write (" + ec.message() + ")");
-      }
-      fs::remove_all(temp, ec);
+      result.plot_message = "residual plot skipped: " + error;
     }
-  } catch (...) {
-    fs::remove_all(temp, ec);
-    throw;
   }
+  staging.Commit();
   return result;
 }
 

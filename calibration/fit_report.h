@@ -29,9 +29,10 @@ struct FitOutputFiles {
   std::string plot_message;  // why the plot was skipped
 };
 
-// Writes fit.json, valves_fit.yaml, residuals.csv and (with gnuplot) residuals.svg into
-// `out_dir`: all into a sibling temporary folder first, then renamed into place, so that a
-// failure leaves no partial output. Throws InputError when the folder cannot be written.
+// Writes fit.json, valves_fit.yaml, fit_table.txt, residuals.csv and (with gnuplot)
+// residuals.png into `out_dir`, all or nothing (core/staging_dir.h: a temporary sibling folder
+// swapped into place; an existing folder is replaced). Throws InputError when the folder cannot
+// be written.
 FitOutputFiles WriteFitOutputs(const std::string& out_dir, const FitSummary& summary,
                                const FitModel& model);
 

@@ -100,13 +100,19 @@ template <typename T>
 T EdgeFlow(const T& k_open, const T& dp, const T& dpt, const ModelConstants& mc) {
   const double k = Value(k_open), d = Value(dp), t = Value(dpt);
   double dp_o = d;
-  if (mc.use_line && k > 0.0) dp_o = SolveSeriesOrificePipe(k, d, t, mc.line, 4).dp_orifice;
+  double q_series = 0.0;
+  const bool series = mc.use_line && k > 0.0;
+  if (series) {
+    const SeriesFlow<double> split = SolveSeriesOrificePipe(k, d, t, mc.line);  // as the plant
+    dp_o = split.dp_orifice;
+    q_series = split.q;
+  }
   const double s = dp_o * dp_o + t * t;
   const double root = std::sqrt(std::sqrt(s));  // s^(1/4)
   const double g = dp_o / root;
   const double g_dp = (s - 0.5 * dp_o * dp_o) / (s * root);
   const double g_dpt = -0.5 * dp_o * t / (s * root);
-  const double q = k * g;
+  const double q = series ? q_series : k * g;
   double pipe_slope = 0.0;
   if (mc.use_line && k > 0.0) PipePressureDrop(mc.line, q, &pipe_slope);
   const double inv = 1.0 / (1.0 + k * g_dp * pipe_slope);

@@ -127,11 +127,17 @@ TEST(FitReportTest, OutputFolderIsWrittenWholeIntoANewOrExistingFolder) {
     EXPECT_TRUE(fs::exists(dir / name)) << name;
   }
   EXPECT_EQ(files.plot_written, fs::exists(dir / "residuals.png"));
-  // Again into the existing folder: files replaced, no temporary folder left behind.
+  // Again into the existing folder: replaced, no temporary folder left behind.
+  {
+    std::ofstream stale(dir / "stale.txt");
+    stale << "old";
+  }
   WriteFitOutputs(dir.string(), ExampleSummary(), ExampleModel());
+  EXPECT_FALSE(fs::exists(dir / "stale.txt"));
   int siblings = 0;
   for (const auto& entry : fs::directory_iterator(dir.parent_path())) {
-    if (entry.path().filename().string().rfind("digihyd_fit_report_test.partial", 0) == 0) {
+    const std::string name = entry.path().filename().string();
+    if (name.find("digihyd_fit_report_test") != std::string::npos && name != dir.filename()) {
       ++siblings;
     }
   }
