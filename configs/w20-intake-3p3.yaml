@@ -55,8 +55,15 @@ controller:
     close_ms: 1.0
     adapt: true
     gain: 0.5
+    lift_fraction: 0.3
+  mbc:
+    # Tuned in closed loop at 900 rpm only (one row: the same gains at every lift and speed).
+    # No start boost: the charge air already pushes the valve open (no gas force to overcome).
+    table:
+      - [0.017, 900, 300, 400, 0.95, 0.9, 0.3]
   mbdc:
     search: exhaustive
+    request_lead_ms: 0.3
 simulation:
   cycles: 5
   step_us: 10
