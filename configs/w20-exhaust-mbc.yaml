@@ -35,10 +35,12 @@ controller:
     states: 101             # spool openings -1 .. 1 in 2 % steps
     # Tuned in closed loop at 900 rpm, dp_evo 2 MPa only (one row: the same gains at every lift
     # and speed). Kp above ~500 1/s limit-cycles in the dwell (spool 200 Hz + chamber lag);
-    # Kff 0.9/0.8 trims the feedforward for the chamber's decompression flow.
+    # Kff 0.7/0.8: the advanced reference (~0.9 ms, no request lead in MBC) already leads, and
+    # the chamber's decompression flow adds velocity the feedforward does not know about
+    # (Kff 0.8/0.8: settled max 0.66 mm, 0.9/0.8: 0.95 mm, 0.7/0.7: closing 15.6 ms).
     table:
-      - [0.017, 900, 400, 200, 0.9, 0.8, 0.3]
-    start_boost_lift_mm: 0.3  # fill chamber A (0.3 m/s request) until the valve has cracked
+      - [0.017, 900, 300, 200, 0.7, 0.8, 0.6]
+    start_boost_lift_mm: 0.3  # fill chamber A (0.6 m/s request) until the valve has cracked
   advance:
     open_ms: 0.5
     close_ms: 0.5
