@@ -61,6 +61,6 @@ controller:
     search: exhaustive
     request_lead_ms: 0.5      # dead-time compensation shorter than the 0.75 ms default
 simulation:
-  cycles: 5
+  cycles: 20
   step_us: 10
   trace_interval_ms: 0.05

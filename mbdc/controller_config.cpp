@@ -125,6 +125,9 @@ ControllerConfig LoadControllerSection(const ConfigNode& c) {
   m.chamber_capacitance_m3_per_pa = (volume_l * 1e-3) / (bulk_mpa * units::kPaPerMPa);
   m.min_on_s = d.Number("min_on_ms", 0.0, Range::NonNegative()) * kSPerMs;
   m.min_off_s = d.Number("min_off_ms", 0.0, Range::NonNegative()) * kSPerMs;
+  m.seat_drain_lift_m =
+      d.Number("seat_drain_lift_mm", m.seat_drain_lift_m / units::kMPerMm, {0.0, 5.0}) *
+      units::kMPerMm;
   if (const auto lead = d.OptionalNumber("request_lead_ms", Range::NonNegative())) {
     m.request_lead_s = *lead * kSPerMs;
   }

@@ -605,6 +605,10 @@ void MbdcController::Step(const Measurements& m, const ReferenceSample& ref, Val
   in.p_tank_pa = m.p_tank_pa;
   std::uint32_t cp = 0, ct = 0;
   Search(in, params_.search, &cp, &ct);
+  if (params_.seat_drain_lift_m > 0.0 && ref.phase == ProfilePhase::kClosed && cp == 0 && ct == 0 &&
+      m.position_m > params_.seat_drain_lift_m && table_t_.entries().size() > 1) {
+    ct = table_t_.entries()[1].code & ~stuck_t_;  // smallest flow state above "all closed"
+  }
 
   const double t_apply = m.time_s + params_.command_latency_s;
   bank_p_.ApplyCode(cp, t_apply, &state_p_);

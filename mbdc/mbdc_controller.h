@@ -114,6 +114,11 @@ struct MbdcParams {
   double chamber_capacitance_m3_per_pa = 4.7e-5 / 1.2e9;  // C_A = V_A / B_eff
   std::vector<AdaptiveGainRow> gain_rows = AdaptiveGainTable::DefaultRows();
   double start_boost_lift_m = 0.0;  // 0: no start boost (see MbcParams)
+  // Seat drain: in the closed period of the reference, when the search commands nothing while
+  // the measured lift is above this value, the smallest tank-edge flow state is opened so the
+  // springs seat the valve (with the flow-limited approach velocity of that state) instead of
+  // leaving it hovering inside the controller's dead band. 0 disables.
+  double seat_drain_lift_m = 0.0;
 };
 
 // Terms of J for one code (already weighted and scaled).

@@ -564,5 +564,40 @@ TEST(MbdcSearchProperty, ExhaustiveIsOptimalOverTheCodesMinimumTimesAllow) {
   EXPECT_GT(constrained, 500);  // the holds were active in many steps
 }
 
+// Seat drain: in the closed period a lift inside the controller's dead band (request smaller
+// than half the smallest tank step) is drained through the smallest tank state when the option
+// is on, and left alone when it is off (the default).
+TEST(MbdcControllerTest, SeatDrainOpensTheSmallestTankStateInTheClosedPeriod) {
+  const ValveBank supply = Bank(3, 2.5);
+  const ValveBank tank = Bank(3, 4.5);
+  Measurements m;
+  m.time_s = 0.05;
+  m.position_m = 0.3e-3;  // hovering 0.3 mm above the seat
+  m.p_supply_pa = 25e6;
+  m.p_a_pa = 6e6;
+  m.p_tank_pa = 0.2e6;
+  ReferenceSample ref;  // closed period: reference and target at 0
+  ref.phase = ProfilePhase::kClosed;
+  ref.max_lift_m = 0.017;
+  MbdcParams p;
+  p.gain_rows = {{0.017, 900.0, {100.0, 100.0, 1.0, 1.0, 0.0}}};  // request -0.03 m/s: dead band
+  p.request_lead_s = 0.0;
+  ValveCommand out;
+  MbdcController off(p, supply, tank);
+  off.Step(m, ref, &out);
+  EXPECT_EQ(out.tank_code, 0u);
+  EXPECT_EQ(out.supply_code, 0u);
+  p.seat_drain_lift_m = 0.05e-3;
+  MbdcController on(p, supply, tank);
+  on.Step(m, ref, &out);
+  EXPECT_EQ(out.supply_code, 0u);
+  EXPECT_EQ(out.tank_code, 0b001u);  // the smallest tank valve
+  // On the seat (below the threshold) nothing is commanded.
+  m.position_m = 0.02e-3;
+  MbdcController seated(p, supply, tank);
+  seated.Step(m, ref, &out);
+  EXPECT_EQ(out.tank_code, 0u);
+}
+
 }  // namespace
 }  // namespace digihyd
