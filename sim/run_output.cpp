@@ -188,14 +188,11 @@ std::string PlotScript(const RunResult& r, const std::string& dir) {
       trace, ct, t0, Col(t, "target_m"), Col(t, "reference_m"), Col(t, "y_actuator_m"),
       Col(t, "y_valve_m"));
   s += "set ylabel 'error [mm]'\nset xlabel 'crank angle [deg]'\n";
-  s += "set arrow 1 from graph 0, first 0.5 to graph 1, first 0.5 nohead dt 3 lc 'red'\n";
-  s += "set arrow 2 from graph 0, first -0.5 to graph 1, first -0.5 nohead dt 3 lc 'red'\n";
   s += fmt::format(
       "plot {0} every ::1 using (${1}>={2} ? $2 : 1/0):(${1}>={2} ? ${3}*1e3 : 1/0) w l t 'target "
-      "- "
-      "actuator'\n",
+      "- actuator', 0.5 w l dt 3 lc 'red' t '+-0.5 mm', -0.5 w l dt 3 lc 'red' notitle\n",
       trace, ct, t0, Col(t, "tracking_error_m"));
-  s += "unset arrow 1\nunset arrow 2\nunset multiplot\n";
+  s += "unset multiplot\n";
   // Pressures.
   s += fmt::format("set output {}\n", GnuplotQuote(dir + "/pressures.png"));
   s += "set title 'Last cycle: pressures'\nset ylabel 'pressure [MPa]'\nset xlabel 'crank angle "
