@@ -213,6 +213,25 @@ T NetInflow(const EdgeConductances<T>& e, const T& p_a, double p_supply, double 
          EdgeFlow(e.k_tank, dp_out, dpt, mc) - e.leak_tank * dp_out;
 }
 
+// The parameter blocks of one segment: B, V_A0 and dp_t, and each valve's rating and times
+// (its command replay started from the segment's first sample).
+template <typename T>
+void UnpackSegmentParameters(T const* const* p, const Segment& s, const ModelConstants& mc, T* bulk,
+                             T* dead_volume, T* dpt,
+                             std::array<ValveResponseReplay<T>, kMaxValves>* replay,
+                             std::array<T, kMaxValves>* k) {
+  *bulk = p[0][0] * kPaPerSolverBulk;
+  *dead_volume = p[1][0] * kM3PerSolverVolume;
+  *dpt = p[2][0] * kPaPerSolverDpt;
+  for (std::size_t j = 0; j < s.tracks.size(); ++j) {
+    const ValveTrack& tr = s.tracks[j];
+    ValveTimes<T> times{T(0.0), T(0.0), T(0.0), T(0.0)};
+    if (s.timing_block[j] >= 0) ReadTimes(p[s.timing_block[j]], &times);
+    (*replay)[j].Start(tr.edges, tr.count, tr.initially_open, times, mc.smooth_ramp[tr.valve]);
+    (*k)[j] = p[s.rating_block[j]][0] * mc.k_per_lpm[tr.valve];
+  }
+}
+
 // Stage 1: r_k = V(y_k)/B * dp_A/dt + A_A v - Q_in + Q_out   [m^3/s], per sample.
 struct EquationErrorCost {
   const Segment* segment;
@@ -224,19 +243,10 @@ struct EquationErrorCost {
     const Segment& s = *segment;
     const PreparedLog& log = *s.log;
     const ModelConstants& mc = *model;
-    const T bulk = p[0][0] * kPaPerSolverBulk;
-    const T dead_volume = p[1][0] * kM3PerSolverVolume;
-    const T dpt = p[2][0] * kPaPerSolverDpt;
-    const std::size_t n_tracks = s.tracks.size();
+    T bulk, dead_volume, dpt;
     std::array<ValveResponseReplay<T>, kMaxValves> replay;
     std::array<T, kMaxValves> k;
-    for (std::size_t j = 0; j < n_tracks; ++j) {
-      const ValveTrack& tr = s.tracks[j];
-      ValveTimes<T> times{T(0.0), T(0.0), T(0.0), T(0.0)};
-      if (s.timing_block[j] >= 0) ReadTimes(p[s.timing_block[j]], &times);
-      replay[j].Start(tr.edges, tr.count, tr.initially_open, times, mc.smooth_ramp[tr.valve]);
-      k[j] = p[s.rating_block[j]][0] * mc.k_per_lpm[tr.valve];
-    }
+    UnpackSegmentParameters(p, s, mc, &bulk, &dead_volume, &dpt, &replay, &k);
     const double inv_scale = 1.0 / context->scale;
     for (std::size_t i = s.begin; i < s.end; ++i) {
       T& out = residuals[i - s.begin];
@@ -269,19 +279,10 @@ struct OutputErrorCost {
     const Segment& s = *segment;
     const PreparedLog& log = *s.log;
     const ModelConstants& mc = *model;
-    const T bulk = p[0][0] * kPaPerSolverBulk;
-    const T dead_volume = p[1][0] * kM3PerSolverVolume;
-    const T dpt = p[2][0] * kPaPerSolverDpt;
-    const std::size_t n_tracks = s.tracks.size();
+    T bulk, dead_volume, dpt;
     std::array<ValveResponseReplay<T>, kMaxValves> replay;
     std::array<T, kMaxValves> k;
-    for (std::size_t j = 0; j < n_tracks; ++j) {
-      const ValveTrack& tr = s.tracks[j];
-      ValveTimes<T> times{T(0.0), T(0.0), T(0.0), T(0.0)};
-      if (s.timing_block[j] >= 0) ReadTimes(p[s.timing_block[j]], &times);
-      replay[j].Start(tr.edges, tr.count, tr.initially_open, times, mc.smooth_ramp[tr.valve]);
-      k[j] = p[s.rating_block[j]][0] * mc.k_per_lpm[tr.valve];
-    }
+    UnpackSegmentParameters(p, s, mc, &bulk, &dead_volume, &dpt, &replay, &k);
     const double inv_scale = 1.0 / context->scale;
     const double p_min = mc.p_min_pa;
     T pressure(s.p_a0);
