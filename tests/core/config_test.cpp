@@ -2,27 +2,20 @@
 
 #include <gtest/gtest.h>
 
+#include "tests/core/error_message.h"
+
 #include <cstdio>
 #include <fstream>
 #include <string>
+#include <utility>
 
 namespace digihyd {
 namespace {
 
-// Runs `f` and returns the ConfigError message; fails the test if nothing is thrown.
+using test_support::Contains;
 template <typename F>
 std::string ErrorOf(F&& f) {
-  try {
-    f();
-  } catch (const ConfigError& e) {
-    return e.what();
-  }
-  ADD_FAILURE() << "expected a ConfigError";
-  return "";
-}
-
-bool Contains(const std::string& s, const std::string& part) {
-  return s.find(part) != std::string::npos;
+  return test_support::ErrorOf<ConfigError>(std::forward<F>(f));
 }
 
 TEST(ConfigTest, ReadsNumbersInTheKeyUnit) {

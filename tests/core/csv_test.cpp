@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include "tests/core/error_message.h"
+
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -13,20 +15,8 @@
 namespace digihyd {
 namespace {
 
-template <typename F>
-std::string ErrorOf(F&& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  ADD_FAILURE() << "expected an InputError";
-  return "";
-}
-
-bool Contains(const std::string& s, const std::string& part) {
-  return s.find(part) != std::string::npos;
-}
+using test_support::Contains;
+using test_support::ErrorOf;
 
 TEST(CsvTest, ParsesMetadataHeaderAndRows) {
   const CsvTable t = ParseCsv(
