@@ -49,8 +49,8 @@ int RunSimulate(const SimulateOptions& o) {
     fmt::print("  seating velocity      {}\n", Mps(m.seating_velocity_m_s));
     fmt::print("  contact losses        {} ({})\n", m.contact_loss_count,
                Ms(m.contact_loss_duration_s));
-    fmt::print("  pump energy           {:.1f} J   (balance residual {:.3f} %)\n", c.energy.pump_j,
-               100.0 * c.energy.balance_relative);
+    fmt::print("  pump energy           {:.1f} J   (balance residual {:.3f} %)\n",
+               c.energy.balance.pump_j, 100.0 * c.energy.balance.relative_residual);
     fmt::print("  advances open/close   {} / {}\n", Ms(c.advance_open_s), Ms(c.advance_close_s));
     fmt::print("simulated {:.3f} s in {:.3f} s wall ({:.1f}x real time)\n", r.simulated_time_s,
                r.wall_time_s, r.simulated_time_s / std::max(r.wall_time_s, 1e-9));

@@ -264,23 +264,12 @@ class Runner {
 
   void FillEnergy(const StateVector& a, const StateVector& b, double recoverable,
                   CycleEnergy* e) const {
-    const EnergyBalance eb = ComputeEnergyBalance(plant_, a, b);
-    e->pump_j = eb.pump_j;
+    e->balance = ComputeEnergyBalance(plant_, a, b);
     e->into_chamber_a_j = b[kEInA] - a[kEInA];
     e->out_of_chamber_a_j = b[kEOutA] - a[kEOutA];
     e->loss_supply_edge_j = b[kELossSupplyEdge] - a[kELossSupplyEdge];
     e->loss_tank_edge_j = b[kELossTankEdge] - a[kELossTankEdge];
-    e->loss_pipes_j = eb.pipe_losses_j;
-    e->loss_relief_j = eb.relief_loss_j;
-    e->reservoir_j = eb.reservoir_j;
-    e->friction_j = eb.friction_loss_j;
-    e->contact_damping_j = eb.contact_damping_loss_j;
-    e->gas_work_j = eb.gas_work_j;
-    e->cavitation_j = eb.cavitation_j;
-    e->stored_change_j = eb.stored_change_j;
     e->recoverable_j = recoverable;
-    e->balance_residual_j = eb.residual_j;
-    e->balance_relative = eb.relative_residual;
   }
 
   void SetUpTrace() {

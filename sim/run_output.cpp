@@ -59,23 +59,24 @@ json CycleMetricsJson(const CycleReport& c) {
   j["advance_open_s"] = c.advance_open_s;
   j["advance_close_s"] = c.advance_close_s;
   const CycleEnergy& e = c.energy;
-  j["pump_energy_j"] = e.pump_j;
-  j["energy"] = {{"pump_j", e.pump_j},
+  const EnergyBalance& eb = e.balance;
+  j["pump_energy_j"] = eb.pump_j;
+  j["energy"] = {{"pump_j", eb.pump_j},
                  {"into_chamber_a_j", e.into_chamber_a_j},
                  {"out_of_chamber_a_j", e.out_of_chamber_a_j},
                  {"loss_supply_edge_j", e.loss_supply_edge_j},
                  {"loss_tank_edge_j", e.loss_tank_edge_j},
-                 {"loss_pipes_j", e.loss_pipes_j},
-                 {"loss_relief_j", e.loss_relief_j},
-                 {"reservoir_j", e.reservoir_j},
-                 {"friction_j", e.friction_j},
-                 {"contact_damping_j", e.contact_damping_j},
-                 {"gas_work_j", e.gas_work_j},
-                 {"cavitation_j", e.cavitation_j},
-                 {"stored_change_j", e.stored_change_j},
+                 {"loss_pipes_j", eb.pipe_losses_j},
+                 {"loss_relief_j", eb.relief_loss_j},
+                 {"reservoir_j", eb.reservoir_j},
+                 {"friction_j", eb.friction_loss_j},
+                 {"contact_damping_j", eb.contact_damping_loss_j},
+                 {"gas_work_j", eb.gas_work_j},
+                 {"cavitation_j", eb.cavitation_j},
+                 {"stored_change_j", eb.stored_change_j},
                  {"recoverable_j", e.recoverable_j},
-                 {"balance_residual_j", e.balance_residual_j},
-                 {"balance_relative", e.balance_relative}};
+                 {"balance_residual_j", eb.residual_j},
+                 {"balance_relative", eb.relative_residual}};
   if (!c.switches_supply.empty() || !c.switches_tank.empty()) {
     std::uint64_t total = 0;
     for (auto s : c.switches_supply) total += s;
@@ -131,7 +132,7 @@ json SummaryJson(const RunResult& r, const std::string& config_echo, int settled
         stat([](const CycleReport& c) { return c.metrics.closing_duration_s; }, true);
     s["seating_velocity_m_s"] =
         stat([](const CycleReport& c) { return c.metrics.seating_velocity_m_s; }, true);
-    s["pump_energy_j"] = stat([](const CycleReport& c) { return c.energy.pump_j; }, true);
+    s["pump_energy_j"] = stat([](const CycleReport& c) { return c.energy.balance.pump_j; }, true);
     j["settled"] = s;
   }
   json ev = json::array();
@@ -246,9 +247,9 @@ std::string EnergyPlotScript(const RunResult& r, const std::string& dir) {
   s += "set key outside right\nset style data linespoints\n";
   s += "$E << EOD\n";
   for (const auto& c : r.cycles) {
-    s += fmt::format("{} {} {} {} {} {}\n", c.metrics.cycle, c.energy.pump_j,
+    s += fmt::format("{} {} {} {} {} {}\n", c.metrics.cycle, c.energy.balance.pump_j,
                      c.energy.into_chamber_a_j, c.energy.loss_supply_edge_j,
-                     c.energy.loss_tank_edge_j, c.energy.balance_residual_j);
+                     c.energy.loss_tank_edge_j, c.energy.balance.residual_j);
   }
   s += "EOD\nplot $E u 1:2 t 'pump', $E u 1:3 t 'into chamber A', $E u 1:4 t 'loss P->A', "
        "$E u 1:5 t 'loss A->T', $E u 1:6 t 'balance residual'\n";

@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "plant/actuator_plant.h"
 #include "sim/cycle_metrics.h"
 
 namespace digihyd {
@@ -16,25 +17,16 @@ struct RunEvent {
   std::string detail;
 };
 
-// Energy per cycle [J] (metrics.md "Energy"). The balance: pump = stored change + losses +
-// work + reservoir term; residual = pump - (everything else).
+// Energy per cycle [J] (metrics.md "Energy"): the plant's balance between the cycle's first and
+// last state (pump = stored change + losses + work + reservoir term, and its residual), plus the
+// chamber-A and edge terms and the recoverable kinetic energy.
 struct CycleEnergy {
-  double pump_j = 0.0;
+  EnergyBalance balance;
   double into_chamber_a_j = 0.0;    // integral p_A * Q_in
   double out_of_chamber_a_j = 0.0;  // integral p_A * Q_out
   double loss_supply_edge_j = 0.0;
   double loss_tank_edge_j = 0.0;
-  double loss_pipes_j = 0.0;
-  double loss_relief_j = 0.0;
-  double reservoir_j = 0.0;
-  double friction_j = 0.0;
-  double contact_damping_j = 0.0;
-  double gas_work_j = 0.0;  // mechanical work on the gas load
-  double cavitation_j = 0.0;
-  double stored_change_j = 0.0;  // mechanical + hydraulic stored energy change
-  double recoverable_j = 0.0;    // kinetic energy of the moving mass removed while decelerating
-  double balance_residual_j = 0.0;
-  double balance_relative = 0.0;  // residual / pump energy
+  double recoverable_j = 0.0;  // kinetic energy of the moving mass removed while decelerating
 };
 
 struct CycleReport {

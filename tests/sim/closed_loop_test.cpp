@@ -34,9 +34,9 @@ TEST(ClosedLoopTest, ProportionalValveOpensToFullLiftAndEnergyBalanceCloses) {
   for (const CycleReport& c : r.cycles) {
     EXPECT_GT(c.metrics.max_lift_m, 0.0165);
     EXPECT_LT(c.metrics.max_lift_m, 0.0185);
-    EXPECT_GT(c.energy.pump_j, 10.0);
+    EXPECT_GT(c.energy.balance.pump_j, 10.0);
     // metrics.md: the balance closes within 1 % per cycle.
-    EXPECT_LT(std::abs(c.energy.balance_relative), 0.01);
+    EXPECT_LT(std::abs(c.energy.balance.relative_residual), 0.01);
     EXPECT_TRUE(std::isfinite(c.metrics.seating_velocity_m_s));
   }
   // A trace row every 0.1 ms over 2 cycles.

@@ -21,7 +21,7 @@ RunResult SmallResult() {
   CycleReport c;
   c.metrics.cycle = 0;
   c.metrics.max_abs_tracking_error_m = 1e-4;
-  c.energy.pump_j = 12.5;
+  c.energy.balance.pump_j = 12.5;
   r.cycles.push_back(c);
   r.events.push_back({0.01, 54.0, "contact_loss", "test"});
   return r;
