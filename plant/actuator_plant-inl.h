@@ -119,6 +119,8 @@ void ActuatorPlant::Evaluate(double t, const StateVectorT<T>& x, const PlantInpu
     e->f_friction_a = f_fric;
     e->f_friction_v = T(0.0);
     e->accel_a = (f_applied - f_fric) / lumped_mass_kg_;
+    e->f_applied_a_n = Value(f_applied);
+    e->f_applied_v_n = 0.0;
     e->accel_v = e->accel_a;
   } else {
     e->yoke = EvaluateContact(c, T(y_a - y_v - lash), T(v_a - v_v));
@@ -130,6 +132,8 @@ void ActuatorPlant::Evaluate(double t, const StateVectorT<T>& x, const PlantInpu
     e->f_friction_v = KarnoppFriction(p.bodies.valve_train_friction, m_v, tau, v_v, f_applied_v);
     e->accel_a = (f_applied_a - e->f_friction_a) / m_a;
     e->accel_v = (f_applied_v - e->f_friction_v) / m_v;
+    e->f_applied_a_n = Value(f_applied_a);
+    e->f_applied_v_n = Value(f_applied_v);
   }
 
   // --- Node pressure rates --------------------------------------------------------------
@@ -188,6 +192,13 @@ template <typename T>
 void ActuatorPlant::Derivative(double t, const StateVectorT<T>& x, const PlantInput& u,
                                StateVectorT<T>* xdot) const {
   PlantEvaluation<T> e;
+  Derivative(t, x, u, xdot, &e);
+}
+
+template <typename T>
+void ActuatorPlant::Derivative(double t, const StateVectorT<T>& x, const PlantInput& u,
+                               StateVectorT<T>* xdot, PlantEvaluation<T>* evaluation) const {
+  PlantEvaluation<T>& e = *evaluation;
   Evaluate(t, x, u, &e);
   StateVectorT<T>& d = *xdot;
   const bool lumped = params_.mode == PlantMode::kLumped;

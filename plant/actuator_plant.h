@@ -59,6 +59,8 @@ struct PlantEvaluation {
   T cap_a, cap_b, cap_rail, cap_tank;                      // capacitances dV/dp [m^3/Pa]
   T spool_accel, spool_rate;
   double theta_deg = 0.0, p_cyl_pa = 0.0, f_gas_n = 0.0;
+  // All forces on each body but its friction (the friction law's branch depends on it).
+  double f_applied_a_n = 0.0, f_applied_v_n = 0.0;
 };
 
 struct EquilibriumOptions {
@@ -81,6 +83,10 @@ class ActuatorPlant {
   template <typename T>
   void Derivative(double t, const StateVectorT<T>& x, const PlantInput& u,
                   StateVectorT<T>* xdot) const;
+  // The same, also returning the intermediate quantities it was computed from.
+  template <typename T>
+  void Derivative(double t, const StateVectorT<T>& x, const PlantInput& u, StateVectorT<T>* xdot,
+                  PlantEvaluation<T>* evaluation) const;
 
   // All intermediate quantities at (t, x, u).
   template <typename T>

@@ -54,41 +54,9 @@ IntegrationReport Rk4Integrator::Step(double t, double h, const PlantInput& u,
     }
   }
 
-  // Vapour floor: a stage may overshoot below p_min; the node pressure never does.
-  const double floor = plant_.FloorPressurePa();
-  for (int i : kPressureStates) {
-    if (next[i] < floor) next[i] = floor;
-  }
-  if (plant_.params().chamber_b.mode == ChamberBMode::kRail) next[kPb] = next[kPrail];
-  // Spool stops.
-  if (next[kSpoolX] > 1.0) {
-    next[kSpoolX] = 1.0;
-    next[kSpoolV] = std::min(next[kSpoolV], 0.0);
-  } else if (next[kSpoolX] < -1.0) {
-    next[kSpoolX] = -1.0;
-    next[kSpoolV] = std::max(next[kSpoolV], 0.0);
-  }
-
-  IntegrationReport report;
-  report.t_s = t + h;
-  for (int i = 0; i < kStateSize; ++i) {
-    if (!std::isfinite(next[i])) {
-      report.status = IntegrationStatus::kNonFinite;
-      report.state_index = i;
-      report.value = next[i];
-      report.state = next;
-      return report;
-    }
-  }
-  for (int i : kPressureStates) {
-    if (next[i] > max_pressure_pa_) {
-      report.status = IntegrationStatus::kOverPressure;
-      report.state_index = i;
-      report.value = next[i];
-      report.state = next;
-      return report;
-    }
-  }
+  ClampToPhysicalLimits(plant_, &next);
+  IntegrationReport report = CheckState(t + h, next, max_pressure_pa_);
+  if (!report.ok()) return report;
   *x = next;
   return report;
 }
@@ -106,6 +74,68 @@ IntegrationReport Rk4Integrator::Advance(double t, double t_end, const PlantInpu
     if (!report.ok()) return report;
   }
   report.t_s = t_end;
+  return report;
+}
+
+IntegrationReport Rk4Integrator::Advance(double t, double t_end, const PlantInput& u,
+                                         StateVector* x, StepObserver* observer) {
+  IntegrationReport report;
+  report.t_s = t;
+  const double span = t_end - t;
+  if (!(span > 0.0)) return report;
+  const long n = std::max(1L, static_cast<long>(std::ceil(span / step_s_ - 1e-9)));
+  const double h = span / static_cast<double>(n);
+  for (long i = 0; i < n; ++i) {
+    const double t_i = t + static_cast<double>(i) * h;
+    report = Step(t_i, h, u, x);
+    ++stats_.steps;
+    stats_.derivative_calls += 4;
+    if (!report.ok()) return report;
+    if (observer != nullptr) observer->OnStep(i + 1 == n ? t_end : t_i + h, *x);
+  }
+  report.t_s = t_end;
+  return report;
+}
+
+void ClampToPhysicalLimits(const ActuatorPlant& plant, StateVector* x) {
+  StateVector& next = *x;
+  // Vapour floor: a stage may overshoot below p_min; the node pressure never does.
+  const double floor = plant.FloorPressurePa();
+  for (int i : kPressureStates) {
+    if (next[i] < floor) next[i] = floor;
+  }
+  if (plant.params().chamber_b.mode == ChamberBMode::kRail) next[kPb] = next[kPrail];
+  // Spool stops.
+  if (next[kSpoolX] > 1.0) {
+    next[kSpoolX] = 1.0;
+    next[kSpoolV] = std::min(next[kSpoolV], 0.0);
+  } else if (next[kSpoolX] < -1.0) {
+    next[kSpoolX] = -1.0;
+    next[kSpoolV] = std::max(next[kSpoolV], 0.0);
+  }
+}
+
+IntegrationReport CheckState(double t, const StateVector& x, double max_pressure_pa) {
+  IntegrationReport report;
+  report.t_s = t;
+  for (int i = 0; i < kStateSize; ++i) {
+    if (!std::isfinite(x[i])) {
+      report.status = IntegrationStatus::kNonFinite;
+      report.state_index = i;
+      report.value = x[i];
+      report.state = x;
+      return report;
+    }
+  }
+  for (int i : kPressureStates) {
+    if (x[i] > max_pressure_pa) {
+      report.status = IntegrationStatus::kOverPressure;
+      report.state_index = i;
+      report.value = x[i];
+      report.state = x;
+      return report;
+    }
+  }
   return report;
 }
 
@@ -172,6 +202,8 @@ std::string DescribeDivergence(const IntegrationReport& report, double crank_ang
     os << " is not finite";
   } else if (report.status == IntegrationStatus::kOverPressure) {
     os << " Pa is above " << max_pressure_pa << " Pa (twice the supply pressure)";
+  } else if (report.status == IntegrationStatus::kStepTooSmall) {
+    os << " needed a step below the minimum step size";
   }
   os << "; state:";
   for (int i = 0; i < kSpoolV + 1; ++i) os << " " << StateName(i) << "=" << report.state[i];

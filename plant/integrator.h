@@ -23,16 +23,18 @@
 //    with bounces; with it, ~2 um). It triggers a few steps per impact, so costs nothing.
 //  - Friction is continuous where a body breaks away (Stribeck decay from stiction to Coulomb),
 //    and the stick branch drives the residual velocity to zero at 1/tau = 1e4 1/s.
-// An adaptive stiff solver (SUNDIALS) is not needed for this stiffness; the tests compare the
-// default step with RK4 at 0.5 us as the tight reference.
+// This is the accuracy reference (`simulation.integrator: reference`); the default is the
+// adaptive Rosenbrock-W step of plant/rosenbrock_integrator.h, which is not bound by that
+// stability limit. The tests compare the default step with RK4 at 0.5 us as the tight reference.
 //
 // After each step the node pressures are clamped to the vapour floor and the spool to its
 // stops; a non-finite state or a pressure above twice the supply pressure is reported as
 // divergence. Step() and Advance() allocate nothing.
 
-#include <string>
+#include <string_view>
 
 #include "plant/actuator_plant.h"
+#include "plant/plant_integrator.h"
 #include "plant/plant_state.h"
 
 namespace digihyd {
@@ -40,18 +42,7 @@ namespace digihyd {
 inline constexpr double kDefaultPlantStepS = 10e-6;
 inline constexpr int kDefaultContactSubsteps = 10;
 
-enum class IntegrationStatus { kOk, kNonFinite, kOverPressure };
-
-struct IntegrationReport {
-  IntegrationStatus status = IntegrationStatus::kOk;
-  double t_s = 0.0;                         // time of the offending state (end of the failing step)
-  int state_index = -1;                     // first offending entry of the state (StateIndex)
-  double value = 0.0;                       // its value
-  StateVector state = StateVector::Zero();  // the offending state (x keeps the last good one)
-  bool ok() const { return status == IntegrationStatus::kOk; }
-};
-
-class Rk4Integrator {
+class Rk4Integrator final : public PlantIntegrator {
  public:
   // contact_substeps: sub-steps per step in which a contact starts, ends or runs through its
   // damping ramp (ActuatorPlant::ContactTransition); 1 turns the refinement off.
@@ -68,6 +59,13 @@ class Rk4Integrator {
   // Integrates from t to t_end in equal steps of at most step_s().
   IntegrationReport Advance(double t, double t_end, const PlantInput& u, StateVector* x) const;
 
+  // PlantIntegrator: the same equal steps, each reported to the observer.
+  std::string_view Name() const override { return "reference"; }
+  IntegrationReport Advance(double t, double t_end, const PlantInput& u, StateVector* x,
+                            StepObserver* observer) override;
+  void Reset() override { stats_ = {}; }
+  const IntegratorStats& stats() const override { return stats_; }
+
  private:
   void Rk4(double t, double h, const PlantInput& u, const StateVector& x0, StateVector* next) const;
 
@@ -75,13 +73,7 @@ class Rk4Integrator {
   double step_s_;
   int contact_substeps_;
   double max_pressure_pa_;
+  IntegratorStats stats_;
 };
-
-// Name of a state entry ("y_a_m", "p_a_pa", ...).
-const char* StateName(int index);
-
-// "plant diverged at t = ... s (crank angle ... deg): p_A = ... is above ...; state: ..."
-std::string DescribeDivergence(const IntegrationReport& report, double crank_angle_deg,
-                               double max_pressure_pa);
 
 }  // namespace digihyd

@@ -15,6 +15,7 @@
 #include "mbdc/reference_generator.h"
 #include "plant/actuator_plant.h"
 #include "plant/integrator.h"
+#include "plant/rosenbrock_integrator.h"
 #include "sim/cycle_metrics.h"
 #include "valvebank/valve_bank.h"
 
@@ -30,13 +31,13 @@ void NotifyFault(Controller* c, ValveEdge edge, int index, ValveFault fault, dou
   if (auto* m = dynamic_cast<MbdcController*>(c)) m->SetValveFault(edge, index, fault, factor);
 }
 
-class Runner {
+class Runner final : public StepObserver {
  public:
   Runner(const RunConfig& cfg, const RunOptions& opt)
       : cfg_(cfg),
         opt_(opt),
         plant_(cfg.plant, cfg.cylinder_pressure),
-        integrator_(plant_, cfg.simulation.step_s),
+        integrator_(MakePlantIntegrator(plant_, cfg.simulation.integrator)),
         refgen_(cfg.profile, {cfg.controller.advance.open_s, cfg.controller.advance.close_s}),
         delay_comp_(cfg.controller.advance),
         lag_meter_(cfg.profile.MaxLiftM(), cfg.controller.advance.lift_fraction),
@@ -85,20 +86,23 @@ class Runner {
     PlantInput u;
     u.crank_rate_deg_s = rate;
     u.spool_powered = true;
-    ValveCommand cmd;
     const double tc = cfg_.controller.period_s;
-    const double h = cfg_.simulation.step_s;
     long k_ctrl = 0;
-    long k_trace = 0;
     double t = 0.0;
-    double ke_prev = KineticEnergy(x);
+    step_.result = &r;
+    step_.cmd = &cmd_;
+    step_.input = &u;
+    step_.ke_prev = KineticEnergy(x);
+    step_.t_prev = 0.0;
+    step_.x_prev = x;
+    step_.k_trace = 0;
     std::vector<std::uint64_t> sw_p0(r.supply_valves, 0), sw_t0(r.tank_valves, 0);
     for (int cycle = 0; cycle < cycles; ++cycle) {
       const double t_start = cycle * cycle_s_;
       const double t_end = (cycle + 1) * cycle_s_;
       const StateVector x_start = x;
-      double recoverable = 0.0;
-      bool was_separated = false;
+      step_.recoverable = 0.0;
+      step_.was_separated = false;
       lag_meter_.Restart(cfg_.profile.MaxLiftM());
       CycleReport rep;
       rep.advance_open_s = refgen_.advance().open_s;
@@ -106,68 +110,36 @@ class Runner {
       while (t < t_end - 1e-12) {
         // Controller step at its own period; commands are held in between.
         if (t >= static_cast<double>(k_ctrl) * tc - 1e-12) {
-          ControlStep(t, x, &cmd, &u);
+          ControlStep(t, x, &cmd_, &u);
           ++k_ctrl;
         }
-        double t_next = std::min({t + h, static_cast<double>(k_ctrl) * tc, t_end});
+        // One smooth segment: up to the next control instant, valve-ramp kink or fault.
+        double t_next = std::min(static_cast<double>(k_ctrl) * tc, t_end);
         if (banks_) {
           ApplyFaults(t, &r);
           t_next = std::min({t_next, supply_->NextKinkTime(t, supply_state_),
                              tank_->NextKinkTime(t, tank_state_),
                              supply_->NextScheduledFaultTime(supply_state_),
                              tank_->NextScheduledFaultTime(tank_state_)});
-          if (t_next <= t + 1e-10) t_next = std::min(t + h, t + 1e-9 + (t_next - t));
           if (t_next <= t) t_next = t + 1e-9;
           FillBankInput(t, &u);
         }
         u.t0_s = t;
         u.theta0_deg = clock_.AngleDeg(t);
-        const IntegrationReport ir = integrator_.Step(t, t_next - t, u, &x);
+        const IntegrationReport ir = integrator_->Advance(t, t_next, u, &x, this);
         if (!ir.ok()) {
           throw SimulationDiverged(DescribeDivergence(ir,
                                                       WrapCrankAngleDeg(clock_.AngleDeg(ir.t_s)),
                                                       2.0 * plant_.HighestSupplyPressurePa()));
         }
         t = t_next;
-        // Per-step bookkeeping.
-        const double ke = KineticEnergy(x);
-        if (ke < ke_prev) recoverable += ke_prev - ke;
-        ke_prev = ke;
-        ReferenceSample ref;
-        refgen_.SampleAtTime(t, clock_, &ref);
-        CycleSample s;
-        s.t_s = t;
-        s.theta_deg = clock_.AngleDeg(t);
-        s.target_m = ref.target_m;
-        s.position_m = x[kYa];
-        s.valve_lift_m = x[kYv];
-        s.valve_velocity_m_s = x[kVv];
-        s.piston_curve_m = PistonCurveM(cfg_.engine.geometry, s.theta_deg);
-        s.valve_seated = x[kYv] <= 0.0;
-        s.yoke_contact = x[kYa] - x[kYv] - cfg_.plant.geometry.lash_m > 0.0;
-        s.flow_limited = flow_limited_;
-        metrics_->Add(s);
-        lag_meter_.Add(t, ref.target_m, x[kYa]);
-        const bool separated = !s.yoke_contact && s.valve_lift_m > 5e-5;
-        if (separated && !was_separated && contact_losses_logged_ < kMaxLoggedContactLosses) {
-          ++contact_losses_logged_;
-          r.events.push_back({t, WrapCrankAngleDeg(s.theta_deg), "contact_loss",
-                              fmt::format("yoke lifted off the actuator at {:.3f} mm valve lift",
-                                          s.valve_lift_m * 1e3)});
-        }
-        was_separated = separated;
-        if (opt_.record_trace &&
-            t >= static_cast<double>(k_trace) * cfg_.simulation.trace_interval_s - 1e-12) {
-          ++k_trace;
-          AppendTrace(t, x, u, ref, cmd, &r.trace);
-        }
       }
       // End of cycle: metrics, energy, switches, delay compensation.
       metrics_->Finish(cycle, t_start, clock_.AngleDeg(t_start), &rep.metrics);
       const FlankLags lags = lag_meter_.Lags();
       rep.metrics.lag_open_s = lags.opening_valid ? lags.opening_lag_s : CycleMetrics::kNaN;
       rep.metrics.lag_close_s = lags.closing_valid ? lags.closing_lag_s : CycleMetrics::kNaN;
-      FillEnergy(x_start, x, recoverable, &rep.energy);
+      FillEnergy(x_start, x, step_.recoverable, &rep.energy);
       if (banks_) {
         for (int i = 0; i < r.supply_valves; ++i) {
           const auto n = supply_state_.valves[i].switch_count;
@@ -195,11 +167,81 @@ class Runner {
       r.total_switches_tank = sw_t0;
     }
     r.simulated_time_s = t;
+    r.integrator = std::string(integrator_->Name());
+    r.integrator_steps = integrator_->stats().steps;
+    r.integrator_rejected_steps = integrator_->stats().rejected_steps;
+    r.integrator_jacobians = integrator_->stats().jacobians;
     r.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
     return r;
   }
 
  private:
+  // Per accepted plant step: metrics sample, lag meter, contact-loss events, recoverable kinetic
+  // energy, trace row.
+  void OnStep(double t, const StateVector& x) override {
+    const double ke = KineticEnergy(x);
+    if (ke < step_.ke_prev) step_.recoverable += step_.ke_prev - ke;
+    step_.ke_prev = ke;
+    ReferenceSample ref;
+    refgen_.SampleAtTime(t, clock_, &ref);
+    CycleSample s;
+    s.t_s = t;
+    s.theta_deg = clock_.AngleDeg(t);
+    s.target_m = ref.target_m;
+    s.position_m = x[kYa];
+    s.valve_lift_m = x[kYv];
+    s.valve_velocity_m_s = x[kVv];
+    s.piston_curve_m = PistonCurveM(cfg_.engine.geometry, s.theta_deg);
+    s.valve_seated = x[kYv] <= 0.0;
+    s.yoke_contact = x[kYa] - x[kYv] - cfg_.plant.geometry.lash_m > 0.0;
+    s.flow_limited = flow_limited_;
+    metrics_->Add(s);
+    lag_meter_.Add(t, ref.target_m, x[kYa]);
+    const bool separated = !s.yoke_contact && s.valve_lift_m > 5e-5;
+    if (separated && !step_.was_separated && contact_losses_logged_ < kMaxLoggedContactLosses) {
+      ++contact_losses_logged_;
+      step_.result->events.push_back(
+          {t, WrapCrankAngleDeg(s.theta_deg), "contact_loss",
+           fmt::format("yoke lifted off the actuator at {:.3f} mm valve lift",
+                       s.valve_lift_m * 1e3)});
+    }
+    step_.was_separated = separated;
+    if (opt_.record_trace) {
+      // Trace rows on the trace interval's grid, interpolated inside the step: cubic Hermite for
+      // the positions (their velocities are states), linear for the rest.
+      const double dt_trace = cfg_.simulation.trace_interval_s;
+      for (;;) {
+        const double tau = static_cast<double>(step_.k_trace) * dt_trace;
+        if (tau > t + 1e-12) break;
+        ++step_.k_trace;
+        if (tau < step_.t_prev - 1e-12) continue;
+        StateVector xi;
+        InterpolateState(step_.t_prev, step_.x_prev, t, x, tau, &xi);
+        ReferenceSample ref_i;
+        refgen_.SampleAtTime(tau, clock_, &ref_i);
+        AppendTrace(tau, xi, *step_.input, ref_i, *step_.cmd, &step_.result->trace);
+      }
+    }
+    step_.t_prev = t;
+    step_.x_prev = x;
+  }
+
+  static void InterpolateState(double t0, const StateVector& x0, double t1, const StateVector& x1,
+                               double tau, StateVector* out) {
+    const double h = t1 - t0;
+    if (!(h > 0.0) || tau >= t1) {
+      *out = x1;
+      return;
+    }
+    const double s = std::clamp((tau - t0) / h, 0.0, 1.0);
+    *out = x0 + s * (x1 - x0);
+    const double h00 = (1.0 + 2.0 * s) * (1.0 - s) * (1.0 - s), h10 = s * (1.0 - s) * (1.0 - s);
+    const double h01 = s * s * (3.0 - 2.0 * s), h11 = s * s * (s - 1.0);
+    for (const auto& [y, v] : {std::pair{kYa, kVa}, std::pair{kYv, kVv}}) {
+      (*out)[y] = h00 * x0[y] + h10 * h * x0[v] + h01 * x1[y] + h11 * h * x1[v];
+    }
+  }
+
   double KineticEnergy(const StateVector& x) const {
     const auto& b = cfg_.plant.bodies;
     return 0.5 * b.actuator_mass_kg * x[kVa] * x[kVa] +
@@ -342,7 +384,20 @@ class Runner {
   const RunConfig& cfg_;
   RunOptions opt_;
   ActuatorPlant plant_;
-  Rk4Integrator integrator_;
+  std::unique_ptr<PlantIntegrator> integrator_;
+  // Bookkeeping shared by Run() and OnStep().
+  struct StepBookkeeping {
+    RunResult* result = nullptr;
+    const ValveCommand* cmd = nullptr;
+    const PlantInput* input = nullptr;
+    double ke_prev = 0.0;
+    double recoverable = 0.0;
+    bool was_separated = false;
+    long k_trace = 0;
+    double t_prev = 0.0;
+    StateVector x_prev = StateVector::Zero();
+  } step_;
+  ValveCommand cmd_;
   ReferenceGenerator refgen_;
   DelayCompensation delay_comp_;
   FlankLagMeter lag_meter_;

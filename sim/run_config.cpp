@@ -14,6 +14,17 @@ SimulationParams LoadSimulationSection(const ConfigNode& s) {
   SimulationParams p;
   p.cycles = s.Integer("cycles", p.cycles, 1, 100000);
   p.step_s = s.Number("step_us", p.step_s * 1e6, {0.01, 100.0}) * 1e-6;
+  const std::string kind = s.Choice("integrator", "fast", {"fast", "reference"});
+  p.integrator.kind = kind == "reference" ? IntegratorKind::kReference : IntegratorKind::kFast;
+  p.integrator.reference_step_s = p.step_s;
+  p.integrator.fast_max_step_s =
+      s.Number("fast_max_step_us", p.integrator.fast_max_step_s * 1e6, {0.1, 1000.0}) * 1e-6;
+  p.integrator.fast_relative_tolerance =
+      s.Number("fast_relative_tolerance", p.integrator.fast_relative_tolerance, {1e-9, 0.1});
+  p.integrator.fast_position_tolerance_m =
+      s.Number("fast_position_tolerance_um", p.integrator.fast_position_tolerance_m * 1e6,
+               {1e-6, 100.0}) *
+      1e-6;
   p.trace_interval_s =
       s.Number("trace_interval_ms", p.trace_interval_s * 1e3, {0.001, 100.0}) * 1e-3;
   p.settled_cycles = s.Integer("settled_cycles", p.settled_cycles, 1, 100000);

@@ -3,8 +3,9 @@
 // sections, then the root is closed with Finish() so that any unknown key is an error.
 //
 //   valves:     kind: proportional | banks   (read here; the rest by plant/ and valvebank/)
-//   simulation: cycles, step_us, trace_interval_ms, settled_cycles, position_noise_um,
-//               pressure_noise_kpa, seed
+//   simulation: cycles, integrator (fast | reference), step_us (reference), fast_max_step_us,
+//               fast_relative_tolerance, fast_position_tolerance_um, trace_interval_ms,
+//               settled_cycles, position_noise_um, pressure_noise_kpa, seed
 
 #include <cstdint>
 #include <string>
@@ -13,6 +14,7 @@
 #include "core/lift_profile.h"
 #include "core/run_sections.h"
 #include "mbdc/controller_config.h"
+#include "plant/plant_integrator.h"
 #include "plant/plant_params.h"
 #include "valvebank/bank_config.h"
 
@@ -20,7 +22,10 @@ namespace digihyd {
 
 struct SimulationParams {
   int cycles = 3;
-  double step_s = 10e-6;  // plant integration step (RK4)
+  double step_s = 10e-6;  // plant integration step of the reference method (RK4)
+  // integrator: fast (default, adaptive Rosenbrock-W) | reference (fixed-step RK4 at step_us);
+  // fast_max_step_us, fast_relative_tolerance, fast_position_tolerance_um tune the fast one.
+  IntegratorSettings integrator;
   double trace_interval_s = 0.1e-3;
   int settled_cycles = 5;  // "settled" statistics over the last K cycles
   // Sensor noise (seeded): LVDT position and the three pressure transducers, 1 sigma.

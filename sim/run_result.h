@@ -55,6 +55,11 @@ struct RunResult {
   std::vector<std::uint64_t> total_switches_supply, total_switches_tank;
   double simulated_time_s = 0.0;
   double wall_time_s = 0.0;
+  // Plant integrator (simulation.integrator) and its work.
+  std::string integrator;
+  std::uint64_t integrator_steps = 0;
+  std::uint64_t integrator_rejected_steps = 0;
+  std::uint64_t integrator_jacobians = 0;
 };
 
 }  // namespace digihyd

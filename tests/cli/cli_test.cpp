@@ -145,9 +145,11 @@ TEST_F(CliTest, BadBankConfig) {
 }
 
 TEST_F(CliTest, DivergenceNamesTimeCrankAngleAndState) {
-  // A 100 us RK4 step is far outside the stability region of the contact and chamber modes.
-  const fs::path cfg =
-      Write("diverge.yaml", "controller:\n  period_ms: 1\nsimulation:\n  step_us: 100\n");
+  // A 100 us RK4 step (the reference method) is far outside the stability region of the contact
+  // and chamber modes.
+  const fs::path cfg = Write("diverge.yaml",
+                             "controller:\n  period_ms: 1\nsimulation:\n  integrator: reference\n"
+                             "  step_us: 100\n");
   const fs::path out = dir_ / "out";
   const Result r = Run("simulate --config " + cfg.string() + " --cycles 1 --out " + out.string());
   EXPECT_EQ(r.status, 3) << r.err;

@@ -1,0 +1,166 @@
+#pragma once
+// Adaptive linearly implicit Rosenbrock-W integrator for the actuator plant: the default
+// (`simulation.integrator: fast`). The fixed-step RK4 (plant/integrator.h) is the reference.
+//
+// Why implicit: the plant is stiff wherever a contact carries load. The valve at rest (actuator
+// between inner stop and yoke, GEVs on their seats) has a real eigenvalue of -2.2e5 1/s, the
+// loaded tappet during a lift -1.2e5 1/s (contact damping on the reduced mass), chamber A vented
+// through a wide-open edge near zero pressure drop -1e5 1/s (laminar orifice transition), the
+// tank node through its laminar return line -8e4 1/s. These modes are fast and strongly damped:
+// they carry nothing the metrics need, but they hold an explicit step to about 10 us. An
+// L-stable implicit method damps them at any step, so the step follows the accuracy of the slow
+// motion (lift, the ~350 Hz hydraulic resonance) instead.
+//
+// Method (transformed Rosenbrock form, Hairer & Wanner IV.7):
+//   (I/(gamma h) - J) u_i = f(t + c_i h, y + sum_j a_ij u_j) + sum_j (C_ij / h) u_j
+//   y+ = y + sum_i m_i u_i,   error estimate  sum_i e_i u_i.
+// Two W-methods, which keep their order for ANY matrix J (so a Jacobian may be reused over
+// many steps, and the f_t term is not needed): ROS34PW2 (Rang & Angermann 2005; 4 stages,
+// order 3, embedded order 2, L-stable, stiffly accurate), the default, and ROS2 (Verwer et al.
+// 1999; 2 stages, order 2, embedded order 1, L-stable).
+//
+// J is the Jacobian of the stiff states only (y_a, v_a, y_v, v_v, p_A, p_T, p_B), evaluated
+// with ceres::Jet through the same templated derivative the simulator integrates; the other
+// states (rail, spool) and the energy accumulators are treated explicitly by the same stages
+// (their rows of J are zero: for the accumulators this is the scheme's own quadrature rule, so
+// the energy balance closes to the step's accuracy). J is re-evaluated when the active set of
+// contacts, friction branches and open edges changes, after a rejected step, or when it is
+// older than `jacobian_max_age_steps`; the iteration matrix is refactorized when h moves by more
+// than 20 % from the step it was factorized for (a W-method allows the approximation).
+//
+// Kinks of the right-hand side are located, not stepped over: a contact closing or opening,
+// a body entering or leaving its friction stick band, the spool crossing zero (the edge that
+// conducts changes) or reaching a stop. A step across such a switch is redone shorter so that
+// it ends just past it; metrics then see a seat impact at its instant.
+//
+// Step control: the error, scaled per state by abs + rel * |y|, is kept below 1 in the max
+// norm; h_new = h * clamp(0.9 err^(-1/(q+1)), 0.2, 2) with q the embedded order, at most
+// max_step_s. Advance() lands exactly on t_end; the runner puts t_end at every control instant
+// and every kink of the valve ramps, so each call integrates a smooth input.
+//
+// Allocation-free: fixed-size arrays only.
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <string_view>
+
+#include "plant/actuator_plant.h"
+#include "plant/plant_integrator.h"
+
+namespace digihyd {
+
+enum class RosenbrockMethod { kRos34Pw2, kRos2 };
+
+struct RosenbrockOptions {
+  RosenbrockMethod method = RosenbrockMethod::kRos34Pw2;
+  double max_step_s = 200e-6;
+  double min_step_s = 1e-9;
+  double initial_step_s = 10e-6;
+  // Tolerances (abs + rel * |y| per step, max norm). Chosen on the comparison with the reference
+  // (tests/plant, tests/sim): tighter than the metrics need, because the closed P loop's dwell
+  // (stick, then breakaway under a slowly rising p_A) turns a 1 kPa error into a 0.1 ms shift.
+  double relative_tolerance = 1e-4;
+  double position_tolerance_m = 0.1e-6;  // y_a, y_v
+  double velocity_tolerance_m_s = 1e-4;  // v_a, v_v
+  double pressure_tolerance_pa = 200.0;
+  double spool_tolerance = 1e-7;  // spool position (its velocity is not controlled)
+  int jacobian_max_age_steps = 50;
+  // Switch location tolerances: how far past a switch a step may end.
+  double event_penetration_m = 0.5e-6;    // contacts
+  double event_velocity_m_s = 1e-4;       // friction stick band
+  double event_spool = 1e-5;              // spool zero crossing and stops
+  double event_force_n = 1.0;             // stick / breakaway inside the stick band
+  double event_pressure_pa = 1e3;         // chamber A reaching the vapour floor
+  double event_contact_speed_m_s = 1e-3;  // contacts closing slower than this are not located
+  // Friction switches are located (and the stick approach resolved) only while the valve is not
+  // held on its seat: pressed in by less than this (0.02 um: 200 N at the seat's stiffness).
+  double seat_hold_penetration_m = 2e-8;
+  double min_event_step_s = 0.1e-6;
+  // While a body's speed is between its stick band and this many times it, the step is at most
+  // stick_approach_step_s.
+  double stick_approach_band_factor = 10.0;
+  double stick_approach_step_s = 10e-6;
+  // Returns false and says why for a non-positive or inconsistent setting.
+  bool IsValid(std::string* why) const;
+};
+
+class RosenbrockIntegrator final : public PlantIntegrator {
+ public:
+  // The stiff states, solved implicitly.
+  static constexpr int kImplicitSize = 7;
+  static constexpr std::array<int, kImplicitSize> kImplicitStates = {kYa, kVa,    kYv, kVv,
+                                                                     kPa, kPtank, kPb};
+  static constexpr int kDynamicSize = kSpoolV + 1;  // y_a .. spool_v: error-controlled
+  static constexpr int kMaxStages = 4;
+  static constexpr int kSwitchCount = 9;
+
+  // Throws InputError if !options.IsValid().
+  RosenbrockIntegrator(const ActuatorPlant& plant, const RosenbrockOptions& options = {});
+
+  std::string_view Name() const override { return "fast"; }
+  IntegrationReport Advance(double t, double t_end, const PlantInput& u, StateVector* x,
+                            StepObserver* observer) override;
+  void Reset() override;
+  const IntegratorStats& stats() const override { return stats_; }
+  const RosenbrockOptions& options() const { return options_; }
+
+ private:
+  struct Tableau {
+    int stages = 0;
+    int embedded_order = 0;
+    double gamma = 0.0;
+    double a[kMaxStages][kMaxStages] = {};
+    double c_coupling[kMaxStages][kMaxStages] = {};  // C_ij
+    double c[kMaxStages] = {};
+    double m[kMaxStages] = {};
+    double e[kMaxStages] = {};
+  };
+  static Tableau MakeTableau(RosenbrockMethod method);
+
+  // Bit set of the branches the derivative takes at x: contacts engaged, friction stick / slip,
+  // edges open, floors active. A change invalidates the Jacobian.
+  std::uint32_t ActiveSet(double t, const StateVector& x, const PlantInput& u,
+                          const PlantEvaluation<double>& e) const;
+  void EvaluateJacobian(double t, const StateVector& x, const PlantInput& u,
+                        std::uint32_t active_set);
+  void Factorize(double h);
+  void Solve(double* b) const;  // in place, with the current factorization
+  void SwitchingFunctions(const StateVector& x, double* g) const;
+  // Fraction of the step (straight line from a to b) at which the first switching function
+  // that changes sign in it is half its tolerance past zero; 1 if none switches.
+  double SwitchFraction(const StateVector& a, const StateVector& b, double h) const;
+  bool ValveOffSeat(const StateVector& x) const;
+  bool StickApproach(const StateVector& x) const;
+  // The same for the stick / breakaway switch of the friction law (applied force against the
+  // stiction), from the evaluations at the step start and at the last stage.
+  double StickSwitchFraction(const StateVector& a, const PlantEvaluation<double>& ea,
+                             const StateVector& b, const PlantEvaluation<double>& eb) const;
+  double ErrorNorm(const StateVector& y0, const StateVector& y1, const StateVector& err) const;
+  // One attempted step of size h from (t, x, f0): the new state and the error estimate.
+  void TryStep(double t, double h, const PlantInput& u, const StateVector& x, const StateVector& f0,
+               StateVector* next, StateVector* err);
+
+  const ActuatorPlant& plant_;
+  RosenbrockOptions options_;
+  Tableau tableau_;
+  double max_pressure_pa_;
+  double scale_abs_[kDynamicSize];  // absolute tolerance per error-controlled state
+  double switch_tolerance_[kSwitchCount];
+
+  // Step history, Jacobian and factorization: the integrator's own state between calls.
+  double h_next_ = 0.0;
+  double jacobian_[kImplicitSize][kImplicitSize] = {};
+  bool jacobian_valid_ = false;
+  int jacobian_age_ = 0;
+  std::uint32_t jacobian_active_set_ = 0;
+  double factorized_h_ = -1.0;
+  double lu_[kImplicitSize][kImplicitSize] = {};
+  int pivot_[kImplicitSize] = {};
+  double inverse_[kImplicitSize][kImplicitSize] = {};  // (I - gamma h J)^-1
+  StateVector stage_u_[kMaxStages];                    // u_i (all states)
+  PlantEvaluation<double> last_stage_eval_;
+  IntegratorStats stats_;
+};
+
+}  // namespace digihyd
