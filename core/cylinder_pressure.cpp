@@ -48,6 +48,7 @@ CylinderPressureTable::CylinderPressureTable(std::vector<double> theta_deg,
   }
   theta_deg_ = std::move(theta_deg);
   p_pa_ = std::move(p_cyl_pa);
+  ComputeSlopes();
   if (theta_deg_.size() > 1) {
     // About one bucket per table interval, so that the lookup scans one or two points. Each
     // bucket starts a little below its edge, so rounding in the bucket index never skips the
@@ -63,6 +64,27 @@ CylinderPressureTable::CylinderPressureTable(std::vector<double> theta_deg,
           it == theta_deg_.begin() ? 0 : static_cast<int>(it - theta_deg_.begin()) - 1;
     }
   }
+}
+
+void CylinderPressureTable::ComputeSlopes() {
+  // Fritsch-Butland (monotone PCHIP) slopes, periodic: the closure point repeats the first.
+  const std::size_t n = theta_deg_.size();
+  slope_pa_per_deg_.assign(n, 0.0);
+  if (n < 3) return;
+  auto secant = [this](std::size_t k) {
+    return (p_pa_[k + 1] - p_pa_[k]) / (theta_deg_[k + 1] - theta_deg_[k]);
+  };
+  auto width = [this](std::size_t k) { return theta_deg_[k + 1] - theta_deg_[k]; };
+  auto blend = [](double h0, double d0, double h1, double d1) {
+    if (d0 * d1 <= 0.0) return 0.0;  // extremum or flat: no overshoot
+    return 3.0 * (h0 + h1) / ((2.0 * h1 + h0) / d0 + (h1 + 2.0 * h0) / d1);
+  };
+  for (std::size_t k = 1; k + 1 < n; ++k) {
+    slope_pa_per_deg_[k] = blend(width(k - 1), secant(k - 1), width(k), secant(k));
+  }
+  // Node 0 and its periodic copy n-1: the intervals on either side of the wrap.
+  slope_pa_per_deg_[0] = blend(width(n - 2), secant(n - 2), width(0), secant(0));
+  slope_pa_per_deg_[n - 1] = slope_pa_per_deg_[0];
 }
 
 CylinderPressureTable CylinderPressureTable::NoLoad(double port_pressure_pa) {
@@ -91,8 +113,15 @@ double CylinderPressureTable::PressurePa(double theta_deg) const {
   std::size_t k = static_cast<std::size_t>(bucket_first_[bucket]);
   const std::size_t last = theta_deg_.size() - 2;
   while (k < last && theta_deg_[k + 1] <= x) ++k;
-  const double f = (x - theta_deg_[k]) / (theta_deg_[k + 1] - theta_deg_[k]);
-  return p_pa_[k] + f * (p_pa_[k + 1] - p_pa_[k]);
+  // Cubic Hermite with monotone slopes: C1 in the crank angle, so the gas force the
+  // integrator sees has no kink at every table point, and no overshoot between points.
+  const double w = theta_deg_[k + 1] - theta_deg_[k];
+  const double f = (x - theta_deg_[k]) / w;
+  const double p0 = p_pa_[k], p1 = p_pa_[k + 1];
+  const double m0 = slope_pa_per_deg_[k] * w, m1 = slope_pa_per_deg_[k + 1] * w;
+  const double f2 = f * f, f3 = f2 * f;
+  return (2.0 * f3 - 3.0 * f2 + 1.0) * p0 + (f3 - 2.0 * f2 + f) * m0 + (3.0 * f2 - 2.0 * f3) * p1 +
+         (f3 - f2) * m1;
 }
 
 CylinderPressureTable CylinderPressureTable::Generate(const GeneratedCylinderPressureParams& p,

@@ -6,7 +6,10 @@
 //
 // Default generated curve: polytropic expansion (n = 1.35) from the firing peak to EVO, with
 // p_cyl(EVO) - p_port = dp_evo; after EVO an exponential decay toward p_port with a constant of
-// 20 deg CA. Stored as a periodic table over 0..720 deg and interpolated linearly.
+// 20 deg CA. Stored as a periodic table over 0..720 deg and interpolated by monotone cubic
+// Hermite (PCHIP, Fritsch-Butland slopes): C1, so the gas force has no kink at every table point
+// (a linear table put one every 0.5 deg into the right-hand side the integrators see), and no
+// overshoot between points.
 //
 // Generated closed cycle, in the angle a = theta - peak_deg (wrapped into [0, 720)), with
 // V(theta) = CylinderVolumeM3(geometry, compression_ratio, theta):
@@ -61,9 +64,9 @@ class CylinderPressureTable {
   // Constant differential p_cyl - p_port = dp_pa at every angle (p_port + dp_pa > 0).
   static CylinderPressureTable ConstantDifferential(double dp_pa, double port_pressure_pa);
 
-  // Linear interpolation in the periodic table; allocation-free, O(1): a uniform bucket grid
-  // built at construction gives the interval to start from (the same interval a binary search
-  // finds, so the result is that of plain linear interpolation in the table as given).
+  // Monotone cubic interpolation in the periodic table; allocation-free, O(1): a uniform bucket
+  // grid built at construction gives the interval to start from (the same interval a binary
+  // search finds). Exact at the table points.
   double PressurePa(double theta_deg) const;
   // p_cyl - p_port.
   double DifferentialPa(double theta_deg) const { return PressurePa(theta_deg) - port_pa_; }
@@ -73,7 +76,9 @@ class CylinderPressureTable {
   const std::vector<double>& PressuresPa() const { return p_pa_; }
 
  private:
+  void ComputeSlopes();
   std::vector<double> theta_deg_, p_pa_;
+  std::vector<double> slope_pa_per_deg_;  // PCHIP slope at each table point
   // bucket_first_[b]: the last table index k with theta_deg_[k] <= the lower edge of bucket b
   // (buckets of equal width over [theta_deg_[0], theta_deg_[0] + 720)).
   std::vector<int> bucket_first_;

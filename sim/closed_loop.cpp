@@ -171,6 +171,8 @@ class Runner final : public StepObserver {
     r.integrator_steps = integrator_->stats().steps;
     r.integrator_rejected_steps = integrator_->stats().rejected_steps;
     r.integrator_jacobians = integrator_->stats().jacobians;
+    r.integrator_factorizations = integrator_->stats().factorizations;
+    r.integrator_derivatives = integrator_->stats().derivative_calls;
     r.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
     return r;
   }

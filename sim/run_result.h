@@ -60,6 +60,8 @@ struct RunResult {
   std::uint64_t integrator_steps = 0;
   std::uint64_t integrator_rejected_steps = 0;
   std::uint64_t integrator_jacobians = 0;
+  std::uint64_t integrator_factorizations = 0;
+  std::uint64_t integrator_derivatives = 0;
 };
 
 }  // namespace digihyd

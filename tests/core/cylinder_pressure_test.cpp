@@ -142,14 +142,28 @@ TEST(CylinderPressureTest, NoLoadAndConstantDifferential) {
   EXPECT_THROW(CylinderPressureTable::ConstantDifferential(-1e6, 0.9e6), InputError);
 }
 
-// Reference: linear interpolation with a binary search over the periodic table as stored.
+// Reference: monotone cubic Hermite (Fritsch-Butland slopes, periodic) after a binary search
+// over the periodic table as stored, written here independently of the implementation.
 double InterpolateByBinarySearch(const CylinderPressureTable& table, double theta_deg) {
   const std::vector<double>& th = table.ThetaDeg();
   const std::vector<double>& p = table.PressuresPa();
+  const std::size_t n = th.size();
   const double x = th.front() + WrapCrankAngleDeg(theta_deg - th.front());
   std::size_t k = static_cast<std::size_t>(std::upper_bound(th.begin(), th.end(), x) - th.begin());
-  k = (k == 0) ? 0 : std::min(k - 1, th.size() - 2);
-  return p[k] + (x - th[k]) / (th[k + 1] - th[k]) * (p[k + 1] - p[k]);
+  k = (k == 0) ? 0 : std::min(k - 1, n - 2);
+  auto slope = [&](std::size_t i) {  // at node i, periodic (node n-1 repeats node 0)
+    const std::size_t left = (i == 0 || i == n - 1) ? n - 2 : i - 1;
+    const std::size_t right = (i == n - 1) ? 0 : i;
+    const double h0 = th[left + 1] - th[left], h1 = th[right + 1] - th[right];
+    const double d0 = (p[left + 1] - p[left]) / h0, d1 = (p[right + 1] - p[right]) / h1;
+    if (d0 * d1 <= 0.0) return 0.0;
+    return 3.0 * (h0 + h1) / ((2.0 * h1 + h0) / d0 + (h1 + 2.0 * h0) / d1);
+  };
+  const double w = th[k + 1] - th[k];
+  const double f = (x - th[k]) / w;
+  const double f2 = f * f, f3 = f2 * f;
+  return (2.0 * f3 - 3.0 * f2 + 1.0) * p[k] + (f3 - 2.0 * f2 + f) * slope(k) * w +
+         (3.0 * f2 - 2.0 * f3) * p[k + 1] + (f3 - f2) * slope(k + 1) * w;
 }
 
 // The O(1) bucket lookup returns exactly what interpolation after a binary search returns, on
@@ -161,13 +175,42 @@ TEST(CylinderPressureTableTest, BucketLookupEqualsBinarySearchInterpolation) {
                                         {1e6, 2e6, 5e6, 4e6, 3.9e6, 0.4e6, 0.9e6}, 0.3e6);
   for (const CylinderPressureTable* table : {&generated, &irregular}) {
     for (double theta = -800.0; theta < 1500.0; theta += 0.0731) {
-      ASSERT_EQ(table->PressurePa(theta), InterpolateByBinarySearch(*table, theta)) << theta;
+      ASSERT_NEAR(table->PressurePa(theta), InterpolateByBinarySearch(*table, theta), 1e-6)
+          << theta;
     }
     for (double theta : table->ThetaDeg()) {
-      ASSERT_EQ(table->PressurePa(theta), InterpolateByBinarySearch(*table, theta)) << theta;
+      ASSERT_NEAR(table->PressurePa(theta), InterpolateByBinarySearch(*table, theta), 1e-6)
+          << theta;
       const double below = std::nextafter(theta, -1e9);
-      ASSERT_EQ(table->PressurePa(below), InterpolateByBinarySearch(*table, below)) << below;
+      ASSERT_NEAR(table->PressurePa(below), InterpolateByBinarySearch(*table, below), 1e-6)
+          << below;
     }
+  }
+}
+
+// The interpolant passes through every table point, stays within the range of its two
+// neighbours (no overshoot), and is C1: its slope has no jump at a table point (the linear
+// table put a kink there into the gas force the integrators see).
+TEST(CylinderPressureTableTest, InterpolationIsMonotoneAndSmooth) {
+  const CylinderPressureTable irregular({3.0, 3.5, 90.0, 91.0, 91.2, 400.0, 719.0},
+                                        {1e6, 2e6, 5e6, 4e6, 3.9e6, 0.4e6, 0.9e6}, 0.3e6);
+  const std::vector<double>& th = irregular.ThetaDeg();
+  const std::vector<double>& p = irregular.PressuresPa();
+  for (std::size_t k = 0; k + 1 < th.size(); ++k) {
+    EXPECT_DOUBLE_EQ(irregular.PressurePa(th[k]), p[k]);
+    const double lo = std::min(p[k], p[k + 1]), hi = std::max(p[k], p[k + 1]);
+    for (double f = 0.05; f < 1.0; f += 0.05) {
+      const double v = irregular.PressurePa(th[k] + f * (th[k + 1] - th[k]));
+      EXPECT_GE(v, lo - 1e-6);
+      EXPECT_LE(v, hi + 1e-6);
+    }
+  }
+  const CylinderPressureTable generated = CylinderPressureTable::Generate({}, EngineGeometry{});
+  const double d = 1e-5;
+  for (double theta : {100.0, 150.5, 300.0, 600.0}) {  // table points of the 0.5 deg grid
+    const double left = (generated.PressurePa(theta) - generated.PressurePa(theta - d)) / d;
+    const double right = (generated.PressurePa(theta + d) - generated.PressurePa(theta)) / d;
+    EXPECT_NEAR(left, right, 1e-3 * std::abs(right) + 1.0) << theta;
   }
 }
 
