@@ -11,6 +11,35 @@ namespace {
 
 double Lerp(double a, double b, double f) { return a + (b - a) * f; }
 
+// Valve-train speed at the seat onset between samples i-1 (lifted) and i (on the seat). The seat
+// contact (critically damped, ~20 us) takes much of the speed away within one sample interval,
+// so the sample after the onset says little unless it is just past it (an integrator that ends
+// a step at the onset); otherwise the approach is extrapolated from the samples before it with
+// a constant acceleration: y + v dt + a dt^2 / 2 = 0.
+double ImpactSpeed(const std::vector<CycleSample>& s, std::size_t i) {
+  constexpr double kJustPastOnsetM = 1e-6;
+  const CycleSample& a = s[i - 1];
+  const CycleSample& b = s[i];
+  if (-b.valve_lift_m <= kJustPastOnsetM || i < 2 || !(a.valve_velocity_m_s < 0.0)) {
+    const double f = (a.valve_lift_m - 0.0) / (a.valve_lift_m - b.valve_lift_m);
+    return std::abs(-b.valve_lift_m <= kJustPastOnsetM
+                        ? b.valve_velocity_m_s
+                        : a.valve_velocity_m_s + f * (b.valve_velocity_m_s - a.valve_velocity_m_s));
+  }
+  const CycleSample& p = s[i - 2];
+  const double accel = (a.valve_velocity_m_s - p.valve_velocity_m_s) / (a.t_s - p.t_s);
+  const double y = a.valve_lift_m, v = a.valve_velocity_m_s;
+  // Smallest positive root of (accel/2) dt^2 + v dt + y = 0 (v < 0, y > 0), within the interval.
+  double dt = -y / v;
+  if (std::abs(accel) * dt > 1e-9 * std::abs(v)) {
+    const double disc = v * v - 2.0 * accel * y;
+    if (disc >= 0.0) dt = (-v - std::sqrt(disc)) / accel;
+    if (!(dt > 0.0)) dt = -y / v;
+  }
+  dt = std::min(dt, b.t_s - a.t_s);
+  return std::abs(v + accel * dt);
+}
+
 // Fraction at which a linear segment from va to vb reaches level.
 double SegmentFraction(double va, double vb, double level) {
   const double d = vb - va;
@@ -191,11 +220,7 @@ void CycleMetricsRecorder::Finish(int cycle, double start_time_s, double start_t
     if (s[i].valve_lift_m > lo) lifted = true;
     if (lifted && !s[i - 1].valve_seated && s[i].valve_seated) {
       ++out->seat_impacts;
-      if (out->seat_impacts == 1) {
-        const double f = SegmentFraction(s[i - 1].valve_lift_m, s[i].valve_lift_m, 0.0);
-        out->seating_velocity_m_s =
-            std::abs(Lerp(s[i - 1].valve_velocity_m_s, s[i].valve_velocity_m_s, f));
-      }
+      if (out->seat_impacts == 1) out->seating_velocity_m_s = ImpactSpeed(s, i);
     }
   }
   samples_.clear();

@@ -1,9 +1,12 @@
 #include "sim/closed_loop.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstddef>
+#include <cstdio>
 #include <cstdlib>
 #include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -117,6 +120,103 @@ TEST(ClosedLoopTest, TheClosedLoop3p3RunMeetsTheSeatingVelocityRequirement) {
   cfg.controller.mbdc.gain_rows = cfg.controller.mbc.gain_rows;
   const RunResult spec_gains = RunClosedLoop(cfg, o);
   EXPECT_GT(std::abs(spec_gains.cycles.back().metrics.seating_velocity_m_s), kSeatingLimitMS);
+}
+
+// --- The fast integrator against the reference (issue 8): the same answers. ---------------
+
+RunResult RunWithIntegrator(const std::string& config_file, IntegratorKind kind, int cycles) {
+  RunConfig c = LoadRunConfig(Configs() + config_file);
+  c.simulation.integrator.kind = kind;
+  c.simulation.trace_interval_s = 0.1e-3;
+  RunOptions o;
+  o.cycles = cycles;
+  return RunClosedLoop(c, o);
+}
+
+double MaxLiftDifferenceM(const RunResult& a, const RunResult& b) {
+  const std::size_t n = a.trace.columns.size();
+  std::size_t col = 0;
+  while (col < n && a.trace.columns[col] != "y_actuator_m") ++col;
+  EXPECT_LT(col, n);
+  EXPECT_EQ(a.trace.rows(), b.trace.rows());
+  double worst = 0.0;
+  for (std::size_t r = 0; r < std::min(a.trace.rows(), b.trace.rows()); ++r) {
+    worst = std::max(worst, std::abs(a.trace.values[r * n + col] - b.trace.values[r * n + col]));
+  }
+  return worst;
+}
+
+// The continuous P loop: trajectories agree (the trace rows of both are on the same 0.1 ms grid,
+// the fast method's interpolated inside its steps). Its dwell at full lift sticks and breaks
+// away under a slowly rising p_A, which is where the two drift apart most.
+TEST(ClosedLoopTest, FastIntegratorMatchesTheReferenceOnTheClosedPLoop) {
+  const RunResult ref = RunWithIntegrator("w20-exhaust-p.yaml", IntegratorKind::kReference, 3);
+  const RunResult fast = RunWithIntegrator("w20-exhaust-p.yaml", IntegratorKind::kFast, 3);
+  EXPECT_EQ(ref.integrator, "reference");
+  EXPECT_EQ(fast.integrator, "fast");
+  const double dy = MaxLiftDifferenceM(fast, ref);
+  std::printf("[ measured ] P loop, 3 cycles: lift within %.2f um, %llu vs %llu steps\n", dy * 1e6,
+              static_cast<unsigned long long>(fast.integrator_steps),
+              static_cast<unsigned long long>(ref.integrator_steps));
+  EXPECT_LT(dy, 10e-6);
+  for (std::size_t i = 0; i < ref.cycles.size(); ++i) {
+    const CycleReport& a = fast.cycles[i];
+    const CycleReport& b = ref.cycles[i];
+    EXPECT_NEAR(a.metrics.seating_velocity_m_s, b.metrics.seating_velocity_m_s, 0.02) << i;
+    EXPECT_NEAR(a.energy.balance.pump_j / b.energy.balance.pump_j, 1.0, 0.005) << i;
+    EXPECT_LT(std::abs(a.energy.balance.relative_residual), 0.01) << i;
+  }
+  EXPECT_LT(fast.integrator_steps * 4, ref.integrator_steps);
+}
+
+// MBC (2 % spool steps) and MBDC pick discrete commands: a difference far below the sensor
+// resolution flips one decision, after which the trajectories differ as much as two runs of
+// the reference with 10 and 5 us steps do (72 um on MBC). Compared on the cycle metrics.
+TEST(ClosedLoopTest, FastIntegratorMatchesTheReferenceOnMbcAndMbdcCycleMetrics) {
+  for (const char* config : {"w20-exhaust-mbc.yaml", "w20-exhaust-3p3.yaml"}) {
+    const int cycles = 8;
+    const RunResult ref = RunWithIntegrator(config, IntegratorKind::kReference, cycles);
+    const RunResult fast = RunWithIntegrator(config, IntegratorKind::kFast, cycles);
+    // Medians of the settled cycles: one cycle of a dwell limit cycle (which both show now and
+    // then, in different cycles) should not decide the comparison.
+    std::vector<double> er, ef;
+    double pump_ref = 0.0, pump_fast = 0.0;
+    for (int i = 2; i < cycles; ++i) {
+      er.push_back(ref.cycles[i].metrics.max_abs_tracking_error_m);
+      ef.push_back(fast.cycles[i].metrics.max_abs_tracking_error_m);
+      pump_ref += ref.cycles[i].energy.balance.pump_j / (cycles - 2);
+      pump_fast += fast.cycles[i].energy.balance.pump_j / (cycles - 2);
+      EXPECT_LT(std::abs(fast.cycles[i].energy.balance.relative_residual), 0.01);
+    }
+    std::sort(er.begin(), er.end());
+    std::sort(ef.begin(), ef.end());
+    const double e_ref = 0.5 * (er[2] + er[3]), e_fast = 0.5 * (ef[2] + ef[3]);
+    std::printf("[ measured ] %s cycles 2-7: median max|e| %.3f / %.3f mm, pump %.1f / %.1f J\n",
+                config, e_fast * 1e3, e_ref * 1e3, pump_fast, pump_ref);
+    // The first cycle agrees closely (its decisions are the same; MBC flips one in its second
+    // cycle, the 3+3 MBDC in its fourth).
+    EXPECT_NEAR(fast.cycles[0].metrics.max_abs_tracking_error_m,
+                ref.cycles[0].metrics.max_abs_tracking_error_m, 20e-6)
+        << config;
+    EXPECT_NEAR(fast.cycles[0].metrics.seating_velocity_m_s,
+                ref.cycles[0].metrics.seating_velocity_m_s, 0.02)
+        << config;
+    // After that, statistically. The MBC loop is regular; the 3+3 MBDC loop of this config
+    // falls into a dwell limit cycle now and then (0.38 .. 0.83 mm from cycle to cycle with
+    // either integrator), so six cycles say nothing about its median.
+    if (std::string(config) == "w20-exhaust-mbc.yaml") {
+      EXPECT_NEAR(e_fast, e_ref, 0.05e-3);
+      std::vector<double> sr, sf;
+      for (int i = 2; i < cycles; ++i) {
+        sr.push_back(ref.cycles[i].metrics.seating_velocity_m_s);
+        sf.push_back(fast.cycles[i].metrics.seating_velocity_m_s);
+      }
+      std::sort(sr.begin(), sr.end());
+      std::sort(sf.begin(), sf.end());
+      EXPECT_NEAR(0.5 * (sf[2] + sf[3]), 0.5 * (sr[2] + sr[3]), 0.03);
+    }
+    EXPECT_NEAR(pump_fast / pump_ref, 1.0, 0.01) << config;
+  }
 }
 
 }  // namespace

@@ -61,6 +61,38 @@ TEST(CycleMetricsTest, TrapezoidWithLag) {
   EXPECT_EQ(rec.size(), 0u);
 }
 
+// A valve falling onto its seat at 1.6 m/s under a constant 300 m/s^2 braking, sampled every
+// 10 us; the seat contact removes 60 % of the speed before the sample after the onset. The
+// seating speed is the one at the onset, not an interpolation into the damped contact.
+TEST(CycleMetricsTest, SeatingSpeedIsTheSpeedAtTheOnset) {
+  for (double phase : {0.1, 0.5, 0.9}) {  // where the onset falls between samples
+    CycleMetricsRecorder rec(CycleMetricsOptions{}, 2000);
+    const double v0 = 1.6, a = 300.0, dt = 1e-5;
+    const double t_on = 5e-3 + phase * dt;  // onset time; lift(t) above the seat before it
+    for (int i = 0; i < 1000; ++i) {
+      const double t = i * dt;
+      CycleSample s;
+      s.t_s = t;
+      s.theta_deg = t * 5400.0;
+      const double tau = t_on - t;  // time left to the onset
+      if (tau > 0.0) {
+        s.valve_velocity_m_s = -(v0 + a * tau);  // faster before: it is braking
+        s.valve_lift_m = v0 * tau + 0.5 * a * tau * tau;
+      } else {
+        s.valve_velocity_m_s = -0.4 * v0 * std::exp(-(t - t_on) / 2e-5);
+        s.valve_lift_m = -1e-6 - 5e-6 * (t - t_on) / dt;
+      }
+      s.position_m = s.valve_lift_m;
+      s.target_m = t < 4e-3 ? 5e-3 : 0.0;
+      s.valve_seated = s.valve_lift_m <= 0.0;
+      rec.Add(s);
+    }
+    CycleMetrics m;
+    rec.Finish(0, 0.0, 0.0, &m);
+    EXPECT_NEAR(m.seating_velocity_m_s, v0, 1e-3) << phase;
+  }
+}
+
 TEST(CycleMetricsTest, NoLiftGivesNanTimings) {
   CycleMetricsRecorder rec(CycleMetricsOptions{}, 100);
   for (int i = 0; i < 100; ++i) {
