@@ -13,14 +13,14 @@
 // segment ends [um], pump energy error [%], the energy balance residual [%], steps, derivative
 // evaluations (integrator, difference-quotient Jacobian, quadratures), Jacobians, factorizations,
 // error-test and Newton failures, and for CVODE the mean order and the share of order-1 steps.
-// Steps and derivative evaluations are also split into the resting segments (valve on its seat
-// and the actuator still in the reference) and the moving ones.
-// BM_Derivative and BM_JetJacobian give the unit costs to split a cycle's CPU time into
-// right-hand side, Jacobian and the integrator's own overhead.
+// Steps are also split into the resting segments (valve on its seat and the actuator still in
+// the reference) and the moving ones. rk4_0.5us against the reference shows how converged the
+// reference is. BM_DerivativeAlongCycle and BM_JetJacobianAlongCycle give the unit costs that
+// split a cycle's CPU time into right-hand side, Jacobian and the integrator's own overhead.
 //
-// Run (about 2-4 min on 2 loaded cores; the tables in the README came from this command):
-//   nice build/bench/plant/bench_plant_cvode --benchmark_repetitions=5 \
-//     --benchmark_min_time=0.2 --benchmark_report_aggregates_only=true
+// Run (about 2-4 min on 2 loaded cores; the comparison table came from this):
+//   nice build/bench/plant/bench_plant_cvode --benchmark_repetitions=5
+//     --benchmark_min_time=0.2 --benchmark_report_aggregates_only=true   (one line)
 
 #include <benchmark/benchmark.h>
 
@@ -40,6 +40,7 @@
 #include "plant/actuator_plant.h"
 #include "plant/integrator.h"
 #include "plant/plant_integrator.h"
+#include "plant/rosenbrock_integrator.h"
 
 namespace digihyd {
 namespace {
@@ -145,6 +146,11 @@ std::vector<Variant> Variants() {
   v.push_back({"rk4_10us",
                [](const ActuatorPlant& p) -> std::unique_ptr<PlantIntegrator> {
                  return std::make_unique<Rk4Integrator>(p, 10e-6);
+               },
+               true});
+  v.push_back({"rk4_0.5us",
+               [](const ActuatorPlant& p) -> std::unique_ptr<PlantIntegrator> {
+                 return std::make_unique<Rk4Integrator>(p, 0.5e-6);
                },
                true});
   v.push_back({"fast",
@@ -291,12 +297,14 @@ void BM_DerivativeAlongCycle(benchmark::State& state) {
 }
 BENCHMARK(BM_DerivativeAlongCycle);
 
-// The ten columns by ceres::Jet, as CvodeIntegrator evaluates its Jacobian.
+// The Jacobian by ceres::Jet with N derivative directions: 10 (CvodeIntegrator, columns
+// y_a .. spool_v) or 7 (the Rosenbrock's stiff states).
+template <int N>
 void BM_JetJacobianAlongCycle(benchmark::State& state) {
   const Scenario& s = kScenarios[0];
   const ActuatorPlant& plant = Plant(s.stiff);
   const std::vector<StateVector>& ref = Reference(s);
-  using Jet = ceres::Jet<double, kSpoolV + 1>;
+  using Jet = ceres::Jet<double, N>;
   StateVectorT<Jet> xj, dj;
   PlantInput u;
   int k = 0;
@@ -305,13 +313,16 @@ void BM_JetJacobianAlongCycle(benchmark::State& state) {
     u.theta0_deg = 5400.0 * u.t0_s;
     u.spool_demand = Demand(s, k);
     for (int i = 0; i < kStateSize; ++i) xj[i] = Jet(ref[k][i]);
-    for (int i = 0; i <= kSpoolV; ++i) xj[i].v[i] = 1.0;
+    for (int i = 0; i < N; ++i) {
+      xj[N == 10 ? i : RosenbrockIntegrator::kImplicitStates[i]].v[i] = 1.0;
+    }
     plant.Derivative(u.t0_s, xj, u, &dj);
     benchmark::DoNotOptimize(dj.data());
     k = k + 1 == kPeriods ? 0 : k + 1;
   }
 }
-BENCHMARK(BM_JetJacobianAlongCycle);
+BENCHMARK(BM_JetJacobianAlongCycle<10>);
+BENCHMARK(BM_JetJacobianAlongCycle<7>);
 
 const bool kRegistered = [] {
   static const std::vector<Variant> variants = Variants();
