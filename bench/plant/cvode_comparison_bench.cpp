@@ -78,6 +78,15 @@ double Demand(const Scenario& s, int k) {
   return d;
 }
 
+// The inputs of control period k: the demand held from its start.
+PlantInput SegmentInput(const Scenario& s, int k) {
+  PlantInput u;
+  u.t0_s = k * kPeriodS;
+  u.theta0_deg = 5400.0 * u.t0_s;
+  u.spool_demand = Demand(s, k);
+  return u;
+}
+
 class CountingObserver final : public StepObserver {
  public:
   void OnStep(double, const StateVector&) override { ++steps; }
@@ -92,12 +101,9 @@ bool RunCycle(const Scenario& s, PlantIntegrator* integrator, std::vector<StateV
   StateVector x = plant.EquilibriumState();
   if (ends != nullptr) ends->assign(1, x);
   CountingObserver observer;
-  PlantInput u;
   for (int k = 0; k < kPeriods; ++k) {
     const double t = k * kPeriodS;
-    u.t0_s = t;
-    u.theta0_deg = 5400.0 * t;
-    u.spool_demand = Demand(s, k);
+    const PlantInput u = SegmentInput(s, k);
     const long before = observer.steps;
     if (!integrator
              ->Advance(t, t + kPeriodS, u, &x, steps_per_segment != nullptr ? &observer : nullptr)
@@ -284,12 +290,9 @@ void BM_DerivativeAlongCycle(benchmark::State& state) {
   const ActuatorPlant& plant = Plant(s.stiff);
   const std::vector<StateVector>& ref = Reference(s);
   StateVector d;
-  PlantInput u;
   int k = 0;
   for (auto _ : state) {
-    u.t0_s = k * kPeriodS;
-    u.theta0_deg = 5400.0 * u.t0_s;
-    u.spool_demand = Demand(s, k);
+    const PlantInput u = SegmentInput(s, k);
     plant.Derivative(u.t0_s, ref[k], u, &d);
     benchmark::DoNotOptimize(d.data());
     k = k + 1 == kPeriods ? 0 : k + 1;
@@ -306,12 +309,9 @@ void BM_JetJacobianAlongCycle(benchmark::State& state) {
   const std::vector<StateVector>& ref = Reference(s);
   using Jet = ceres::Jet<double, N>;
   StateVectorT<Jet> xj, dj;
-  PlantInput u;
   int k = 0;
   for (auto _ : state) {
-    u.t0_s = k * kPeriodS;
-    u.theta0_deg = 5400.0 * u.t0_s;
-    u.spool_demand = Demand(s, k);
+    const PlantInput u = SegmentInput(s, k);
     for (int i = 0; i < kStateSize; ++i) xj[i] = Jet(ref[k][i]);
     for (int i = 0; i < N; ++i) {
       xj[N == 10 ? i : RosenbrockIntegrator::kImplicitStates[i]].v[i] = 1.0;
