@@ -3,6 +3,8 @@
 #include <fstream>
 #include <sstream>
 
+#include <fmt/format.h>
+
 #include "core/units.h"
 #include "plant/plant_config.h"
 
@@ -57,6 +59,32 @@ RunConfig LoadRunConfig(const std::string& path) {
 
 RunConfig ParseRunConfig(const std::string& yaml_text, const std::string& name) {
   return Compose(ConfigNode::FromString(yaml_text, name), name, yaml_text);
+}
+
+RunConfig ParseRunConfig(const std::string& yaml_text, const std::string& name,
+                         const std::vector<ConfigOverride>& overrides) {
+  if (overrides.empty()) return ParseRunConfig(yaml_text, name);
+  const std::string text = ApplyConfigOverrides(yaml_text, overrides, name);
+  std::string what;
+  try {
+    return ParseRunConfig(text, name);
+  } catch (const ConfigError& e) {
+    // The line numbers are those of the re-emitted text: say what the error is about instead.
+    what = e.what();
+    const std::string location = fmt::format("{}:{}: ", e.file(), e.line());
+    const std::string file_only = e.file() + ": ";
+    if (what.rfind(location, 0) == 0) what = what.substr(location.size());
+    if (what.rfind(file_only, 0) == 0) what = what.substr(file_only.size());
+    for (const ConfigOverride& o : overrides) {
+      if (OverrideConcernsKey(o, e.key())) throw ConfigOverrideError(o, what);
+    }
+  } catch (const InputError& e) {
+    what = e.what();
+  }
+  ParseRunConfig(yaml_text, name);  // an error of the base throws with its own line
+  std::string list;
+  for (const ConfigOverride& o : overrides) list += (list.empty() ? "" : ", ") + o.Text();
+  throw InputError(fmt::format("{} with overrides {}: {}", name, list, what));
 }
 
 }  // namespace digihyd

@@ -8,7 +8,9 @@
 
 #include <cstdint>
 #include <string>
+#include <vector>
 
+#include "core/config_overrides.h"
 #include "core/cylinder_pressure.h"
 #include "core/lift_profile.h"
 #include "core/run_sections.h"
@@ -44,5 +46,13 @@ struct RunConfig {
 // Throws ConfigError / InputError for any bad input.
 RunConfig LoadRunConfig(const std::string& path);
 RunConfig ParseRunConfig(const std::string& yaml_text, const std::string& name);
+// `yaml_text` with `overrides` applied (core/config_overrides.h), read by the same strict loader.
+// `name` is the base's file (relative table files resolve against it). An error about an
+// overridden key, including an unknown one, names the override: "override 'engine.rpmm=400':
+// unknown key 'engine.rpmm' (expected one of: ...)". An error in the base itself keeps its file
+// and line; any other names the file "with overrides ...". source and yaml_text of the result
+// are `name` and the overridden text.
+RunConfig ParseRunConfig(const std::string& yaml_text, const std::string& name,
+                         const std::vector<ConfigOverride>& overrides);
 
 }  // namespace digihyd
