@@ -94,6 +94,9 @@ class Runner {
     double ke_prev = KineticEnergy(x);
     std::vector<std::uint64_t> sw_p0(r.supply_valves, 0), sw_t0(r.tank_valves, 0);
     for (int cycle = 0; cycle < cycles; ++cycle) {
+      if (opt_.cancel != nullptr && opt_.cancel->load(std::memory_order_relaxed)) {
+        throw RunCancelled(fmt::format("run cancelled before cycle {}", cycle + 1));
+      }
       const double t_start = cycle * cycle_s_;
       const double t_end = (cycle + 1) * cycle_s_;
       const StateVector x_start = x;

@@ -7,6 +7,7 @@
 // The plant never sees the controller and the controller never sees the plant state, only
 // measurements (spec README, "The loop").
 
+#include <atomic>
 #include <memory>
 #include <stdexcept>
 #include <string>
@@ -23,9 +24,17 @@ class SimulationDiverged : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// A run stopped through RunOptions::cancel (a study abandoning its running jobs).
+class RunCancelled : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
 struct RunOptions {
   int cycles = 0;  // 0: the configuration's simulation.cycles
   bool record_trace = true;
+  // Checked at the start of every cycle; when set, the run throws RunCancelled.
+  const std::atomic<bool>* cancel = nullptr;
 };
 
 // Builds plant, valves and controller from the configuration (throws InputError on invalid
