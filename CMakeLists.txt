@@ -5,6 +5,9 @@ option(DIGIHYD_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(DIGIHYD_BUILD_BENCH "Build the Google Benchmark programs" ON)
 option(DIGIHYD_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(DIGIHYD_WERROR "Treat warnings as errors" OFF)
+# Studies across `mpirun -n K` ranks (OpenMPI: libopenmpi-dev, openmpi-bin). Without it the
+# study engine still uses every core of one machine.
+option(DIGIHYD_WITH_MPI "Spread studies over MPI ranks" OFF)
 
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 if(NOT CMAKE_BUILD_TYPE)
@@ -25,14 +28,19 @@ find_package(fmt REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(Ceres 2.1 REQUIRED)
+find_package(Threads REQUIRED)
+if(DIGIHYD_WITH_MPI)
+  find_package(MPI REQUIRED COMPONENTS CXX)
+endif()
 
-# Dependencies point one way: core <- plant, valvebank <- mbdc <- sim <- calibration, cli.
+# Dependencies point one way: core <- plant, valvebank <- mbdc <- sim <- calibration, study, cli.
 add_subdirectory(core)
 add_subdirectory(plant)
 add_subdirectory(valvebank)
 add_subdirectory(mbdc)
 add_subdirectory(sim)
 add_subdirectory(calibration)
+add_subdirectory(study)
 add_subdirectory(cli)
 
 if(DIGIHYD_BUILD_TESTS)

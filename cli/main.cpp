@@ -1,14 +1,18 @@
-// digihyd: simulate, linearize, fit and synthesize rig logs for the digital-hydraulic EHVA.
+// digihyd: simulate, linearize, fit, synthesize rig logs and evaluate operating envelopes for the
+// digital-hydraulic EHVA.
 //
 // Exit status: 0 success, 2 bad input (one message on stderr, no output folder left behind),
-// 3 a simulation that diverged (message names time, crank angle and state).
+// 3 a simulation that diverged (message names time, crank angle and state), 130 a study
+// interrupted by Ctrl-C (resumable with --resume).
 
+#include <cstdint>
 #include <cstdio>
 #include <exception>
 #include <string>
 
 #include <CLI/CLI.hpp>
 
+#include "cli/envelope_command.h"
 #include "cli/fit_command.h"
 #include "cli/linearize_command.h"
 #include "cli/rig_log_command.h"
@@ -23,6 +27,21 @@
 namespace {
 
 std::string ConfigPath(const char* name) { return std::string(DIGIHYD_CONFIG_DIR) + "/" + name; }
+
+// The command line as typed, quoted for a POSIX shell where needed (for resume hints).
+std::string CommandLine(int argc, char** argv) {
+  std::string s;
+  for (int i = 0; i < argc; ++i) {
+    const std::string a = argv[i];
+    const bool plain = !a.empty() && a.find_first_not_of(
+                                         "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLM"
+                                         "NOPQRSTUVWXYZ0123456789_-+=./,:@%") == std::string::npos;
+    std::string quoted = "'";
+    for (char c : a) quoted += c == '\'' ? std::string("'\\''") : std::string(1, c);
+    s += (i ? " " : "") + (plain ? a : quoted + "'");
+  }
+  return s;
+}
 
 int Fail(const std::string& msg, int status) {
   std::fprintf(stderr, "digihyd: %s\n", msg.c_str());
@@ -101,6 +120,31 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   rig_cmd->add_flag("--json", rig.json, "Print the truth as JSON");
 
+  digihyd::EnvelopeOptions env;
+  auto* envelope = app.add_subcommand(
+      "envelope", "Run a configuration over an operating grid and judge every settled cycle");
+  envelope->add_option("--config", env.config_path, "YAML run configuration")->required();
+  envelope
+      ->add_option("--grid", env.grid,
+                   "Operating points: default (81), small (4) or a CSV file with columns "
+                   "lift_mm,rpm,dp_evo_mpa,supply_pressure_mpa")
+      ->capture_default_str();
+  envelope->add_option("--cycles", env.cycles, "Engine cycles per point")
+      ->check(CLI::Range(1, 100000))
+      ->capture_default_str();
+  envelope->add_option("--settled", env.settled_cycles, "Judge the last K cycles of each point")
+      ->check(CLI::Range(1, 100000))
+      ->capture_default_str();
+  envelope->add_option("--set", env.overrides, "KEY=VALUE override at every point (repeatable)");
+  envelope->add_option("--jobs", env.jobs, "Worker threads (0: every core)")
+      ->check(CLI::Range(0, 4096))
+      ->capture_default_str();
+  envelope->add_flag("--resume", env.resume, "Continue an interrupted run from DIR.partial/");
+  envelope->add_flag_function(
+      "--no-progress", [&](std::int64_t) { env.progress = false; }, "No progress line on stderr");
+  envelope->add_option("--out", env.out_dir, "Output folder")->required();
+  env.command_line = CommandLine(argc, argv);
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -116,6 +160,7 @@ int main(int argc, char** argv) {
     if (*linearize) return digihyd::RunLinearize(lin);
     if (*fit_cmd) return digihyd::RunFit(fit);
     if (*rig_cmd) return digihyd::RunRigLog(rig);
+    if (*envelope) return digihyd::RunEnvelope(env);
   } catch (const digihyd::InputError& e) {
     return Fail(e.what(), 2);
   } catch (const digihyd::SimulationDiverged& e) {

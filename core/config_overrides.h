@@ -23,7 +23,8 @@ namespace digihyd {
 struct ConfigOverride {
   std::string key;    // dotted path, e.g. "engine.rpm" or "controller.mbc.table[0]"
   std::string value;  // YAML text of the value: "400", "25 MPa", "[0.017, 900, 650]"
-  std::string Text() const { return key + "=" + value; }  // as the user wrote it
+  // As the user wrote it (the key alone when there is no value).
+  std::string Text() const { return value.empty() ? key : key + "=" + value; }
 };
 
 // A malformed override, or one the loader rejected. what() names the override:

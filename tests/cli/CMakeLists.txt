@@ -2,3 +2,11 @@ digihyd_add_test(cli_test SOURCES cli_test.cpp DEPS nlohmann_json::nlohmann_json
 add_dependencies(cli_test digihyd)
 target_compile_definitions(cli_test PRIVATE DIGIHYD_EXE="$<TARGET_FILE:digihyd>"
                                             DIGIHYD_SOURCE="${PROJECT_SOURCE_DIR}")
+digihyd_add_test(cli_envelope_command_test SOURCES envelope_command_test.cpp
+                 DEPS nlohmann_json::nlohmann_json)
+add_dependencies(cli_envelope_command_test digihyd)
+target_compile_definitions(cli_envelope_command_test PRIVATE DIGIHYD_EXE="$<TARGET_FILE:digihyd>"
+                                                             DIGIHYD_SOURCE="${PROJECT_SOURCE_DIR}")
+if(DIGIHYD_WITH_MPI)
+  target_compile_definitions(cli_envelope_command_test PRIVATE DIGIHYD_MPIEXEC="${MPIEXEC_EXECUTABLE}")
+endif()

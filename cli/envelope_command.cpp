@@ -1,0 +1,194 @@
+#include "cli/envelope_command.h"
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+
+#include <fmt/format.h>
+
+#include "core/config.h"
+#include "core/gnuplot.h"
+#include "core/staging_dir.h"
+#include "sim/run_config.h"
+#include "study/envelope.h"
+#include "study/grid_heatmap.h"
+#include "study/interrupt.h"
+#include "study/operating_grid.h"
+#include "study/rank_group.h"
+#include "study/simulation_job.h"
+#include "study/study_runner.h"
+
+namespace digihyd {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+void WriteText(const std::string& path, const std::string& text) {
+  std::ofstream f(path);
+  f << text;
+  f.close();
+  if (!f) throw InputError("cannot write " + path);
+}
+
+// The finished output folder's sibling that holds the results while the study runs.
+std::string PartialDir(const std::string& out_dir) {
+  fs::path p = fs::absolute(fs::path(out_dir)).lexically_normal();
+  if (!p.has_filename()) p = p.parent_path();
+  return p.string() + ".partial";
+}
+
+std::string ResumeHint(const std::string& command_line) {
+  if (command_line.find(" --resume") != std::string::npos) return command_line;
+  return command_line + " --resume";
+}
+
+}  // namespace
+
+int RunEnvelope(const EnvelopeOptions& o) {
+  if (o.settled_cycles > o.cycles) {
+    throw InputError(
+        fmt::format("--settled {} is more than --cycles {}: the settled cycles are "
+                    "the last K of the run",
+                    o.settled_cycles, o.cycles));
+  }
+  std::unique_ptr<RankGroup> ranks = JoinLaunchRanks();
+  const bool lead = ranks->rank() == 0;
+
+  auto base = std::make_shared<const ConfigSource>(ConfigSource::FromFile(o.config_path));
+  ParseRunConfig(base->yaml_text, base->name);  // errors of the file itself, with their lines
+  CheckConfigTakesOperatingPoints(base->yaml_text, base->name);
+  std::vector<ConfigOverride> overrides;
+  for (const std::string& text : o.overrides) {
+    overrides.push_back(ParseConfigOverride(text));
+    for (const ConfigOverride& set_by_point : PointOverrides(OperatingPoint{})) {
+      if (OverrideConcernsKey(set_by_point, overrides.back().key)) {
+        throw ConfigOverrideError(
+            overrides.back(),
+            fmt::format("{} is set by each operating point of the grid", set_by_point.key));
+      }
+    }
+  }
+  const OperatingGrid grid = LoadGrid(o.grid);
+
+  std::vector<StudyJob> jobs;
+  for (std::size_t i = 0; i < grid.points.size(); ++i) {
+    StudyJob job;
+    job.point = grid.points[i];
+    job.id = PointId(grid.points[i]);
+    job.base = base;
+    job.overrides = overrides;
+    job.cycles = o.cycles;
+    job.cost_hint = SimulationCostHint(o.cycles, grid.points[i].rpm);
+    job.origin = grid.origins[i];
+    try {
+      BuildJobConfig(job);  // every point's configuration is valid before anything runs
+    } catch (const InputError& e) {
+      throw InputError(
+          fmt::format("point {} ({}): {}", PointLabel(grid.points[i]), grid.origins[i], e.what()));
+    }
+    jobs.push_back(std::move(job));
+  }
+
+  { StagingDir probe(o.out_dir); }  // the output folder can be written (checked, not kept)
+  const std::string partial = PartialDir(o.out_dir);
+  std::error_code ec;
+  if (!o.resume && fs::exists(partial, ec)) {
+    throw InputError(
+        fmt::format("{} holds the results of an interrupted envelope run: add "
+                    "--resume to continue it, or remove that folder",
+                    partial));
+  }
+
+  nlohmann::json overrides_json = nlohmann::json::array();
+  for (const ConfigOverride& c : overrides) overrides_json.push_back(c.Text());
+  StudyOptions so;
+  so.threads = o.jobs;
+  so.resume = o.resume;
+  so.results_dir = partial;
+  so.header = {{"command", "envelope"},
+               {"config", base->name},
+               {"config_fingerprint", TextFingerprint(base->yaml_text)},
+               {"overrides", overrides_json},
+               {"cycles", o.cycles},
+               {"settled_cycles", o.settled_cycles},
+               {"metrics", EnvelopeCycleMetrics()}};
+  so.ranks = ranks.get();
+  StopRequest stop;
+  so.stop = &stop;
+  so.progress.enabled = o.progress;
+  so.progress.label = "envelope";
+  so.progress.unit = "points";
+
+  SimulationJobOptions sim;
+  sim.recorded_cycles = o.settled_cycles;
+  sim.metrics = EnvelopeCycleMetrics();
+  StudyOutcome outcome;
+  {
+    InterruptHandler interrupts(&stop);
+    outcome = RunStudy(jobs, SimulationJobFunction(sim), so);
+  }
+  if (outcome.interrupted || !outcome.Complete()) {
+    if (lead) {
+      std::fprintf(stderr,
+                   "digihyd: envelope interrupted: %d of %zu points done, kept in %s/\n"
+                   "digihyd: resume with: %s\n",
+                   outcome.Finished(), jobs.size(), partial.c_str(),
+                   ResumeHint(o.command_line).c_str());
+    }
+    return 130;
+  }
+  if (!lead) return 0;
+
+  EnvelopeReport report;
+  report.config = base->name;
+  report.grid = grid.name;
+  report.cycles = o.cycles;
+  report.settled_cycles = o.settled_cycles;
+  for (std::size_t i = 0; i < jobs.size(); ++i) {
+    report.points.push_back(
+        SummarizeEnvelopePoint(jobs[i], outcome.records[i], report.requirements));
+  }
+
+  StagingDir stage(o.out_dir);
+  WriteEnvelopeCsv(report, stage.File("envelope.csv"));
+  WriteText(stage.File("envelope.json"), EnvelopeJson(report).dump(2) + "\n");
+  std::string lines;
+  for (const auto& r : outcome.records) lines += r->line.dump() + "\n";
+  WriteText(stage.File("results.jsonl"), lines);
+  std::string plot_note;
+  if (!GnuplotAvailable()) {
+    plot_note = "gnuplot not found: envelope.png skipped";
+  } else {
+    std::vector<OperatingPoint> points;
+    std::vector<double> worst_mm;
+    for (const EnvelopePoint& p : report.points) {
+      points.push_back(p.point);
+      worst_mm.push_back(p.worst_max_abs_error_m * 1e3);
+    }
+    HeatmapSpec spec;
+    spec.title = fmt::format("{}: worst max |e| over settled cycles {}..{} [mm]",
+                             fs::path(base->name).filename().string(),
+                             o.cycles - o.settled_cycles + 1, o.cycles);
+    spec.value_label = "worst settled max |e| [mm]";
+    spec.threshold = report.requirements.max_abs_tracking_error_m * 1e3;
+    spec.png_path = stage.File("envelope.png");
+    std::string err;
+    if (!RunGnuplot(GridHeatmapScript(points, worst_mm, spec), &err)) {
+      plot_note = "envelope.png skipped: " + err;
+    }
+  }
+  stage.Commit();
+  fs::remove_all(partial, ec);
+
+  fmt::print("digihyd envelope: {} on grid {} ({} points), {} cycles, settled {}\n", base->name,
+             grid.name, jobs.size(), o.cycles, o.settled_cycles);
+  fmt::print("{}", EnvelopeTable(report));
+  fmt::print("outputs in {}: envelope.csv envelope.json results.jsonl{}\n", o.out_dir,
+             plot_note.empty() ? " envelope.png" : "");
+  if (!plot_note.empty()) std::fprintf(stderr, "digihyd: %s\n", plot_note.c_str());
+  return 0;
+}
+
+}  // namespace digihyd

@@ -1,0 +1,156 @@
+#include "study/envelope.h"
+
+#include <filesystem>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "core/csv.h"
+
+namespace digihyd {
+namespace {
+
+// One recorded cycle as RunSimulationJob stores it (null = NaN).
+nlohmann::json Cycle(int n, double e_mm, double seat, double open_ms = 10.0, double close_ms = 10.5,
+                     bool flow_limited = false) {
+  auto num = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); };
+  return {{"cycle", n},
+          {"max_abs_tracking_error_m", num(e_mm * 1e-3)},
+          {"rms_tracking_error_m", num(e_mm * 0.4e-3)},
+          {"peak_error",
+           {{"crank_deg", 100.0 + n}, {"phase", "closing"}, {"flow_limited", flow_limited}}},
+          {"seating_velocity_m_s", num(seat)},
+          {"opening_duration_s", num(open_ms * 1e-3)},
+          {"closing_duration_s", num(close_ms * 1e-3)}};
+}
+
+JobRecord Ok(std::vector<nlohmann::json> cycles) {
+  return JobRecord{"p", true, "", {{"per_cycle", cycles}}, {}};
+}
+
+StudyJob Job(const OperatingPoint& p = {8.5, 400.0, 0.0, 22.0}) {
+  StudyJob j;
+  j.point = p;
+  j.id = PointId(p);
+  return j;
+}
+
+TEST(EnvelopeTest, JudgesEachRequirement) {
+  const EnvelopeRequirements req;
+  EXPECT_TRUE(JudgeCycleAgainstRequirements(Cycle(1, 0.42, 0.10), req).pass);
+  EXPECT_TRUE(JudgeCycleAgainstRequirements(Cycle(1, 0.5, 0.49, 15.0, 15.0), req).pass);
+  struct Case {
+    nlohmann::json cycle;
+    const char* kind;
+    const char* detail;
+  };
+  for (const Case& c : {Case{Cycle(1, 0.62, 0.1), "max |e|", "max |e| 0.620 mm"},
+                        Case{Cycle(1, 0.4, 0.5), "seating", "seating 0.500 m/s"},
+                        Case{Cycle(1, 0.4, NAN), "seating", "did not seat"},
+                        Case{Cycle(1, 0.4, 0.1, 15.2), "opening", "opening 15.2 ms"},
+                        Case{Cycle(1, 0.4, 0.1, 10.0, 133.0), "closing", "closing 133.0 ms"},
+                        Case{Cycle(1, 0.4, 0.1, 10.0, NAN), "closing", "did not cross"},
+                        Case{Cycle(1, NAN, 0.1), "max |e|", "missing"}}) {
+    SCOPED_TRACE(c.cycle.dump());
+    const CycleVerdict v = JudgeCycleAgainstRequirements(c.cycle, req);
+    EXPECT_FALSE(v.pass);
+    ASSERT_EQ(v.misses.size(), 1u);
+    EXPECT_EQ(v.misses[0], c.kind);
+    EXPECT_NE(v.details[0].find(c.detail), std::string::npos) << v.details[0];
+  }
+}
+
+TEST(EnvelopeTest, EverySettledCycleCountsNotOnlyTheLast) {
+  // The dwell limit cycle of the issue: one bad cycle among good ones, the last one good.
+  const EnvelopePoint p =
+      SummarizeEnvelopePoint(Job(),
+                             Ok({Cycle(11, 0.41, 0.10), Cycle(12, 1.48, 0.12, 10, 10, true),
+                                 Cycle(13, 0.40, 0.3), Cycle(14, 0.39, 0.11)}),
+                             EnvelopeRequirements{});
+  EXPECT_TRUE(p.ran);
+  EXPECT_EQ(p.settled_cycles, 4);
+  EXPECT_EQ(p.cycles_passing, 3);
+  EXPECT_EQ(p.cycles_within_tracking, 3);
+  EXPECT_FALSE(p.WithinTracking());
+  EXPECT_FALSE(p.Pass());
+  EXPECT_NEAR(p.worst_max_abs_error_m, 1.48e-3, 1e-15);
+  EXPECT_NEAR(p.mean_max_abs_error_m, (0.41 + 1.48 + 0.40 + 0.39) / 4 * 1e-3, 1e-15);
+  EXPECT_EQ(p.worst_cycle, 13);  // counted from 1 (the stored "cycle" counts from 0)
+  EXPECT_DOUBLE_EQ(p.worst_peak_crank_deg, 112.0);
+  EXPECT_TRUE(p.worst_peak_flow_limited);
+  EXPECT_EQ(p.Cause(), "flow-limited");
+  EXPECT_DOUBLE_EQ(p.worst_seating_velocity_m_s, 0.3);
+  EXPECT_EQ(p.worst_seating_cycle, 14);
+  EXPECT_EQ(p.misses, (std::vector<std::string>{"max |e|"}));
+}
+
+TEST(EnvelopeTest, PointMeetingEverythingPasses) {
+  const EnvelopePoint p = SummarizeEnvelopePoint(
+      Job(), Ok({Cycle(19, 0.41, 0.10, 10.2, 10.9), Cycle(20, 0.45, 0.12, 10.4, 10.6)}),
+      EnvelopeRequirements{});
+  EXPECT_TRUE(p.Pass());
+  EXPECT_TRUE(p.WithinTracking());
+  EXPECT_EQ(p.Cause(), "controller-limited");
+  EXPECT_NEAR(p.worst_opening_duration_s, 10.4e-3, 1e-15);
+  EXPECT_NEAR(p.worst_closing_duration_s, 10.9e-3, 1e-15);
+}
+
+TEST(EnvelopeTest, FailedAndMissingRunsNeverPass) {
+  const JobRecord failed{"p", false, "plant diverged at t = 0.12 s", {}, {}};
+  const EnvelopePoint f = SummarizeEnvelopePoint(Job(), failed, EnvelopeRequirements{});
+  EXPECT_FALSE(f.ran);
+  EXPECT_FALSE(f.Pass());
+  EXPECT_EQ(f.Cause(), "failed: plant diverged at t = 0.12 s");
+  EXPECT_FALSE(SummarizeEnvelopePoint(Job(), std::nullopt, EnvelopeRequirements{}).Pass());
+}
+
+TEST(EnvelopeTest, ReportCountsWorstPointsAndFiles) {
+  EnvelopeReport r;
+  r.config = "c.yaml";
+  r.grid = "small";
+  r.cycles = 3;
+  r.settled_cycles = 2;
+  const EnvelopeRequirements req;
+  r.points.push_back(SummarizeEnvelopePoint(Job({8.5, 900, 0, 22}),
+                                            Ok({Cycle(2, 0.3, 0.1), Cycle(3, 0.35, 0.2)}), req));
+  r.points.push_back(SummarizeEnvelopePoint(Job({17, 400, 2.8, 28}),
+                                            Ok({Cycle(2, 0.9, 0.6), Cycle(3, 0.8, 0.1)}), req));
+  r.points.push_back(SummarizeEnvelopePoint(Job({17, 900, 2.8, 22}),
+                                            Ok({Cycle(2, 0.45, 0.7), Cycle(3, 0.4, 0.1)}), req));
+  EXPECT_EQ(r.CountWithinTracking(), 2);
+  EXPECT_EQ(r.CountPassing(), 1);
+  EXPECT_EQ(r.CountFailedRuns(), 0);
+  EXPECT_EQ(r.WorstErrorPoint(), 1);
+  EXPECT_EQ(r.WorstSeatingPoint(), 2);
+
+  const std::string table = EnvelopeTable(r);
+  EXPECT_NE(table.find("within +-0.5 mm on every settled cycle: 2 of 3 points (67 %)"),
+            std::string::npos)
+      << table;
+  EXPECT_NE(table.find("worst point: 17 mm, 400 rpm, dp_evo 2.8 MPa, 28 MPa: 0.900 mm in cycle 3"),
+            std::string::npos)
+      << table;
+  EXPECT_NE(table.find("worst seating: 17 mm, 900 rpm, dp_evo 2.8 MPa, 22 MPa: 0.700 m/s"),
+            std::string::npos)
+      << table;
+
+  const nlohmann::json j = EnvelopeJson(r);
+  EXPECT_EQ(j.at("summary").at("passing"), 1);
+  EXPECT_EQ(j.at("points").size(), 3u);
+  EXPECT_EQ(j.at("points")[1].at("misses"), (nlohmann::json{"max |e|", "seating"}));
+
+  const std::string csv =
+      (std::filesystem::temp_directory_path() / "digihyd-envelope-test.csv").string();
+  WriteEnvelopeCsv(r, csv);
+  const CsvTable t = ReadCsvFile(csv);  // the strict reader takes it
+  std::filesystem::remove(csv);
+  ASSERT_EQ(t.rows.size(), 3u);
+  EXPECT_EQ(t.metadata.at("grid"), "small");
+  EXPECT_DOUBLE_EQ(t.rows[1][t.ColumnIndex("worst_max_abs_error_mm")], 0.9);
+  EXPECT_DOUBLE_EQ(t.rows[0][t.ColumnIndex("pass")], 1.0);
+  EXPECT_DOUBLE_EQ(t.rows[2][t.ColumnIndex("within_0p5_mm")], 1.0);
+  EXPECT_DOUBLE_EQ(t.rows[2][t.ColumnIndex("pass")], 0.0);
+}
+
+}  // namespace
+}  // namespace digihyd
