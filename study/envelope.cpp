@@ -29,8 +29,9 @@ nlohmann::json Num(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlo
 }  // namespace
 
 std::vector<std::string> EnvelopeCycleMetrics() {
-  return {"max_abs_tracking_error_m", "rms_tracking_error_m", "peak_error",
-          "seating_velocity_m_s",     "opening_duration_s",   "closing_duration_s"};
+  return {"max_abs_tracking_error_m",  "rms_tracking_error_m",     "peak_error",
+          "seating_velocity_m_s",      "opening_duration_s",       "closing_duration_s",
+          "target_opening_duration_s", "target_closing_duration_s"};
 }
 
 CycleVerdict JudgeCycleAgainstRequirements(const nlohmann::json& cycle,
@@ -53,13 +54,19 @@ CycleVerdict JudgeCycleAgainstRequirements(const nlohmann::json& cycle,
   } else if (!(seat < req.max_seating_velocity_m_s)) {
     miss("seating", fmt::format("seating {:.3f} m/s", seat));
   }
-  for (const auto& [key, name] :
-       {std::pair{"opening_duration_s", "opening"}, std::pair{"closing_duration_s", "closing"}}) {
-    const double d = Get(cycle, key);
+  struct Flank {
+    const char* key;
+    const char* target_key;
+    const char* name;
+  };
+  for (const Flank& f : {Flank{"opening_duration_s", "target_opening_duration_s", "opening"},
+                         Flank{"closing_duration_s", "target_closing_duration_s", "closing"}}) {
+    const double d = Get(cycle, f.key);
+    const double target = Get(cycle, f.target_key);
     if (!std::isfinite(d)) {
-      miss(name, fmt::format("{}: the lift did not cross 2 % and 98 %", name));
-    } else if (d > req.max_duration_s) {
-      miss(name, fmt::format("{} {:.1f} ms", name, d * 1e3));
+      miss(f.name, fmt::format("{}: the lift did not cross 2 % and 98 %", f.name));
+    } else if (d > req.max_duration_s && !(target > req.max_duration_s)) {
+      miss(f.name, fmt::format("{} {:.1f} ms", f.name, d * 1e3));
     }
   }
   return v;

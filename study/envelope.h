@@ -10,7 +10,11 @@
 //
 //   max |e| over the event window <= 0.5 mm
 //   seating velocity              <  0.5 m/s   (and the valve seats)
-//   opening and closing durations <= 15 ms     (and the lift reaches 98 %)
+//   opening and closing durations <= 15 ms     where the profile asks for that, i.e. where the
+//                                              target's own 2-98 % duration is <= 15 ms (at
+//                                              900 rpm: 10.8 ms); slower profiles (400 rpm:
+//                                              24 ms) are followed within the tracking bound
+//   and the lift crosses 2 % and 98 % on both flanks.
 
 #include <optional>
 #include <string>
@@ -27,7 +31,7 @@ namespace digihyd {
 struct EnvelopeRequirements {
   double max_abs_tracking_error_m = 0.5e-3;
   double max_seating_velocity_m_s = 0.5;  // must stay below
-  double max_duration_s = 15e-3;          // opening and closing each
+  double max_duration_s = 15e-3;          // opening and closing each, where the target's is less
 };
 
 // The per-cycle metrics an envelope job records (SimulationJobOptions::metrics).

@@ -46,9 +46,9 @@ std::string GridHeatmapScript(const std::vector<OperatingPoint>& points,
   std::string s;
   s += fmt::format("set terminal pngcairo size {},{} font ',10'\n", width, height);
   s += fmt::format("set output {}\n", GnuplotQuote(spec.png_path));
-  s += fmt::format("set title {}\n", GnuplotQuote(spec.title));
-  s += "set xlabel 'lift, rpm'\nset ylabel 'dp_{evo}, supply pressure' noenhanced\n";
-  s += fmt::format("set cblabel {}\n", GnuplotQuote(spec.value_label));
+  s += fmt::format("set title {} noenhanced\n", GnuplotQuote(spec.title));
+  s += "unset xlabel\nset ylabel 'dp_evo / supply pressure' noenhanced\n";
+  s += fmt::format("set cblabel {} noenhanced\n", GnuplotQuote(spec.value_label));
   s += fmt::format("set cbrange [0:{}]\n", 2.0 * spec.threshold);
   s += fmt::format("set palette defined (0 '#1a9850', {} '#fee08b', {} '#d73027')\n",
                    spec.threshold, 2.0 * spec.threshold);
@@ -71,7 +71,10 @@ std::string GridHeatmapScript(const std::vector<OperatingPoint>& points,
     }
   }
   s += "EOD\n";
-  s += "plot $cells using 1:2:3 with image, "
+  // Boxes rather than `with image`, which needs at least a 2 x 2 grid; NaN cells are skipped.
+  s += "set style fill solid 1.0 border lc rgb 'white'\n";
+  s += "plot $cells using 1:($3 == $3 ? $2 : 1/0):($1 - 0.5):($1 + 0.5):($2 - 0.5):($2 + 0.5):3 "
+       "with boxxyerror lc palette, "
        "$cells using 1:2:($3 == $3 ? sprintf('%.2f', $3) : '') with labels font ',9'\n";
   return s;
 }

@@ -25,8 +25,9 @@ std::string FormatDuration(double seconds) {
   return fmt::format("{} s", s);
 }
 
-ProgressReporter::ProgressReporter(ProgressOptions options, int total, int already_done)
-    : o_(std::move(options)), total_(total), already_done_(already_done) {
+ProgressReporter::ProgressReporter(ProgressOptions options, int total, int already_done,
+                                   double total_cost)
+    : o_(std::move(options)), total_(total), already_done_(already_done), total_cost_(total_cost) {
   if (!o_.now_s) o_.now_s = SteadyNowS;
   tty_ = o_.is_terminal >= 0 ? o_.is_terminal != 0
                              : (o_.stream != nullptr && ::isatty(::fileno(o_.stream)) == 1);
@@ -34,7 +35,8 @@ ProgressReporter::ProgressReporter(ProgressOptions options, int total, int alrea
   last_print_s_ = start_s_;
 }
 
-std::string ProgressReporter::Line(int finished, int failed, double elapsed_s) const {
+std::string ProgressReporter::Line(int finished, int failed, double finished_cost,
+                                   double elapsed_s) const {
   const int done = already_done_ + finished;
   std::string s = fmt::format("{}: {}/{} {}", o_.label, done, total_, o_.unit);
   if (failed > 0) s += fmt::format(" ({} failed)", failed);
@@ -47,8 +49,13 @@ std::string ProgressReporter::Line(int finished, int failed, double elapsed_s) c
   s += fmt::format(", {} elapsed", FormatDuration(elapsed_s));
   const int left = total_ - done;
   if (left > 0) {
-    s +=
-        ", ETA " + (finished > 0 ? FormatDuration(left * elapsed_s / finished) : std::string("--"));
+    double eta = -1.0;  // "--" until something has finished
+    if (total_cost_ > 0.0 && finished_cost > 0.0) {
+      eta = (total_cost_ - finished_cost) * elapsed_s / finished_cost;
+    } else if (finished > 0) {
+      eta = left * elapsed_s / finished;
+    }
+    s += ", ETA " + FormatDuration(eta);
   }
   return s;
 }
@@ -66,14 +73,14 @@ void ProgressReporter::Print(const std::string& line, bool final) {
   printed_any_ = true;
 }
 
-void ProgressReporter::Update(int finished, int failed, bool force) {
+void ProgressReporter::Update(int finished, int failed, double finished_cost, bool force) {
   if (!o_.enabled) return;
   const double now = o_.now_s();
   const double interval = tty_ ? o_.tty_interval_s : o_.log_interval_s;
   if (!force && printed_any_ && now - last_print_s_ < interval) return;
   if (!force && !printed_any_ && !tty_ && now - start_s_ < interval) return;
   last_print_s_ = now;
-  Print(Line(finished, failed, now - start_s_), false);
+  Print(Line(finished, failed, finished_cost, now - start_s_), false);
 }
 
 void ProgressReporter::Note(const std::string& message) {
@@ -87,9 +94,9 @@ void ProgressReporter::Note(const std::string& message) {
   std::fflush(o_.stream);
 }
 
-void ProgressReporter::Finish(int finished, int failed) {
+void ProgressReporter::Finish(int finished, int failed, double finished_cost) {
   if (!o_.enabled) return;
-  Print(Line(finished, failed, o_.now_s() - start_s_), true);
+  Print(Line(finished, failed, finished_cost, o_.now_s() - start_s_), true);
 }
 
 }  // namespace digihyd

@@ -5,7 +5,9 @@
 //
 // On a terminal one line is rewritten in place, at most every `tty_interval_s`; otherwise a
 // plain line is printed at most every `log_interval_s` (and when the study ends). Rate and ETA
-// count only the jobs finished in this session, not the ones a resumed study found done.
+// count only the jobs finished in this session, not the ones a resumed study found done. The
+// ETA weighs the jobs by their cost hints when given (a study runs its longest jobs first, so a
+// count-based ETA would start too high).
 
 #include <cstdio>
 #include <functional>
@@ -26,23 +28,25 @@ struct ProgressOptions {
 
 class ProgressReporter {
  public:
-  // `total` jobs, of which `already_done` were finished before this session.
-  ProgressReporter(ProgressOptions options, int total, int already_done);
-  // Called with the counts of this session (finished includes failed); prints when the
-  // throttle allows or `force` is set.
-  void Update(int finished, int failed, bool force = false);
+  // `total` jobs, of which `already_done` were finished before this session; `total_cost` the
+  // sum of the cost hints of the jobs left (0: every job costs the same).
+  ProgressReporter(ProgressOptions options, int total, int already_done, double total_cost = 0.0);
+  // Called with the counts of this session (finished includes failed) and the cost hints of
+  // the finished jobs; prints when the throttle allows or `force` is set.
+  void Update(int finished, int failed, double finished_cost, bool force = false);
   // A message on a line of its own (the progress line is redrawn after it on a terminal).
   void Note(const std::string& message);
   // The last line (always printed when enabled).
-  void Finish(int finished, int failed);
+  void Finish(int finished, int failed, double finished_cost);
   // The progress line for these counts at elapsed time `elapsed_s` (no I/O).
-  std::string Line(int finished, int failed, double elapsed_s) const;
+  std::string Line(int finished, int failed, double finished_cost, double elapsed_s) const;
   int lines_printed() const { return lines_printed_; }
 
  private:
   void Print(const std::string& line, bool final);
   ProgressOptions o_;
   int total_, already_done_;
+  double total_cost_;
   bool tty_;
   double start_s_, last_print_s_;
   bool printed_any_ = false;

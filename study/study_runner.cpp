@@ -62,6 +62,7 @@ struct PoolState {
   std::mutex mutex;
   std::condition_variable changed;
   int finished = 0, failed = 0, abandoned = 0, running = 0, active_workers = 0;
+  double finished_cost = 0.0;  // sum of the finished jobs' cost hints
   std::exception_ptr write_error;
 };
 
@@ -107,8 +108,10 @@ StudyOutcome RunStudy(const std::vector<StudyJob>& jobs, const JobFunction& run,
   ProgressOptions po = o.progress;
   po.enabled = po.enabled && ranks.rank() == 0;
   if (ranks.size() > 1) po.label += fmt::format(" (rank 0 of {})", ranks.size());
+  double pending_cost = 0.0;
+  for (std::size_t i : pending) pending_cost += jobs[i].cost_hint;
   ProgressReporter progress(po, static_cast<int>(mine.size()),
-                            static_cast<int>(mine.size() - pending.size()));
+                            static_cast<int>(mine.size() - pending.size()), pending_cost);
 
   std::atomic<bool> never{false};
   std::atomic<bool> halt{false};  // a write error
@@ -160,6 +163,7 @@ StudyOutcome RunStudy(const std::vector<StudyJob>& jobs, const JobFunction& run,
       } else if (!halt.load()) {
         ++state.finished;
         state.failed += ok ? 0 : 1;
+        state.finished_cost += job.cost_hint;
       }
       state.changed.notify_all();
     }
@@ -173,13 +177,14 @@ StudyOutcome RunStudy(const std::vector<StudyJob>& jobs, const JobFunction& run,
   state.active_workers = threads;
   for (int t = 0; t < threads; ++t) pool.emplace_back(worker);
 
-  progress.Update(0, 0, true);
+  progress.Update(0, 0, 0.0, true);
   bool told_stop = false, told_abandon = false;
   {
     std::unique_lock<std::mutex> lock(state.mutex);
     while (state.active_workers > 0) {
       state.changed.wait_for(lock, std::chrono::milliseconds(100));
       const int finished = state.finished, failed = state.failed, running = state.running;
+      const double finished_cost = state.finished_cost;
       lock.unlock();
       if (stop_taking.load() && !told_stop) {
         told_stop = true;
@@ -192,12 +197,12 @@ StudyOutcome RunStudy(const std::vector<StudyJob>& jobs, const JobFunction& run,
         told_abandon = true;
         progress.Note(fmt::format("abandoning {} running job(s)", running));
       }
-      progress.Update(finished, failed);
+      progress.Update(finished, failed, finished_cost);
       lock.lock();
     }
   }
   for (std::thread& t : pool) t.join();
-  progress.Finish(state.finished, state.failed);
+  progress.Finish(state.finished, state.failed, state.finished_cost);
   if (state.write_error) std::rethrow_exception(state.write_error);
 
   out.finished_now = state.finished;

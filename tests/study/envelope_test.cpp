@@ -12,7 +12,7 @@ namespace {
 
 // One recorded cycle as RunSimulationJob stores it (null = NaN).
 nlohmann::json Cycle(int n, double e_mm, double seat, double open_ms = 10.0, double close_ms = 10.5,
-                     bool flow_limited = false) {
+                     bool flow_limited = false, double target_ms = 10.81) {
   auto num = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); };
   return {{"cycle", n},
           {"max_abs_tracking_error_m", num(e_mm * 1e-3)},
@@ -21,7 +21,9 @@ nlohmann::json Cycle(int n, double e_mm, double seat, double open_ms = 10.0, dou
            {{"crank_deg", 100.0 + n}, {"phase", "closing"}, {"flow_limited", flow_limited}}},
           {"seating_velocity_m_s", num(seat)},
           {"opening_duration_s", num(open_ms * 1e-3)},
-          {"closing_duration_s", num(close_ms * 1e-3)}};
+          {"closing_duration_s", num(close_ms * 1e-3)},
+          {"target_opening_duration_s", target_ms * 1e-3},
+          {"target_closing_duration_s", target_ms * 1e-3}};
 }
 
 JobRecord Ok(std::vector<nlohmann::json> cycles) {
@@ -39,6 +41,10 @@ TEST(EnvelopeTest, JudgesEachRequirement) {
   const EnvelopeRequirements req;
   EXPECT_TRUE(JudgeCycleAgainstRequirements(Cycle(1, 0.42, 0.10), req).pass);
   EXPECT_TRUE(JudgeCycleAgainstRequirements(Cycle(1, 0.5, 0.49, 15.0, 15.0), req).pass);
+  // A slower profile (400 rpm: 24.3 ms from 2 to 98 %) is not held to 15 ms...
+  EXPECT_TRUE(JudgeCycleAgainstRequirements(Cycle(1, 0.4, 0.1, 25.0, 26.0, false, 24.3), req).pass);
+  // ...but it must still cross 2 % and 98 %.
+  EXPECT_FALSE(JudgeCycleAgainstRequirements(Cycle(1, 0.4, 0.1, 25.0, NAN, false, 24.3), req).pass);
   struct Case {
     nlohmann::json cycle;
     const char* kind;
