@@ -10,3 +10,6 @@ target_compile_definitions(cli_envelope_command_test PRIVATE DIGIHYD_EXE="$<TARG
 if(DIGIHYD_WITH_MPI)
   target_compile_definitions(cli_envelope_command_test PRIVATE DIGIHYD_MPIEXEC="${MPIEXEC_EXECUTABLE}")
 endif()
+# tests/cli/digihyd_process.h, the fixture both share.
+target_include_directories(cli_test PRIVATE ${PROJECT_SOURCE_DIR})
+target_include_directories(cli_envelope_command_test PRIVATE ${PROJECT_SOURCE_DIR})

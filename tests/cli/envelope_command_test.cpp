@@ -5,6 +5,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
@@ -16,55 +17,26 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "tests/cli/digihyd_process.h"
+
 namespace fs = std::filesystem;
 
 namespace {
 
-struct Result {
-  int status = -1;
-  std::string out, err;
-};
-
-std::string Slurp(const fs::path& p) {
-  std::ifstream f(p, std::ios::binary);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return ss.str();
-}
+using digihyd::test_support::Slurp;
+using Result = digihyd::test_support::ProcessResult;
 
 int CountLines(const std::string& s) {
   return static_cast<int>(std::count(s.begin(), s.end(), '\n'));
 }
 
-class EnvelopeCommandTest : public ::testing::Test {
+class EnvelopeCommandTest : public digihyd::test_support::DigihydProcessTest {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("digihyd-envelope-" +
-            std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-
   std::string Command(const std::string& args) const {
-    return std::string(DIGIHYD_EXE) + " envelope " + args + " >" + (dir_ / "stdout.txt").string() +
-           " 2>" + (dir_ / "stderr.txt").string();
-  }
-  Result Collect(int raw) const {
-    Result r;
-    r.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
-    r.out = Slurp(dir_ / "stdout.txt");
-    r.err = Slurp(dir_ / "stderr.txt");
-    return r;
+    return DigihydProcessTest::Command("envelope " + args);
   }
   Result Run(const std::string& args) const { return Collect(std::system(Command(args).c_str())); }
 
-  fs::path Write(const std::string& name, const std::string& text) const {
-    const fs::path p = dir_ / name;
-    std::ofstream(p) << text;
-    return p;
-  }
   // A grid of `n` points at 820 and 900 rpm (short cycles), all distinct.
   fs::path Grid(int n) const {
     std::string text = "lift_mm,rpm,dp_evo_mpa,supply_pressure_mpa\n";
@@ -74,16 +46,7 @@ class EnvelopeCommandTest : public ::testing::Test {
     }
     return Write("grid.csv", text);
   }
-  static std::string Config() {
-    return std::string(DIGIHYD_SOURCE) + "/configs/w20-exhaust-3p3.yaml";
-  }
-
-  static void ExpectOneLine(const std::string& err) {
-    ASSERT_FALSE(err.empty());
-    EXPECT_EQ(err.find('\n'), err.size() - 1) << err;
-  }
-
-  fs::path dir_;
+  static std::string Config() { return DigihydProcessTest::Config("w20-exhaust-3p3.yaml"); }
 };
 
 TEST_F(EnvelopeCommandTest, WritesTableCsvJsonAndResults) {

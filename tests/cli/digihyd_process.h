@@ -1,0 +1,76 @@
+#pragma once
+// Test fixture for end-to-end tests of the digihyd program: a fresh folder per test, running
+// the program with stdout and stderr captured, and the checks every command shares.
+
+#include <sys/wait.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include <gtest/gtest.h>
+
+namespace digihyd::test_support {
+
+struct ProcessResult {
+  int status = -1;  // exit status; -1 when killed by a signal
+  std::string out, err;
+};
+
+inline std::string Slurp(const std::filesystem::path& p) {
+  std::ifstream f(p, std::ios::binary);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
+}
+
+class DigihydProcessTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    dir_ = std::filesystem::temp_directory_path() /
+           (std::string("digihyd-") + info->test_suite_name() + "-" + info->name());
+    std::filesystem::remove_all(dir_);
+    std::filesystem::create_directories(dir_);
+  }
+  void TearDown() override { std::filesystem::remove_all(dir_); }
+
+  // The shell command running `digihyd ARGS` with its output captured into the test folder.
+  std::string Command(const std::string& args) const {
+    return std::string(DIGIHYD_EXE) + " " + args + " >" + (dir_ / "stdout.txt").string() + " 2>" +
+           (dir_ / "stderr.txt").string();
+  }
+  // The result of a finished Command from its raw wait status.
+  ProcessResult Collect(int raw_status) const {
+    ProcessResult r;
+    r.status = WIFEXITED(raw_status) ? WEXITSTATUS(raw_status) : -1;
+    r.out = Slurp(dir_ / "stdout.txt");
+    r.err = Slurp(dir_ / "stderr.txt");
+    return r;
+  }
+  ProcessResult Run(const std::string& args) const {
+    return Collect(std::system(Command(args).c_str()));
+  }
+
+  std::filesystem::path Write(const std::string& name, const std::string& text) const {
+    const std::filesystem::path p = dir_ / name;
+    std::ofstream(p) << text;
+    return p;
+  }
+
+  static std::string Config(const std::string& name) {
+    return std::string(DIGIHYD_SOURCE) + "/configs/" + name;
+  }
+
+  // One line on stderr.
+  static void ExpectOneLine(const std::string& err) {
+    ASSERT_FALSE(err.empty());
+    EXPECT_EQ(err.find('\n'), err.size() - 1) << err;
+  }
+
+  std::filesystem::path dir_;
+};
+
+}  // namespace digihyd::test_support
