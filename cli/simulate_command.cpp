@@ -1,11 +1,13 @@
 #include "cli/simulate_command.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 
 #include <fmt/format.h>
 
 #include "sim/closed_loop.h"
+#include "sim/requirements.h"
 #include "sim/run_config.h"
 #include "sim/run_output.h"
 
@@ -47,11 +49,36 @@ int RunSimulate(const SimulateOptions& o) {
                Ms(m.closing_duration_s), Ms(m.target_opening_duration_s),
                Ms(m.target_closing_duration_s));
     fmt::print("  seating velocity      {}\n", Mps(m.seating_velocity_m_s));
+    const ClosedPhaseMetrics& cp = m.closed_phase;
+    if (cp.judged) {
+      fmt::print(
+          "  seated between events {}   (unseated {:.1f} % of {:.0f}..{:.0f} deg CA{}, max GEV "
+          "lift {})\n",
+          cp.seated() ? "yes" : "NO", 100.0 * cp.unseated_fraction, cp.start_deg,
+          cp.end_deg == 0.0 ? 720.0 : cp.end_deg,
+          cp.complete ? "" : ", judged up to the end of the run", Mm(cp.max_valve_lift_m));
+    } else {
+      fmt::print("  seated between events n/a (no closed phase after an event)\n");
+    }
     fmt::print("  contact losses        {} ({})\n", m.contact_loss_count,
                Ms(m.contact_loss_duration_s));
     fmt::print("  pump energy           {:.1f} J   (balance residual {:.3f} %)\n",
                c.energy.balance.pump_j, 100.0 * c.energy.balance.relative_residual);
     fmt::print("  advances open/close   {} / {}\n", Ms(c.advance_open_s), Ms(c.advance_close_s));
+    const CycleVerdict verdict = JudgeCycle(m);
+    fmt::print("  requirements          {}\n",
+               verdict.met() ? "met" : "missed: " + verdict.MissedNames());
+    const int n = static_cast<int>(r.cycles.size());
+    const int k = std::max(1, std::min(cfg.simulation.settled_cycles, n));
+    int met = 0, unseated = 0;
+    for (int i = n - k; i < n; ++i) {
+      const CycleMetrics& mi = r.cycles[i].metrics;
+      met += JudgeCycle(mi).met() ? 1 : 0;
+      unseated += mi.closed_phase.judged && !mi.closed_phase.seated() ? 1 : 0;
+    }
+    fmt::print(
+        "last {} cycles: {} met the requirements, {} left the valve unseated between events\n", k,
+        met, unseated);
     fmt::print("simulated {:.3f} s in {:.3f} s wall ({:.1f}x real time)\n", r.simulated_time_s,
                r.wall_time_s, r.simulated_time_s / std::max(r.wall_time_s, 1e-9));
     fmt::print("outputs in {}:", o.out_dir);

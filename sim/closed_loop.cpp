@@ -58,7 +58,7 @@ class Runner {
     controller_ = MakeController(cfg.controller, ctx);
     cycle_s_ = CycleDurationS(cfg.engine.rpm);
     const auto per_cycle = static_cast<std::size_t>(cycle_s_ / cfg.simulation.step_s) + 64;
-    metrics_.emplace(CycleMetricsOptions{}, per_cycle);
+    metrics_.emplace(cfg.simulation.metrics, per_cycle);
     SetUpTrace();
   }
 
@@ -163,7 +163,8 @@ class Runner {
         }
       }
       // End of cycle: metrics, energy, switches, delay compensation.
-      metrics_->Finish(cycle, t_start, clock_.AngleDeg(t_start), &rep.metrics);
+      metrics_->Finish(cycle, t_start, clock_.AngleDeg(t_start), &rep.metrics,
+                       r.cycles.empty() ? nullptr : &r.cycles.back().metrics);
       const FlankLags lags = lag_meter_.Lags();
       rep.metrics.lag_open_s = lags.opening_valid ? lags.opening_lag_s : CycleMetrics::kNaN;
       rep.metrics.lag_close_s = lags.closing_valid ? lags.closing_lag_s : CycleMetrics::kNaN;

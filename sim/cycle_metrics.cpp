@@ -67,11 +67,88 @@ CycleMetricsRecorder::CycleMetricsRecorder(const CycleMetricsOptions& options,
   samples_.reserve(samples_per_cycle + 16);
 }
 
+void CycleMetricsRecorder::EndClosedPhase(double theta_deg, bool complete) {
+  ClosedPhaseMetrics& p = seat_phase_;
+  p.complete = complete;
+  p.end_deg = WrapCrankAngleDeg(theta_deg);
+  if (p.duration_s > 0.0) {
+    p.unseated_fraction = p.unseated_s / p.duration_s;
+  } else {
+    p = ClosedPhaseMetrics{};  // began and ended at the same sample: nothing judged
+  }
+}
+
+void CycleMetricsRecorder::ScanClosedPhase(int cycle, CycleMetrics* out, CycleMetrics* previous) {
+  auto deliver = [&](int owner) {
+    if (owner == cycle) {
+      out->closed_phase = seat_phase_;
+    } else if (previous != nullptr && previous->cycle == owner) {
+      previous->closed_phase = seat_phase_;
+    }
+  };
+  auto unseated = [this](const CycleSample& x) {
+    return !x.valve_seated && x.valve_lift_m > options_.seated_lift_m;
+  };
+  const std::vector<CycleSample>& s = samples_;
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    const CycleSample& c = s[i];
+    const CycleSample* prev = i > 0 ? &s[i - 1] : (has_last_ ? &last_ : nullptr);
+    // [prev, c) counts with prev's state (the phase was being judged at prev).
+    if (seat_state_ == SeatState::kJudging && prev != nullptr) {
+      const double dt = c.t_s - prev->t_s;
+      seat_phase_.duration_s += dt;
+      if (unseated(*prev)) seat_phase_.unseated_s += dt;
+    }
+    if (c.target_m > 0.0) {
+      if (seat_state_ == SeatState::kJudging) {
+        EndClosedPhase(c.theta_deg, true);
+        deliver(seat_owner_);
+      } else if (seat_state_ == SeatState::kWaiting) {
+        seat_phase_ = ClosedPhaseMetrics{};  // the next event came before the interval began
+        deliver(seat_owner_);
+      }
+      seat_state_ = SeatState::kEvent;
+      continue;
+    }
+    if (seat_state_ == SeatState::kEvent) {
+      seat_state_ = SeatState::kWaiting;
+      seat_owner_ = cycle;
+      seat_judge_from_deg_ = c.theta_deg + options_.seated_delay_deg;
+      seat_phase_ = ClosedPhaseMetrics{};
+    }
+    if (seat_state_ == SeatState::kWaiting && c.theta_deg >= seat_judge_from_deg_) {
+      seat_state_ = SeatState::kJudging;
+      seat_phase_.judged = true;
+      seat_phase_.start_deg = WrapCrankAngleDeg(c.theta_deg);
+      seat_phase_.max_valve_lift_m = c.valve_lift_m;
+    }
+    if (seat_state_ == SeatState::kJudging) {
+      seat_phase_.max_valve_lift_m = std::max(seat_phase_.max_valve_lift_m, c.valve_lift_m);
+    }
+  }
+  // A phase still open at the end of this cycle: judged so far (completed by the next Finish).
+  if (seat_owner_ == cycle && !s.empty()) {
+    if (seat_state_ == SeatState::kJudging) {
+      const ClosedPhaseMetrics running = seat_phase_;
+      EndClosedPhase(s.back().theta_deg, false);
+      deliver(cycle);
+      seat_phase_ = running;
+    } else if (seat_state_ == SeatState::kWaiting) {
+      out->closed_phase = ClosedPhaseMetrics{};
+    }
+  }
+  if (!s.empty()) {
+    last_ = s.back();
+    has_last_ = true;
+  }
+}
+
 void CycleMetricsRecorder::Finish(int cycle, double start_time_s, double start_theta_deg,
-                                  CycleMetrics* out) {
+                                  CycleMetrics* out, CycleMetrics* previous) {
   *out = CycleMetrics{};
   out->cycle = cycle;
   out->start_time_s = start_time_s;
+  ScanClosedPhase(cycle, out, previous);
   const std::vector<CycleSample>& s = samples_;
   if (s.size() < 2) {
     samples_.clear();

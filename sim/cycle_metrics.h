@@ -1,10 +1,20 @@
 #pragma once
 // Per-cycle metrics of one actuator (metrics.md): tracking error over the event window and the
 // whole cycle, timing at 10 % lift, opening/closing durations (2 % -> 98 % -> 2 %), seating
-// velocity, contact loss, piston clearance, and where the error peaks.
+// velocity, contact loss, piston clearance, where the error peaks, and whether the valve stays
+// seated between events.
 //
 // The recorder keeps one sample per plant step in storage reserved at construction; Finish()
 // computes the metrics from the samples and clears them for the next cycle.
+//
+// Seated between events (metrics.md): the closed phase after an event runs from the target's
+// close end (the target back at 0) + seated_delay_deg until the next opening starts (the target
+// above 0 again). The valve counts as seated where it touches its seat or its (GEV) lift is at
+// most seated_lift_m. That interval runs into the next cycle (exhaust: 380 -> 830 deg), so it
+// belongs to the cycle whose event it follows and is completed by the next Finish(): pass that
+// cycle's metrics as `previous`. The last cycle of a run is judged up to the end of the run
+// (closed_phase.complete = false, the shorter interval in duration_s); the first cycle's
+// interval before its own event follows no event and is not judged.
 
 #include <cstddef>
 #include <limits>
@@ -24,6 +34,20 @@ struct CycleSample {
   bool valve_seated = true;
   bool yoke_contact = true;
   bool flow_limited = false;  // every valve of the active edge open / spool saturated
+};
+
+// The closed phase after one event (metrics.md "Seated between events").
+struct ClosedPhaseMetrics {
+  static constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+  bool judged = false;    // an interval was seen (false: no event, or it ended before it began)
+  bool complete = false;  // it reached the next opening (false: judged up to the end of the run)
+  double start_deg = kNaN, end_deg = kNaN;  // crank angle, wrapped to 0..720
+  double duration_s = 0.0;
+  double unseated_s = 0.0;          // time with the valve off its seat (> seated lift)
+  double unseated_fraction = kNaN;  // unseated_s / duration_s
+  double max_valve_lift_m = kNaN;   // largest GEV lift in the interval
+  // Judged, and the valve never left its seat in the interval.
+  bool seated() const { return judged && unseated_s == 0.0; }
 };
 
 struct CycleMetrics {
@@ -59,6 +83,7 @@ struct CycleMetrics {
   int contact_loss_count = 0;
   double contact_loss_duration_s = 0.0;
   double min_piston_clearance_m = kNaN;
+  ClosedPhaseMetrics closed_phase;  // after this cycle's event
 };
 
 struct CycleMetricsOptions {
@@ -66,6 +91,8 @@ struct CycleMetricsOptions {
   double timing_fraction = 0.10;
   double duration_low_fraction = 0.02;
   double duration_high_fraction = 0.98;
+  double seated_delay_deg = 10.0;  // the closed phase is judged from close end + this
+  double seated_lift_m = 20e-6;    // GEV lift up to which the valve counts as seated
 };
 
 class CycleMetricsRecorder {
@@ -74,12 +101,26 @@ class CycleMetricsRecorder {
   void Add(const CycleSample& s) { samples_.push_back(s); }
   std::size_t size() const { return samples_.size(); }
   const std::vector<CycleSample>& samples() const { return samples_; }
-  // Computes the metrics of the samples since the last call and clears them.
-  void Finish(int cycle, double start_time_s, double start_theta_deg, CycleMetrics* out);
+  // Computes the metrics of the samples since the last call and clears them. `previous` (the
+  // metrics Finish() gave for the cycle before, or null) receives its closed phase once that
+  // has reached this cycle's opening.
+  void Finish(int cycle, double start_time_s, double start_theta_deg, CycleMetrics* out,
+              CycleMetrics* previous = nullptr);
 
  private:
+  // Closed-phase state carried across cycles.
+  enum class SeatState { kNoEvent, kEvent, kWaiting, kJudging };
+  void ScanClosedPhase(int cycle, CycleMetrics* out, CycleMetrics* previous);
+  void EndClosedPhase(double theta_deg, bool complete);
+
   CycleMetricsOptions options_;
   std::vector<CycleSample> samples_;
+  SeatState seat_state_ = SeatState::kNoEvent;
+  int seat_owner_ = -1;  // cycle whose event the current closed phase follows
+  double seat_judge_from_deg_ = 0.0;
+  ClosedPhaseMetrics seat_phase_;
+  bool has_last_ = false;
+  CycleSample last_;  // last sample of the previous cycle (the interval across the boundary)
 };
 
 // Time at which `values` crosses `level` in the given direction, linearly interpolated,

@@ -20,6 +20,10 @@ SimulationParams LoadSimulationSection(const ConfigNode& s) {
   p.position_noise_m = s.Number("position_noise_um", 0.0, Range::NonNegative()) * 1e-6;
   p.pressure_noise_pa = s.Number("pressure_noise_kpa", 0.0, Range::NonNegative()) * 1e3;
   p.seed = static_cast<std::uint64_t>(s.Integer("seed", 1, 0, 2147483647));
+  p.metrics.seated_delay_deg =
+      s.Number("seated_delay_deg", p.metrics.seated_delay_deg, {0.0, 360.0});
+  p.metrics.seated_lift_m =
+      s.Number("seated_lift_um", p.metrics.seated_lift_m * 1e6, {0.0, 1000.0}) * 1e-6;
   return p;
 }
 

@@ -4,7 +4,9 @@
 //
 //   valves:     kind: proportional | banks   (read here; the rest by plant/ and valvebank/)
 //   simulation: cycles, step_us, trace_interval_ms, settled_cycles, position_noise_um,
-//               pressure_noise_kpa, seed
+//               pressure_noise_kpa, seed,
+//               seated_delay_deg: 10   the closed phase is judged from close end + this
+//               seated_lift_um: 20     GEV lift up to which the valve counts as seated
 
 #include <cstdint>
 #include <string>
@@ -14,6 +16,7 @@
 #include "core/run_sections.h"
 #include "mbdc/controller_config.h"
 #include "plant/plant_params.h"
+#include "sim/cycle_metrics.h"
 #include "valvebank/bank_config.h"
 
 namespace digihyd {
@@ -27,6 +30,7 @@ struct SimulationParams {
   double position_noise_m = 0.0;
   double pressure_noise_pa = 0.0;
   std::uint64_t seed = 1;
+  CycleMetricsOptions metrics;  // seated_delay_deg, seated_lift_m from the file
 };
 
 struct RunConfig {

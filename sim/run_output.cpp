@@ -9,6 +9,7 @@
 #include "core/config.h"
 #include "core/csv.h"
 #include "core/gnuplot.h"
+#include "sim/requirements.h"
 
 namespace digihyd {
 
@@ -56,6 +57,24 @@ json CycleMetricsJson(const CycleReport& c) {
   j["contact_loss_count"] = m.contact_loss_count;
   j["contact_loss_duration_s"] = m.contact_loss_duration_s;
   j["min_piston_clearance_m"] = Num(m.min_piston_clearance_m);
+  const ClosedPhaseMetrics& cp = m.closed_phase;
+  j["seated"] = cp.judged ? json(cp.seated()) : json(nullptr);
+  j["closed_phase"] = {{"judged", cp.judged},
+                       {"complete", cp.complete},
+                       {"start_deg", Num(cp.start_deg)},
+                       {"end_deg", Num(cp.end_deg)},
+                       {"duration_s", cp.duration_s},
+                       {"unseated_fraction", Num(cp.unseated_fraction)},
+                       {"max_valve_lift_m", Num(cp.max_valve_lift_m)}};
+  const CycleVerdict verdict = JudgeCycle(m);
+  json missed = json::array(), not_applicable = json::array();
+  for (int i = 0; i < kRequirementCount; ++i) {
+    const std::string name(RequirementName(static_cast<Requirement>(i)));
+    if (verdict.verdicts[i] == Verdict::kMissed) missed.push_back(name);
+    if (verdict.verdicts[i] == Verdict::kNotApplicable) not_applicable.push_back(name);
+  }
+  j["requirements"] = {
+      {"met", verdict.met()}, {"missed", missed}, {"not_applicable", not_applicable}};
   j["advance_open_s"] = c.advance_open_s;
   j["advance_close_s"] = c.advance_close_s;
   const CycleEnergy& e = c.energy;
@@ -133,6 +152,19 @@ json SummaryJson(const RunResult& r, const std::string& config_echo, int settled
     s["seating_velocity_m_s"] =
         stat([](const CycleReport& c) { return c.metrics.seating_velocity_m_s; }, true);
     s["pump_energy_j"] = stat([](const CycleReport& c) { return c.energy.balance.pump_j; }, true);
+    s["closed_phase_unseated_fraction"] =
+        stat([](const CycleReport& c) { return c.metrics.closed_phase.unseated_fraction; }, true);
+    s["closed_phase_max_valve_lift_m"] =
+        stat([](const CycleReport& c) { return c.metrics.closed_phase.max_valve_lift_m; }, true);
+    int unseated = 0;
+    for (int i = n - k; i < n; ++i) {
+      const ClosedPhaseMetrics& cp = r.cycles[i].metrics.closed_phase;
+      if (cp.judged && !cp.seated()) ++unseated;
+    }
+    s["unseated_cycles"] = unseated;
+    int met = 0;
+    for (int i = n - k; i < n; ++i) met += JudgeCycle(r.cycles[i].metrics).met() ? 1 : 0;
+    s["cycles_meeting_requirements"] = met;
     j["settled"] = s;
   }
   json ev = json::array();

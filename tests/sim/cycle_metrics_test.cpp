@@ -111,5 +111,100 @@ TEST(CycleMetricsTest, ContactLossCountedWhileValveLifted) {
   EXPECT_NEAR(m.contact_loss_duration_s, 70e-5, 1e-9);
 }
 
+// Whole engine cycles at 900 rpm (720 deg = 133.3 ms): the trapezoid event of FillCycle over
+// [10, 40] ms of each cycle; after it the valve hovers at `hover_lift` until `hover_end_s`
+// (from the cycle start), else it follows the target. Samples every 10 us, theta unwrapped.
+constexpr double kCycleS = 720.0 / 5400.0;
+
+void FillEngineCycle(CycleMetricsRecorder* rec, int cycle, double hover_lift, double hover_end_s) {
+  const double dt = 1e-5;
+  const int n = static_cast<int>(std::lround(kCycleS / dt));
+  for (int i = 0; i < n; ++i) {
+    const double tc = i * dt;
+    CycleSample s;
+    s.t_s = cycle * kCycleS + tc;
+    s.theta_deg = s.t_s * 5400.0;
+    if (tc > 0.010 && tc < 0.020) s.target_m = 0.010 * (tc - 0.010) / 0.010;
+    if (tc >= 0.020 && tc <= 0.030) s.target_m = 0.010;
+    if (tc > 0.030 && tc < 0.040) s.target_m = 0.010 * (0.040 - tc) / 0.010;
+    s.position_m = s.target_m;
+    s.valve_lift_m = (tc >= 0.040 && tc < hover_end_s) ? hover_lift : s.target_m;
+    s.valve_seated = s.valve_lift_m <= 0.0;
+    s.piston_curve_m = 0.05;
+    rec->Add(s);
+  }
+}
+
+TEST(CycleMetricsTest, ClosedPhaseRunsIntoTheNextCycleAndFlagsAHoveringValve) {
+  CycleMetricsRecorder rec(CycleMetricsOptions{}, 14000);
+  CycleMetrics c0, c1, c2;
+  // Cycle 0 hovers 0.3 mm up to 90 ms (the 3+3 MBDC without its closed-phase mode), cycle 1
+  // seats at once, cycle 2 hovers at 15 um (within the 20 um tolerance).
+  FillEngineCycle(&rec, 0, 0.3e-3, 0.090);
+  rec.Finish(0, 0.0, 0.0, &c0);
+  // Judged so far, up to the end of cycle 0: from 40 ms + 10 deg (1.85 ms) to 133.3 ms.
+  const double start_s = 0.040 + 10.0 / 5400.0;
+  ASSERT_TRUE(c0.closed_phase.judged);
+  EXPECT_FALSE(c0.closed_phase.complete);
+  EXPECT_FALSE(c0.closed_phase.seated());
+  EXPECT_NEAR(c0.closed_phase.start_deg, start_s * 5400.0, 0.06);
+  EXPECT_NEAR(c0.closed_phase.duration_s, kCycleS - start_s, 3e-5);  // to the last sample
+  EXPECT_NEAR(c0.closed_phase.max_valve_lift_m, 0.3e-3, 1e-12);
+
+  FillEngineCycle(&rec, 1, 0.0, 0.0);
+  rec.Finish(1, kCycleS, 720.0, &c1, &c0);
+  // Completed at cycle 1's opening (10 ms into it).
+  EXPECT_TRUE(c0.closed_phase.complete);
+  const double duration = kCycleS + 0.010 - start_s;
+  EXPECT_NEAR(c0.closed_phase.duration_s, duration, 2e-5);
+  EXPECT_NEAR(c0.closed_phase.unseated_fraction, (0.090 - start_s) / duration, 1e-3);
+  EXPECT_NEAR(c0.closed_phase.end_deg, 0.010 * 5400.0, 0.06);
+  // Cycle 1's own interval: seated so far.
+  EXPECT_TRUE(c1.closed_phase.seated());
+  EXPECT_FALSE(c1.closed_phase.complete);
+  EXPECT_EQ(c1.closed_phase.unseated_fraction, 0.0);
+
+  FillEngineCycle(&rec, 2, 15e-6, 0.120);
+  rec.Finish(2, 2 * kCycleS, 1440.0, &c2, &c1);
+  EXPECT_TRUE(c1.closed_phase.complete);
+  EXPECT_TRUE(c1.closed_phase.seated());
+  // The last cycle is judged up to the end of the run; 15 um counts as seated.
+  EXPECT_FALSE(c2.closed_phase.complete);
+  EXPECT_TRUE(c2.closed_phase.seated());
+  EXPECT_NEAR(c2.closed_phase.max_valve_lift_m, 15e-6, 1e-12);
+}
+
+TEST(CycleMetricsTest, SeatedToleranceAndDelayAreConfigurable) {
+  CycleMetricsOptions o;
+  o.seated_lift_m = 10e-6;
+  o.seated_delay_deg = 300.0;  // judged from 40 ms + 55.6 ms = 95.6 ms on
+  CycleMetricsRecorder rec(o, 14000);
+  CycleMetrics c0, c1;
+  FillEngineCycle(&rec, 0, 15e-6, 0.090);  // hovers at 15 um until 90 ms: before the interval
+  rec.Finish(0, 0.0, 0.0, &c0);
+  EXPECT_TRUE(c0.closed_phase.seated());
+  CycleMetricsRecorder strict(CycleMetricsOptions{.seated_lift_m = 10e-6}, 14000);
+  FillEngineCycle(&strict, 0, 15e-6, 0.090);
+  strict.Finish(0, 0.0, 0.0, &c1);
+  EXPECT_FALSE(c1.closed_phase.seated());
+}
+
+TEST(CycleMetricsTest, FirstCycleBeforeItsEventIsNotJudged) {
+  CycleMetricsRecorder rec(CycleMetricsOptions{}, 14000);
+  // No event at all: nothing to judge.
+  for (int i = 0; i < 1000; ++i) {
+    CycleSample s;
+    s.t_s = i * 1e-5;
+    s.theta_deg = s.t_s * 5400.0;
+    s.valve_lift_m = 1e-3;
+    s.valve_seated = false;
+    rec.Add(s);
+  }
+  CycleMetrics m;
+  rec.Finish(0, 0.0, 0.0, &m);
+  EXPECT_FALSE(m.closed_phase.judged);
+  EXPECT_FALSE(m.closed_phase.seated());
+}
+
 }  // namespace
 }  // namespace digihyd

@@ -39,6 +39,33 @@ TEST(RunOutputTest, SummaryHasTheContractKeysAndNullForNotReached) {
   EXPECT_EQ(j["settled"]["cycles"], 1);
 }
 
+TEST(RunOutputTest, SeatedBetweenEventsAndRequirementsPerCycle) {
+  RunResult r = SmallResult();
+  ClosedPhaseMetrics& cp = r.cycles[0].metrics.closed_phase;
+  cp.judged = true;
+  cp.start_deg = 380.0;
+  cp.end_deg = 110.0;
+  cp.duration_s = 0.08;
+  cp.unseated_s = 0.04;
+  cp.unseated_fraction = 0.5;
+  cp.max_valve_lift_m = 0.3e-3;
+  const auto j = SummaryJson(r, "", 5);
+  const auto& l = j["last_cycle"];
+  EXPECT_EQ(l["seated"], false);
+  EXPECT_DOUBLE_EQ(l["closed_phase"]["unseated_fraction"].get<double>(), 0.5);
+  EXPECT_DOUBLE_EQ(l["closed_phase"]["max_valve_lift_m"].get<double>(), 0.3e-3);
+  EXPECT_EQ(l["closed_phase"]["complete"], false);
+  EXPECT_EQ(j["per_cycle"][0]["seated"], false);
+  EXPECT_EQ(l["requirements"]["met"], false);
+  // The cycle has an event without a seat impact: seating is missed as well.
+  EXPECT_EQ(l["requirements"]["missed"][0], "seating_velocity");
+  EXPECT_EQ(l["requirements"]["missed"][1], "seated");
+  EXPECT_EQ(j["settled"]["unseated_cycles"], 1);
+  EXPECT_EQ(j["settled"]["cycles_meeting_requirements"], 0);
+  // Not judged: null, not false.
+  EXPECT_TRUE(SummaryJson(SmallResult(), "", 5)["last_cycle"]["seated"].is_null());
+}
+
 TEST(RunOutputTest, WritesTraceAndSummary) {
   const fs::path dir = fs::temp_directory_path() / "digihyd-run-output-test";
   fs::remove_all(dir);
