@@ -10,5 +10,6 @@ digihyd_add_library(mbdc
     valve_prediction.cpp
     mbdc_controller.cpp
     computation_delay.cpp
+    closed_phase.cpp
     controller_config.cpp
   DEPS digihyd::core digihyd::valvebank)

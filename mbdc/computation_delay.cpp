@@ -20,4 +20,10 @@ void ComputationDelayController::Step(const Measurements& m, const ReferenceSamp
   inner_->Step(m, ref, &held_);
 }
 
+void ComputationDelayController::FollowCommand(const Measurements& m, const ReferenceSample& ref,
+                                               const ValveCommand& applied) {
+  inner_->FollowCommand(m, ref, applied);
+  held_ = applied;
+}
+
 }  // namespace digihyd

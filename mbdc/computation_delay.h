@@ -16,6 +16,9 @@ class ComputationDelayController final : public Controller {
   std::string_view Name() const override { return inner_->Name(); }
   void Reset() override;
   void Step(const Measurements& m, const ReferenceSample& ref, ValveCommand* out) override;
+  // The inner controller follows `applied`, which is also what the next step outputs.
+  void FollowCommand(const Measurements& m, const ReferenceSample& ref,
+                     const ValveCommand& applied) override;
   Controller& inner() { return *inner_; }
 
  private:

@@ -36,12 +36,17 @@ struct ReferenceSample {
   double max_lift_m = 0.017;                   // event lift (adaptive tables are keyed by it)
 };
 
+// Which logic gave a command (diagnostics, traces): the tracking controller, or the closed
+// phase's vent or pre-fill (mbdc/closed_phase.h).
+enum class CommandMode : std::uint8_t { kTrack = 0, kVent = 1, kPrefill = 2 };
+
 // Output of one step. Proportional valve: spool demand in [-1, 1]. Banks: one on/off code
 // per edge, bit i = valve i (bank order) commanded open.
 struct ValveCommand {
   double spool_demand = 0.0;
   std::uint32_t supply_code = 0;  // P->A
   std::uint32_t tank_code = 0;    // A->T
+  CommandMode mode = CommandMode::kTrack;
 };
 
 class Controller {
@@ -51,6 +56,11 @@ class Controller {
   // Back to the state right after construction (no allocation).
   virtual void Reset() = 0;
   virtual void Step(const Measurements& m, const ReferenceSample& ref, ValveCommand* out) = 0;
+  // Another part of the controller (the closed-phase logic) gave `applied` at this step
+  // instead of Step(): bring the internal state (own valve model, previous code, minimum
+  // on/off timers, start boost) in line as if this controller had output it. No allocation.
+  virtual void FollowCommand(const Measurements& m, const ReferenceSample& ref,
+                             const ValveCommand& applied) = 0;
 };
 
 }  // namespace digihyd

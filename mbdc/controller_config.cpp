@@ -58,6 +58,35 @@ std::vector<AdaptiveGainRow> LoadGainTable(const ConfigNode& mbc) {
   return out;
 }
 
+ClosedPhaseParams LoadClosedPhase(const ConfigNode& c) {
+  ClosedPhaseParams p;
+  p.enabled = c.Boolean("enabled", p.enabled);
+  p.vent_after_close_deg = c.Number("vent_after_close_deg", p.vent_after_close_deg, {-90.0, 360.0});
+  p.prefill_before_open_deg =
+      c.Number("prefill_before_open_deg", p.prefill_before_open_deg, {0.0, 360.0});
+  p.prefill_fraction = c.Number("prefill_fraction", p.prefill_fraction, Range::Fraction());
+  p.crack_lift_m =
+      c.Number("crack_lift_mm", p.crack_lift_m / units::kMPerMm, {0.001, 5.0}) * units::kMPerMm;
+  const double gain = c.Number("crack_learning_gain", p.crack_learning_gain, Range::Fraction());
+  if (!(gain > 0.0)) c.Fail("crack_learning_gain", "a gain in (0, 1]");
+  p.crack_learning_gain = gain;
+  p.initial_crack_pressure_pa =
+      c.Number("initial_crack_pressure_mpa", 0.0, Range::NonNegative()) * units::kPaPerMPa;
+  p.vent_tank_valves = c.Choice("vent_tank_valves", "smallest", {"smallest", "all"}) == "all"
+                           ? VentTankValves::kAll
+                           : VentTankValves::kSmallest;
+  auto opening = [&c](const char* key, double def) {
+    const double v = c.Number(key, def, Range::Fraction());
+    if (!(v > 0.0)) c.Fail(key, "a spool opening in (0, 1]");
+    return v;
+  };
+  p.vent_spool_opening = opening("vent_spool_opening", p.vent_spool_opening);
+  p.prefill_spool_opening = opening("prefill_spool_opening", p.prefill_spool_opening);
+  p.prefill_band_pa = c.Number("prefill_band_mpa", units::ToMPa(p.prefill_band_pa), {0.01, 100.0}) *
+                      units::kPaPerMPa;
+  return p;
+}
+
 MbdcSearch SearchFromName(const std::string& s) {
   if (s == "crossfree") return MbdcSearch::kCrossFree;
   if (s == "sorted") return MbdcSearch::kSorted;
@@ -144,6 +173,8 @@ ControllerConfig LoadControllerSection(const ConfigNode& c) {
       m.weights.pressure == 0.0) {
     w.Fail("", "at least one cost weight > 0");
   }
+  cfg.closed_phase = LoadClosedPhase(c.Section("closed_phase"));
+  cfg.closed_phase.chamber_capacitance_m3_per_pa = m.chamber_capacitance_m3_per_pa;
   m.gain_rows = cfg.mbc.gain_rows;
   m.start_boost_lift_m = cfg.mbc.start_boost_lift_m;
   return cfg;
@@ -185,6 +216,19 @@ std::unique_ptr<Controller> MakeController(const ControllerConfig& config,
       }
       c = std::make_unique<MbdcController>(p, *context.supply_bank, *context.tank_bank);
       break;
+    }
+  }
+  if (config.closed_phase.enabled) {
+    ClosedPhaseParams cp = config.closed_phase;
+    cp.open_start_deg = context.open_start_deg;
+    cp.close_end_deg = context.close_end_deg;
+    cp.transition_dp_pa = context.transition_dp_pa;
+    cp.command_latency_s = config.computation_delay ? config.period_s : 0.0;
+    if (config.kind == ControllerKind::kMbdc) {
+      c = std::make_unique<ClosedPhaseController>(cp, std::move(c), *context.supply_bank,
+                                                  *context.tank_bank);
+    } else {
+      c = std::make_unique<ClosedPhaseController>(cp, std::move(c));
     }
   }
   if (config.computation_delay) {

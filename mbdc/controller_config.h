@@ -18,6 +18,11 @@
 //            seat_drain_lift_mm: 0 (off; see MbdcParams::seat_drain_lift_m),
 //            prediction_lead_ms: (absent: the banks' longest full response),
 //            request_lead_ms: (absent: latency + the valves' delay + half transition; 0: off)}
+//     closed_phase: {enabled: true, vent_after_close_deg: 0, prefill_before_open_deg: 20,
+//            prefill_fraction: 0.8, crack_lift_mm: 0.3, crack_learning_gain: 0.5,
+//            initial_crack_pressure_mpa: 0, vent_tank_valves: smallest|all,
+//            vent_spool_opening: 0.1, prefill_spool_opening: 0.1, prefill_band_mpa: 2}
+//                                              mbdc/closed_phase.h; every kind
 //
 // The mbc table and start_boost_lift_mm also serve MBDC (same velocity request). Every key is
 // read whatever the kind, so a valid key is never reported as unknown; the composer calls
@@ -29,6 +34,7 @@
 #include <memory>
 
 #include "core/config.h"
+#include "mbdc/closed_phase.h"
 #include "mbdc/controller.h"
 #include "mbdc/delay_compensation.h"
 #include "mbdc/mbc_controller.h"
@@ -49,6 +55,8 @@ struct ControllerConfig {
   // Plant-side fields (area, K_vPA, dp_t) are filled by MakeController from the context.
   MbcParams mbc;
   MbdcParams mbdc;
+  // Event angles, chamber capacitance, dp_t and latency are filled by MakeController.
+  ClosedPhaseParams closed_phase;
   bool kp_open_given = false;  // p.kp_open_per_m was set in the file (else: placeholder)
 };
 
@@ -65,11 +73,15 @@ struct ControllerContext {
   double proportional_k = FlowCoefficientFromRating(units::Lpm(100.0), units::MPa(3.5));
   const ValveBank* supply_bank = nullptr;  // MBDC (copied)
   const ValveBank* tank_bank = nullptr;    // MBDC (copied)
+  // The profile's event angles (closed-phase switch-over instants are relative to them).
+  double open_start_deg = 110.0;
+  double close_end_deg = 370.0;
 };
 
-// Builds the configured controller (wrapped in a one-period delay when computation_delay is
-// set; MBDC then also predicts with that latency). Throws InputError when the context lacks
-// what the kind needs (MBDC without banks) or a parameter is invalid.
+// Builds the configured controller: the tracking controller inside the closed-phase logic
+// (unless closed_phase.enabled is false), wrapped in a one-period delay when computation_delay
+// is set (MBDC and the closed-phase logic then also predict with that latency). Throws InputError
+// when the context lacks what the kind needs (MBDC without banks) or a parameter is invalid.
 std::unique_ptr<Controller> MakeController(const ControllerConfig& config,
                                            const ControllerContext& context);
 

@@ -51,6 +51,12 @@ MbcController::MbcController(const MbcParams& params)
   }
 }
 
+void MbcController::FollowCommand(const Measurements&, const ReferenceSample&,
+                                  const ValveCommand&) {
+  boost_.Reset();
+  last_v_req_ = 0.0;
+}
+
 void MbcController::Reset() {
   boost_.Reset();
   last_v_req_ = 0.0;

@@ -42,6 +42,9 @@ class MbcController final : public Controller {
   std::string_view Name() const override { return "mbc"; }
   void Reset() override;
   void Step(const Measurements& m, const ReferenceSample& ref, ValveCommand* out) override;
+  // The start boost re-arms (the next rise starts with it).
+  void FollowCommand(const Measurements& m, const ReferenceSample& ref,
+                     const ValveCommand& applied) override;
 
   const MbcParams& params() const { return params_; }
   // Openings searched, in scan order (increasing |u|).

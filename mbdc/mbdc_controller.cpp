@@ -563,6 +563,18 @@ double MbdcController::PredictedFlow(const MbdcSearchInput& in, std::uint32_t cp
   return s_.q_p.at(cp) - s_.q_t.at(ct);
 }
 
+void MbdcController::FollowCommand(const Measurements& m, const ReferenceSample&,
+                                   const ValveCommand& applied) {
+  const double t_apply = m.time_s + params_.command_latency_s;
+  bank_p_.ApplyCode(applied.supply_code, t_apply, &state_p_);
+  bank_t_.ApplyCode(applied.tank_code, t_apply, &state_t_);
+  prev_p_ = applied.supply_code;
+  prev_t_ = applied.tank_code;
+  last_time_s_ = t_apply;
+  boost_.Reset();
+  last_v_req_ = 0.0;
+}
+
 void MbdcController::Step(const Measurements& m, const ReferenceSample& ref, ValveCommand* out) {
   if (ref.max_lift_m != gains_lift_m_ || m.rpm != gains_rpm_) {
     table_gains_.Lookup(ref.max_lift_m, m.rpm, &gains_);

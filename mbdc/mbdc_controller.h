@@ -153,6 +153,10 @@ class MbdcController final : public Controller {
   // Valves closed and healthy, previous code 0, boost re-armed.
   void Reset() override;
   void Step(const Measurements& m, const ReferenceSample& ref, ValveCommand* out) override;
+  // Applies `applied` to the own valve model (at t + latency) as the previous code; the
+  // minimum on/off timers then run from those edges, and the start boost re-arms.
+  void FollowCommand(const Measurements& m, const ReferenceSample& ref,
+                     const ValveCommand& applied) override;
 
   // Tells the bank model that valve `index` (0-based, bank order) of `edge` has `fault`
   // (kHealthy clears it; factor for kDegraded). No allocation. Throws std::out_of_range for

@@ -27,6 +27,8 @@ class PController final : public Controller {
   std::string_view Name() const override { return "p"; }
   void Reset() override {}
   void Step(const Measurements& m, const ReferenceSample& ref, ValveCommand* out) override;
+  // Stateless: nothing to follow.
+  void FollowCommand(const Measurements&, const ReferenceSample&, const ValveCommand&) override {}
 
   const PControllerParams& params() const { return params_; }
   // The gain used for a reference in `phase` [1/m].

@@ -9,6 +9,7 @@
 #include <fmt/format.h>
 
 #include "core/crank_angle.h"
+#include "mbdc/closed_phase.h"
 #include "mbdc/computation_delay.h"
 #include "mbdc/delay_compensation.h"
 #include "mbdc/mbdc_controller.h"
@@ -24,9 +25,14 @@ namespace {
 
 constexpr int kMaxLoggedContactLosses = 50;
 
-// Tells a model-based digital controller (possibly behind a computation delay) about a fault.
+// Tells a model-based digital controller (possibly behind a computation delay and the
+// closed-phase logic, which keeps a valve model of its own) about a fault.
 void NotifyFault(Controller* c, ValveEdge edge, int index, ValveFault fault, double factor) {
   if (auto* d = dynamic_cast<ComputationDelayController*>(c)) c = &d->inner();
+  if (auto* p = dynamic_cast<ClosedPhaseController*>(c)) {
+    p->SetValveFault(edge == ValveEdge::kSupply, index, fault, factor);
+    c = &p->inner();
+  }
   if (auto* m = dynamic_cast<MbdcController*>(c)) m->SetValveFault(edge, index, fault, factor);
 }
 
@@ -47,6 +53,8 @@ class Runner {
     ctx.area_a_m2 = cfg.plant.geometry.area_a_m2;
     ctx.transition_dp_pa = cfg.plant.oil.orifice_transition_pa;
     ctx.proportional_k = cfg.plant.proportional_valve.FlowCoefficient();
+    ctx.open_start_deg = cfg.profile.OpenStartDeg();
+    ctx.close_end_deg = cfg.profile.CloseEndDeg();
     if (banks_) {
       supply_.emplace(cfg.banks.supply_bank);
       tank_.emplace(cfg.banks.tank_bank);
@@ -279,7 +287,7 @@ class Runner {
                     "tracking_error_m", "p_a_pa",         "p_rail_pa",         "p_tank_pa",
                     "p_b_pa",           "p_cyl_pa",       "q_supply_edge_m3s", "q_tank_edge_m3s",
                     "q_pump_m3s",       "f_gas_n",        "f_contact_n",       "yoke_contact",
-                    "valve_seated"};
+                    "valve_seated",     "control_mode"};
     if (banks_) {
       for (int i = 0; i < supply_->valve_count(); ++i) {
         trace_names_.push_back(fmt::format("cmd_p{}", i + 1));
@@ -324,7 +332,8 @@ class Runner {
                        o.f_gas_n,
                        o.f_contact_n,
                        o.actuator_yoke_contact ? 1.0 : 0.0,
-                       o.valve_seated ? 1.0 : 0.0});
+                       o.valve_seated ? 1.0 : 0.0,
+                       static_cast<double>(cmd.mode)});
     if (banks_) {
       for (int i = 0; i < supply_->valve_count(); ++i) {
         v.push_back((cmd.supply_code >> i) & 1u);

@@ -10,6 +10,7 @@
 
 #include <gtest/gtest.h>
 
+#include "mbdc/closed_phase.h"
 #include "mbdc/computation_delay.h"
 #include "mbdc/controller_config.h"
 #include "mbdc/delay_compensation.h"
@@ -174,6 +175,28 @@ TEST(AllocationTest, FactoryControllersAndTheComputationDelay) {
     auto c = MakeController(cfg, ctx);
     EXPECT_EQ(AllocationsInSteps(*c, 2000, 6), 0) << ControllerKindName(kind);
   }
+}
+
+TEST(AllocationTest, ClosedPhaseWrapperInEveryMode) {
+  // Whole cycles (vent, pre-fill with the own valve model, tracking), banks and proportional.
+  ClosedPhaseParams p;
+  p.initial_crack_pressure_pa = 15e6;
+  const ValveBanksConfig banks = DefaultValveBanksConfig();
+  const ValveBank supply(banks.supply_bank), tank(banks.tank_bank);
+  ClosedPhaseController b(p, std::make_unique<MbdcController>(MbdcParams{}, supply, tank), supply,
+                          tank);
+  EXPECT_EQ(AllocationsInSteps(b, 4000, 7), 0);
+  long n;
+  {
+    CountAllocations counter;
+    b.SetValveFault(true, 0, ValveFault::kStuckClosed, 1.0);
+    b.Reset();
+    n = counter.count();
+  }
+  EXPECT_EQ(n, 0) << "SetValveFault, Reset";
+  EXPECT_EQ(AllocationsInSteps(b, 4000, 8), 0) << "with a fault";
+  ClosedPhaseController m(p, std::make_unique<MbcController>(MbcParams{}));
+  EXPECT_EQ(AllocationsInSteps(m, 4000, 9), 0);
 }
 
 TEST(AllocationTest, ReferenceAndDelayCompensationPerStepParts) {
