@@ -9,6 +9,7 @@
 #include <fmt/format.h>
 
 #include "core/crank_angle.h"
+#include "mbdc/closed_phase.h"
 #include "mbdc/computation_delay.h"
 #include "mbdc/delay_compensation.h"
 #include "mbdc/mbdc_controller.h"
@@ -25,9 +26,14 @@ namespace {
 
 constexpr int kMaxLoggedContactLosses = 50;
 
-// Tells a model-based digital controller (possibly behind a computation delay) about a fault.
+// Tells a model-based digital controller (possibly behind a computation delay and the
+// closed-phase logic, which keeps a valve model of its own) about a fault.
 void NotifyFault(Controller* c, ValveEdge edge, int index, ValveFault fault, double factor) {
   if (auto* d = dynamic_cast<ComputationDelayController*>(c)) c = &d->inner();
+  if (auto* p = dynamic_cast<ClosedPhaseController*>(c)) {
+    p->SetValveFault(edge == ValveEdge::kSupply, index, fault, factor);
+    c = &p->inner();
+  }
   if (auto* m = dynamic_cast<MbdcController*>(c)) m->SetValveFault(edge, index, fault, factor);
 }
 
@@ -48,6 +54,8 @@ class Runner final : public StepObserver {
     ctx.area_a_m2 = cfg.plant.geometry.area_a_m2;
     ctx.transition_dp_pa = cfg.plant.oil.orifice_transition_pa;
     ctx.proportional_k = cfg.plant.proportional_valve.FlowCoefficient();
+    ctx.open_start_deg = cfg.profile.OpenStartDeg();
+    ctx.close_end_deg = cfg.profile.CloseEndDeg();
     if (banks_) {
       supply_.emplace(cfg.banks.supply_bank);
       tank_.emplace(cfg.banks.tank_bank);
@@ -59,7 +67,7 @@ class Runner final : public StepObserver {
     controller_ = MakeController(cfg.controller, ctx);
     cycle_s_ = CycleDurationS(cfg.engine.rpm);
     const auto per_cycle = static_cast<std::size_t>(cycle_s_ / cfg.simulation.step_s) + 64;
-    metrics_.emplace(CycleMetricsOptions{}, per_cycle);
+    metrics_.emplace(cfg.simulation.metrics, per_cycle);
     SetUpTrace();
   }
 
@@ -138,7 +146,8 @@ class Runner final : public StepObserver {
         t = t_next;
       }
       // End of cycle: metrics, energy, switches, delay compensation.
-      metrics_->Finish(cycle, t_start, clock_.AngleDeg(t_start), &rep.metrics);
+      metrics_->Finish(cycle, t_start, clock_.AngleDeg(t_start), &rep.metrics,
+                       r.cycles.empty() ? nullptr : &r.cycles.back().metrics);
       const FlankLags lags = lag_meter_.Lags();
       rep.metrics.lag_open_s = lags.opening_valid ? lags.opening_lag_s : CycleMetrics::kNaN;
       rep.metrics.lag_close_s = lags.closing_valid ? lags.closing_lag_s : CycleMetrics::kNaN;
@@ -325,7 +334,7 @@ class Runner final : public StepObserver {
                     "tracking_error_m", "p_a_pa",         "p_rail_pa",         "p_tank_pa",
                     "p_b_pa",           "p_cyl_pa",       "q_supply_edge_m3s", "q_tank_edge_m3s",
                     "q_pump_m3s",       "f_gas_n",        "f_contact_n",       "yoke_contact",
-                    "valve_seated"};
+                    "valve_seated",     "control_mode"};
     if (banks_) {
       for (int i = 0; i < supply_->valve_count(); ++i) {
         trace_names_.push_back(fmt::format("cmd_p{}", i + 1));
@@ -370,7 +379,8 @@ class Runner final : public StepObserver {
                        o.f_gas_n,
                        o.f_contact_n,
                        o.actuator_yoke_contact ? 1.0 : 0.0,
-                       o.valve_seated ? 1.0 : 0.0});
+                       o.valve_seated ? 1.0 : 0.0,
+                       static_cast<double>(cmd.mode)});
     if (banks_) {
       for (int i = 0; i < supply_->valve_count(); ++i) {
         v.push_back((cmd.supply_code >> i) & 1u);

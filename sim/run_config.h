@@ -5,7 +5,9 @@
 //   valves:     kind: proportional | banks   (read here; the rest by plant/ and valvebank/)
 //   simulation: cycles, integrator (fast | reference), step_us (reference), fast_max_step_us,
 //               fast_relative_tolerance, fast_position_tolerance_um, trace_interval_ms,
-//               settled_cycles, position_noise_um, pressure_noise_kpa, seed
+//               settled_cycles, position_noise_um, pressure_noise_kpa, seed,
+//               seated_delay_deg: 10   the closed phase is judged from close end + this
+//               seated_lift_um: 20     GEV lift up to which the valve counts as seated
 
 #include <cstdint>
 #include <string>
@@ -18,6 +20,7 @@
 #include "mbdc/controller_config.h"
 #include "plant/plant_integrator.h"
 #include "plant/plant_params.h"
+#include "sim/cycle_metrics.h"
 #include "valvebank/bank_config.h"
 
 namespace digihyd {
@@ -34,6 +37,7 @@ struct SimulationParams {
   double position_noise_m = 0.0;
   double pressure_noise_pa = 0.0;
   std::uint64_t seed = 1;
+  CycleMetricsOptions metrics;  // seated_delay_deg, seated_lift_m from the file
 };
 
 struct RunConfig {
