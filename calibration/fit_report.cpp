@@ -5,11 +5,13 @@
 #include <cstdio>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <sstream>
 
 #include "core/config.h"
 #include "core/csv.h"
 #include "core/gnuplot.h"
+#include "core/number_format.h"
 #include "core/staging_dir.h"
 #include "core/units.h"
 
@@ -173,6 +175,44 @@ std::string FitYamlFragment(const FitSummary& s, const FitModel& model) {
   return out.str();
 }
 
+namespace {
+
+// residuals.png: p_A measured (and fitted) and the residual against time.
+std::string ResidualPlotScript(const FitSummary& s, const std::string& png) {
+  const FitResidualTrace& t = s.trace;
+  const bool oe = s.residual_unit == "Pa";
+  const double residual_scale = oe ? 1e-3 : 6e4;  // kPa, or L/min
+  const std::vector<std::size_t> keep = EnvelopeSampleIndices(
+      {t.measured_pa.data(), t.fitted_pa.data(), t.residual.data()}, t.time_s.size(), 2000);
+  std::string script = "$R << EOD\n";
+  char buf[kMaxFormattedDoubleChars + 1];
+  for (const std::size_t i : keep) {
+    for (const double v : {t.time_s[i], t.measured_pa[i] * 1e-6, t.fitted_pa[i] * 1e-6,
+                           t.residual[i] * residual_scale}) {
+      script.append(buf, FormatGeneral(v, 7, buf));
+      script += ' ';
+    }
+    script += '\n';
+  }
+  script += "EOD\nset terminal pngcairo size 1000,700 font ',10'\nset output " + GnuplotQuote(png) +
+            "\nset multiplot layout 2,1\nset grid\nset xlabel 'time [s]'\n";
+  if (oe) {
+    script +=
+        "set ylabel 'p_A [MPa]'\nplot $R using 1:2 with lines title 'measured', "
+        "$R using 1:3 with lines title 'fitted'\n";
+    script +=
+        "set ylabel 'residual [kPa]'\nplot $R using 1:4 with lines title 'fitted - measured'\n";
+  } else {
+    script += "set ylabel 'p_A [MPa]'\nplot $R using 1:2 with lines title 'measured (smoothed)'\n";
+    script +=
+        "set ylabel 'residual [L/min]'\nplot $R using 1:4 with lines title 'continuity "
+        "residual'\n";
+  }
+  return script + "unset multiplot\nset output\n";
+}
+
+}  // namespace
+
 FitOutputFiles WriteFitOutputs(const std::string& out_dir, const FitSummary& s,
                                const FitModel& model) {
   FitOutputFiles result;
@@ -187,6 +227,14 @@ FitOutputFiles WriteFitOutputs(const std::string& out_dir, const FitSummary& s,
   write_text("fit.json", FitSummaryJson(s) + "\n");
   write_text("valves_fit.yaml", FitYamlFragment(s, model));
   write_text("fit_table.txt", FitSummaryTable(s));
+  // The residual plot draws from an inline data block of the samples that show on a
+  // 1000-pixel axis; gnuplot runs while residuals.csv is written.
+  std::optional<GnuplotRun> plot;
+  if (!GnuplotAvailable()) {
+    result.plot_message = "gnuplot not found on PATH: residual plot skipped";
+  } else {
+    plot.emplace(ResidualPlotScript(s, staging.File("residuals.png")));
+  }
   {
     const std::string unit = s.residual_unit == "Pa" ? "pa" : "m3s";
     CsvWriter csv(staging.File("residuals.csv"),
@@ -204,31 +252,9 @@ FitOutputFiles WriteFitOutputs(const std::string& out_dir, const FitSummary& s,
     csv.Close();
     result.files.push_back("residuals.csv");
   }
-  if (!GnuplotAvailable()) {
-    result.plot_message = "gnuplot not found on PATH: residual plot skipped";
-  } else {
-    const bool oe = s.residual_unit == "Pa";
-    std::string script =
-        "set datafile separator ','\nset terminal pngcairo size 1000,700 font ',10'\n"
-        "set output " +
-        GnuplotQuote(staging.File("residuals.png")) +
-        "\nset multiplot layout 2,1\nset grid\nset xlabel 'time [s]'\n";
-    const std::string data = GnuplotQuote(staging.File("residuals.csv"));
-    if (oe) {
-      script += "set ylabel 'p_A [MPa]'\nplot " + data +
-                " using 1:($3/1e6) with lines title 'measured', '' using 1:($4/1e6) with lines "
-                "title 'fitted'\n";
-      script += "set ylabel 'residual [kPa]'\nplot " + data +
-                " using 1:($5/1e3) with lines title 'fitted - measured'\n";
-    } else {
-      script += "set ylabel 'p_A [MPa]'\nplot " + data +
-                " using 1:($3/1e6) with lines title 'measured (smoothed)'\n";
-      script += "set ylabel 'residual [L/min]'\nplot " + data +
-                " using 1:($5*6e4) with lines title 'continuity residual'\n";
-    }
-    script += "unset multiplot\n";
+  if (plot) {
     std::string error;
-    if (RunGnuplot(script, &error)) {
+    if (plot->Wait(&error)) {
       result.plot_written = true;
       result.files.push_back("residuals.png");
     } else {

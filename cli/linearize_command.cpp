@@ -318,11 +318,12 @@ std::string WriteOutputFolder(const LinearAnalysisResult& r, const json& summary
         VerticalMark(fe, fmt::format("{:g} Hz", fe), 2);
     const std::string cl_phase = VerticalMark(fe, fmt::format("{:g} Hz", fe), 2);
     std::string error;
+    // Both figures in one gnuplot run (one start-up, fonts loaded once).
     const bool ok = RunGnuplot(BodeScript((staging_path / "bode_open_loop.png").string(), ol_title,
-                                          open_loop, ol_marks, ol_phase),
-                               &error) &&
-                    RunGnuplot(BodeScript((staging_path / "bode_closed_loop.png").string(),
-                                          cl_title, closed_loop, cl_marks, cl_phase),
+                                          open_loop, ol_marks, ol_phase) +
+                                   "reset\n" +
+                                   BodeScript((staging_path / "bode_closed_loop.png").string(),
+                                              cl_title, closed_loop, cl_marks, cl_phase),
                                &error);
     if (ok) {
       plot_note = "plots: bode_open_loop.png, bode_closed_loop.png";

@@ -1,6 +1,5 @@
 #include "core/csv.h"
 
-#include <fmt/compile.h>
 #include <fmt/format.h>
 
 #include <charconv>
@@ -12,6 +11,7 @@
 #include <string_view>
 
 #include "core/config.h"
+#include "core/number_format.h"
 
 namespace digihyd {
 
@@ -196,7 +196,7 @@ CsvWriter::CsvWriter(const std::string& path, std::vector<std::string> columns,
   head += '\n';
   std::fwrite(head.data(), 1, head.size(), f_);
   // %.9g needs at most 16 characters plus the separator.
-  row_buffer_.resize(columns_.size() * 32 + 2);
+  row_buffer_.resize(columns_.size() * (kMaxFormattedDoubleChars + 1) + 2);
 }
 
 CsvWriter::~CsvWriter() {
@@ -214,7 +214,7 @@ void CsvWriter::WriteRow(const double* values) {
       *out++ = 'a';
       *out++ = 'n';
     } else {
-      out = fmt::format_to(out, FMT_COMPILE("{:.9g}"), v);
+      out = FormatGeneral(v, 9, out);
     }
   }
   *out++ = '\n';

@@ -3,12 +3,14 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 
 #include <fmt/format.h>
 
 #include "core/config.h"
 #include "core/csv.h"
 #include "core/gnuplot.h"
+#include "core/number_format.h"
 
 namespace digihyd {
 
@@ -159,50 +161,132 @@ void WriteTrace(const RunTrace& t, const std::string& path) {
 
 int Col(const RunTrace& t, const std::string& name) {
   for (std::size_t i = 0; i < t.columns.size(); ++i) {
-    if (t.columns[i] == name) return static_cast<int>(i) + 1;  // gnuplot is 1-based
+    if (t.columns[i] == name) return static_cast<int>(i);
   }
-  return 0;
+  return -1;
 }
 
-std::string PlotScript(const RunResult& r, const std::string& dir) {
+// The plots show the last cycle: only its rows go into the script, as inline data blocks in
+// plot units, so gnuplot reads only what it draws (the whole trace stays in trace.csv).
+//   $C: 1 crank [deg], 2 target, 3 reference, 4 actuator, 5 valve train, 6 error [mm], 7 p_A,
+//       8 p_rail, 9 p_T [MPa], and for the proportional valve 10 spool demand, 11 position.
+//   $V<2i>, $V<2i+1> (banks): command and opening of valve i (P1.., T1..), crank and value,
+//       only the points where the value changes (the ends of every constant run), because
+//       a raster line drawn through them is the same line.
+struct PlotColumn {
+  int trace_column;
+  double scale;
+};
+
+struct LastCycleRows {
+  std::size_t begin = 0, end = 0;
+};
+
+LastCycleRows FindLastCycleRows(const RunResult& r) {
   const RunTrace& t = r.trace;
-  const std::string trace = GnuplotQuote(dir + "/trace.csv");
+  const std::size_t nc = t.columns.size();
+  const int ct = Col(t, "time_s"), ca = Col(t, "crank_deg");
+  LastCycleRows rows;
+  if (ct < 0 || ca < 0) return rows;
+  const double t0 = r.cycles.empty() ? 0.0 : r.cycles.back().metrics.start_time_s;
+  rows.begin = t.rows();
+  while (rows.begin > 0 && t.values[(rows.begin - 1) * nc + ct] >= t0) --rows.begin;
+  rows.end = rows.begin;
+  // Stop where the wrapped crank angle starts over (the first sample of a next cycle).
+  for (double last = -1.0; rows.end < t.rows(); ++rows.end) {
+    const double a = t.values[rows.end * nc + ca];
+    if (a < last) break;
+    last = a;
+  }
+  return rows;
+}
+
+void AppendNumber(double v, std::string* s) {
+  char buf[kMaxFormattedDoubleChars + 1];
+  s->append(buf, FormatGeneral(v, 7, buf));
+}
+
+void AppendCurveBlock(const RunTrace& t, LastCycleRows rows, const std::vector<PlotColumn>& cols,
+                      const std::string& name, std::string* s) {
+  const std::size_t nc = t.columns.size();
+  *s += "$" + name + " << EOD\n";
+  for (std::size_t row = rows.begin; row < rows.end; ++row) {
+    const double* v = &t.values[row * nc];
+    for (std::size_t j = 0; j < cols.size(); ++j) {
+      if (j) *s += ' ';
+      AppendNumber(cols[j].trace_column >= 0 ? v[cols[j].trace_column] * cols[j].scale : NAN, s);
+    }
+    *s += '\n';
+  }
+  *s += "EOD\n";
+}
+
+// Crank angle and one column, without the interior points of constant runs.
+void AppendRasterBlock(const RunTrace& t, LastCycleRows rows, int crank_col, int col,
+                       const std::string& name, std::string* s) {
+  const std::size_t nc = t.columns.size();
+  *s += "$" + name + " << EOD\n";
+  for (std::size_t row = rows.begin; row < rows.end && col >= 0; ++row) {
+    const double v = t.values[row * nc + col];
+    const bool interior = row > rows.begin && row + 1 < rows.end &&
+                          t.values[(row - 1) * nc + col] == v &&
+                          t.values[(row + 1) * nc + col] == v;
+    if (interior) continue;
+    AppendNumber(t.values[row * nc + crank_col], s);
+    *s += ' ';
+    AppendNumber(v, s);
+    *s += '\n';
+  }
+  *s += "EOD\n";
+}
+
+void AppendLastCycleBlocks(const RunResult& r, std::string* s) {
+  const RunTrace& t = r.trace;
+  const LastCycleRows rows = FindLastCycleRows(r);
+  std::vector<PlotColumn> c = {
+      {Col(t, "crank_deg"), 1.0},    {Col(t, "target_m"), 1e3},   {Col(t, "reference_m"), 1e3},
+      {Col(t, "y_actuator_m"), 1e3}, {Col(t, "y_valve_m"), 1e3},  {Col(t, "tracking_error_m"), 1e3},
+      {Col(t, "p_a_pa"), 1e-6},      {Col(t, "p_rail_pa"), 1e-6}, {Col(t, "p_tank_pa"), 1e-6}};
+  if (r.valve_kind != "banks") {
+    c.push_back({Col(t, "spool_demand"), 1.0});
+    c.push_back({Col(t, "spool_position"), 1.0});
+  }
+  AppendCurveBlock(t, rows, c, "C", s);
+  if (r.valve_kind != "banks") return;
+  for (int i = 0; i < r.supply_valves + r.tank_valves; ++i) {
+    const bool sup = i < r.supply_valves;
+    const int k = sup ? i + 1 : i - r.supply_valves + 1;
+    const char* e = sup ? "p" : "t";
+    AppendRasterBlock(t, rows, c[0].trace_column, Col(t, fmt::format("cmd_{}{}", e, k)),
+                      fmt::format("V{}", 2 * i), s);
+    AppendRasterBlock(t, rows, c[0].trace_column, Col(t, fmt::format("x_{}{}", e, k)),
+                      fmt::format("V{}", 2 * i + 1), s);
+  }
+}
+
+}  // namespace
+
+std::string RunPlotScript(const RunResult& r, const std::string& dir) {
   std::string s;
-  s += "set datafile separator ','\nset terminal pngcairo size 1000,600 font ',10'\n";
+  s.reserve(64 * 1024);
+  AppendLastCycleBlocks(r, &s);
+  s += "set terminal pngcairo size 1000,600 font ',10'\n";
   s += "set key outside right\nset grid\n";
-  // Last cycle only for lift and pressures.
-  double t0 = 0.0;
-  if (!r.cycles.empty()) t0 = r.cycles.back().metrics.start_time_s;
-  const int ct = Col(t, "time_s");
   // Lift with tracking error.
   s += fmt::format("set output {}\n", GnuplotQuote(dir + "/lift.png"));
   s += "set multiplot layout 2,1 title 'Last cycle: lift and tracking error'\n";
   s += "set ylabel 'lift [mm]'\nunset xlabel\n";
-  s += fmt::format(
-      "plot {0} every ::1 using (${1}>={2} ? $2 : 1/0):(${1}>={2} ? ${3}*1e3 : 1/0) w l lw 2 t "
-      "'target', "
-      "'' every ::1 using (${1}>={2} ? $2 : 1/0):(${1}>={2} ? ${4}*1e3 : 1/0) w l dt 2 t "
-      "'reference', "
-      "'' every ::1 using (${1}>={2} ? $2 : 1/0):(${1}>={2} ? ${5}*1e3 : 1/0) w l t 'actuator', "
-      "'' every ::1 using (${1}>={2} ? $2 : 1/0):(${1}>={2} ? ${6}*1e3 : 1/0) w l t 'valve "
-      "train'\n",
-      trace, ct, t0, Col(t, "target_m"), Col(t, "reference_m"), Col(t, "y_actuator_m"),
-      Col(t, "y_valve_m"));
+  s += "plot $C using 1:2 w l lw 2 t 'target', $C using 1:3 w l dt 2 t 'reference', "
+       "$C using 1:4 w l t 'actuator', $C using 1:5 w l t 'valve train'\n";
   s += "set ylabel 'error [mm]'\nset xlabel 'crank angle [deg]'\n";
-  s += fmt::format(
-      "plot {0} every ::1 using (${1}>={2} ? $2 : 1/0):(${1}>={2} ? ${3}*1e3 : 1/0) w l t 'target "
-      "- actuator', 0.5 w l dt 3 lc 'red' t '+-0.5 mm', -0.5 w l dt 3 lc 'red' notitle\n",
-      trace, ct, t0, Col(t, "tracking_error_m"));
+  s += "plot $C using 1:6 w l t 'target - actuator', 0.5 w l dt 3 lc 'red' t '+-0.5 mm', "
+       "-0.5 w l dt 3 lc 'red' notitle\n";
   s += "unset multiplot\n";
   // Pressures.
   s += fmt::format("set output {}\n", GnuplotQuote(dir + "/pressures.png"));
   s += "set title 'Last cycle: pressures'\nset ylabel 'pressure [MPa]'\nset xlabel 'crank angle "
        "[deg]'\n";
-  s += fmt::format(
-      "plot {0} every ::1 using (${1}>={2} ? $2 : 1/0):(${1}>={2} ? ${3}*1e-6 : 1/0) w l t 'p_A', "
-      "'' every ::1 using (${1}>={2} ? $2 : 1/0):(${1}>={2} ? ${4}*1e-6 : 1/0) w l t 'p_rail', "
-      "'' every ::1 using (${1}>={2} ? $2 : 1/0):(${1}>={2} ? ${5}*1e-6 : 1/0) w l t 'p_T'\n",
-      trace, ct, t0, Col(t, "p_a_pa"), Col(t, "p_rail_pa"), Col(t, "p_tank_pa"));
+  s += "plot $C using 1:7 w l t 'p_A', $C using 1:8 w l t 'p_rail', $C using 1:9 w l t 'p_T'\n";
   // Valve states.
   s += fmt::format("set output {}\n", GnuplotQuote(dir + "/valves.png"));
   if (r.valve_kind == "banks") {
@@ -216,32 +300,18 @@ std::string PlotScript(const RunResult& r, const std::string& dir) {
     }
     s += ")\nplot ";
     for (int i = 0; i < n; ++i) {
-      const bool sup = i < r.supply_valves;
-      const std::string name =
-          fmt::format("x_{}{}", sup ? "p" : "t", sup ? i + 1 : i - r.supply_valves + 1);
-      const std::string cmd =
-          fmt::format("cmd_{}{}", sup ? "p" : "t", sup ? i + 1 : i - r.supply_valves + 1);
       s += fmt::format(
-          "{}{} every ::1 using (${}>={} ? $2 : 1/0):({} + 0.8*${}) w l lc {} notitle, "
-          "'' every ::1 using (${}>={} ? $2 : 1/0):({} + 0.8*${}) w l dt 2 lc 'gray' "
-          "notitle",
-          i ? ", " : "", i ? "''" : trace, ct, t0, i + 0.1, Col(t, name), sup ? 1 : 2, ct, t0,
-          i + 0.1, Col(t, cmd));
+          "{}$V{} using 1:({} + 0.8*$2) w l lc {} notitle, $V{} using 1:({} + 0.8*$2) w l dt 2 "
+          "lc 'gray' notitle",
+          i ? ", " : "", 2 * i + 1, i + 0.1, i < r.supply_valves ? 1 : 2, 2 * i, i + 0.1);
     }
-    s += "\nset yrange [*:*]\nset ytics auto\n";
+    s += "\n";
   } else {
     s += "set title 'Last cycle: proportional valve'\nset ylabel 'spool [-]'\n";
-    s += fmt::format(
-        "plot {0} every ::1 using (${1}>={2} ? $2 : 1/0):(${1}>={2} ? ${3} : 1/0) w l t 'demand', "
-        "'' every ::1 using (${1}>={2} ? $2 : 1/0):(${1}>={2} ? ${4} : 1/0) w l t 'spool'\n",
-        trace, ct, t0, Col(t, "spool_demand"), Col(t, "spool_position"));
+    s += "plot $C using 1:10 w l t 'demand', $C using 1:11 w l t 'spool'\n";
   }
-  return s;
-}
-
-std::string EnergyPlotScript(const RunResult& r, const std::string& dir) {
-  std::string s;
-  s += "set terminal pngcairo size 800,500 font ',10'\nset grid\n";
+  // Energy per cycle.
+  s += "reset\nset terminal pngcairo size 800,500 font ',10'\nset grid\n";
   s += fmt::format("set output {}\n", GnuplotQuote(dir + "/energy.png"));
   s += "set title 'Energy per cycle'\nset xlabel 'cycle'\nset ylabel 'energy [J]'\n";
   s += "set key outside right\nset style data linespoints\n";
@@ -252,15 +322,17 @@ std::string EnergyPlotScript(const RunResult& r, const std::string& dir) {
                      c.energy.loss_tank_edge_j, c.energy.balance.residual_j);
   }
   s += "EOD\nplot $E u 1:2 t 'pump', $E u 1:3 t 'into chamber A', $E u 1:4 t 'loss P->A', "
-       "$E u 1:5 t 'loss A->T', $E u 1:6 t 'balance residual'\n";
+       "$E u 1:5 t 'loss A->T', $E u 1:6 t 'balance residual'\nset output\n";
   return s;
 }
-
-}  // namespace
 
 OutputReport WriteRunOutputs(const RunResult& r, const std::string& out_dir, const json& summary) {
   OutputReport rep;
   StagingDir stage(out_dir);
+  // The plot script carries its own data, so gnuplot draws (into the staging folder, before
+  // the rename) while trace.csv and summary.json are written.
+  std::optional<GnuplotRun> plots;
+  if (GnuplotAvailable()) plots.emplace(RunPlotScript(r, stage.path()));
   WriteTrace(r.trace, stage.File("trace.csv"));
   rep.written.push_back("trace.csv");
   {
@@ -269,15 +341,12 @@ OutputReport WriteRunOutputs(const RunResult& r, const std::string& out_dir, con
     if (!f) throw InputError("cannot write " + stage.File("summary.json"));
   }
   rep.written.push_back("summary.json");
-  if (!GnuplotAvailable()) {
+  if (!plots) {
     rep.plots_skipped = true;
     rep.plots_note = "gnuplot not found: plots skipped";
   } else {
     std::string err;
-    // Plot scripts reference the final folder's files by the staging path; they are written
-    // before the rename.
-    if (RunGnuplot(PlotScript(r, stage.path()), &err) &&
-        RunGnuplot(EnergyPlotScript(r, stage.path()), &err)) {
+    if (plots->Wait(&err)) {
       for (const char* p : {"lift.png", "pressures.png", "valves.png", "energy.png"}) {
         rep.written.push_back(p);
       }

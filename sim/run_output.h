@@ -24,6 +24,10 @@ struct OutputReport {
   std::string plots_note;
 };
 
+// The gnuplot script of the plots (lift.png, pressures.png, valves.png of the last cycle,
+// energy.png per cycle) written into `dir`. The data is inline: the last cycle's rows only.
+std::string RunPlotScript(const RunResult& r, const std::string& dir);
+
 // Throws InputError if the folder cannot be created or written.
 OutputReport WriteRunOutputs(const RunResult& r, const std::string& out_dir,
                              const nlohmann::json& summary);

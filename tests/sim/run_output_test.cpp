@@ -1,11 +1,13 @@
 #include "sim/run_output.h"
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 
 #include <gtest/gtest.h>
 
 #include "core/config.h"
+#include "core/gnuplot.h"
 
 namespace digihyd {
 namespace {
@@ -50,6 +52,66 @@ TEST(RunOutputTest, WritesTraceAndSummary) {
   std::string header;
   std::getline(f, header);
   EXPECT_EQ(header, "time_s,crank_deg,target_m");
+  fs::remove_all(dir);
+}
+
+// Three 0.1 s cycles of a 1+1 bank at 1 ms rows: the supply valve opens once per cycle.
+RunResult BankResult() {
+  RunResult r;
+  r.controller = "mbdc";
+  r.valve_kind = "banks";
+  r.supply_valves = r.tank_valves = 1;
+  r.trace.columns = {"time_s",       "crank_deg", "target_m",         "reference_m",
+                     "y_actuator_m", "y_valve_m", "tracking_error_m", "p_a_pa",
+                     "p_rail_pa",    "p_tank_pa", "cmd_p1",           "x_p1",
+                     "cmd_t1",       "x_t1"};
+  for (int cycle = 0; cycle < 3; ++cycle) {
+    CycleReport c;
+    c.metrics.cycle = cycle;
+    c.metrics.start_time_s = 0.1 * cycle;
+    r.cycles.push_back(c);
+    for (int k = 0; k < 100; ++k) {
+      const double t = 0.1 * cycle + 1e-3 * k;
+      const double cmd = (k >= 20 && k < 40) ? 1.0 : 0.0;
+      const double x = std::clamp((k - 22) / 3.0, 0.0, 1.0) * (k < 42 ? 1.0 : 0.0);
+      r.trace.values.insert(r.trace.values.end(), {t, 7.2 * k, 0.01, 0.01, 0.009, 0.009, 0.001, 8e6,
+                                                   25e6, 0.3e6, cmd, x, 0.0, 0.0});
+    }
+  }
+  return r;
+}
+
+// Rows of the data block `name` in a plot script.
+int BlockRows(const std::string& script, const std::string& name) {
+  const std::size_t start = script.find("$" + name + " << EOD\n");
+  if (start == std::string::npos) return -1;
+  const std::size_t end = script.find("EOD\n", start + name.size() + 8);
+  int rows = 0;
+  for (std::size_t i = script.find('\n', start) + 1; i < end; ++i) rows += script[i] == '\n';
+  return rows;
+}
+
+TEST(RunOutputTest, PlotScriptCarriesOnlyTheLastCycle) {
+  const std::string s = RunPlotScript(BankResult(), "/out");
+  EXPECT_EQ(BlockRows(s, "C"), 100);  // of 300 trace rows
+  // The command raster keeps the ends of its constant runs only: 0 (0..19), 1 (20..39),
+  // 0 (40..99).
+  EXPECT_EQ(BlockRows(s, "V0"), 6);
+  EXPECT_EQ(BlockRows(s, "V2"), 2);  // the tank valve never moves
+  EXPECT_NE(s.find("plot $C using 1:2"), std::string::npos);
+  EXPECT_EQ(s.find("trace.csv"), std::string::npos);  // gnuplot never reads the trace
+}
+
+TEST(RunOutputTest, WritesTheFourPlotsWhenGnuplotIsInstalled) {
+  if (!GnuplotAvailable()) GTEST_SKIP() << "gnuplot not installed";
+  const fs::path dir = fs::temp_directory_path() / "digihyd-run-output-plot-test";
+  fs::remove_all(dir);
+  const RunResult r = BankResult();
+  const OutputReport rep = WriteRunOutputs(r, dir.string(), SummaryJson(r, "", 5));
+  EXPECT_FALSE(rep.plots_skipped) << rep.plots_note;
+  for (const char* png : {"lift.png", "pressures.png", "valves.png", "energy.png"}) {
+    EXPECT_GT(fs::file_size(dir / png), 1000u) << png;
+  }
   fs::remove_all(dir);
 }
 
