@@ -8,7 +8,15 @@ digihyd_add_library(mbdc
     velocity_request.cpp
     mbc_controller.cpp
     valve_prediction.cpp
+    mbdc_cost.cpp
+    valve_paths.cpp
     mbdc_controller.cpp
     computation_delay.cpp
     controller_config.cpp
   DEPS digihyd::core digihyd::valvebank)
+# J is evaluated by vector code (exhaustive search) and scalar code (every other mode) that
+# must round alike: no fused multiply-adds in one and not the other (mbdc/mbdc_cost.h).
+target_compile_options(digihyd_mbdc PRIVATE -ffp-contract=off)
+# The 4- and 8-wide vectors of the exhaustive search only live inside functions built for
+# AVX2 / AVX-512 (always inlined there): GCC's note on how they would be passed is moot.
+set_source_files_properties(mbdc_cost.cpp PROPERTIES COMPILE_OPTIONS -Wno-psabi)

@@ -1,6 +1,7 @@
 #include "mbdc/mbc_controller.h"
 
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <string>
 
@@ -49,6 +50,12 @@ MbcController::MbcController(const MbcParams& params)
       ++j;
     }
   }
+  // The scan's arrays, padded to a multiple of 4 with u = 0 (the J of index 0, which comes
+  // first, so padding never wins).
+  scan_u_ = openings_;
+  while (scan_u_.size() % 4 != 0) scan_u_.push_back(0.0);
+  for (const double u : scan_u_) scan_positive_.push_back(u > 0.0 ? -1 : 0);
+  j_buffer_.assign(scan_u_.size(), 0.0);
 }
 
 void MbcController::Reset() {
@@ -61,23 +68,49 @@ double MbcController::BestOpening(double v_req, double p_s, double p_a, double p
   // Predicted velocity per unit opening on each side: K * g(dp) / A_A.
   const double c_pos = params_.k_vpa * OrificeG(p_s - p_a, dp_t) / params_.area_a_m2;
   const double c_neg = params_.k_vpa * OrificeG(p_a - p_t, dp_t) / params_.area_a_m2;
-  double best_u = 0.0;
-  double best_j = std::numeric_limits<double>::infinity();
-  for (const double u : openings_) {
-    const double v = u * (u > 0.0 ? c_pos : c_neg);
-    const double e = v_req - v;
-    const double j = e * e;
-    if (j < best_j) {
-      best_j = j;
-      best_u = u;
-    }
+  // J = (v_req - u c(u))^2 of every opening, two at a time (structure of arrays, branch-free),
+  // with the smallest J; then the first opening in scan order (increasing |u|) that has it.
+  using V = double __attribute__((vector_size(16)));
+  using M = long long __attribute__((vector_size(16)));
+  const V vp = V{c_pos, c_pos}, vn = V{c_neg, c_neg}, vr = V{v_req, v_req};
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  V m0 = V{kInf, kInf}, m1 = m0;
+  double* j = j_buffer_.data();
+  const std::size_t n = scan_u_.size();  // a multiple of 4
+  for (std::size_t i = 0; i < n; i += 4) {
+    V u0, u1;
+    M pos0, pos1;
+    std::memcpy(&u0, scan_u_.data() + i, sizeof(V));
+    std::memcpy(&u1, scan_u_.data() + i + 2, sizeof(V));
+    std::memcpy(&pos0, scan_positive_.data() + i, sizeof(M));
+    std::memcpy(&pos1, scan_positive_.data() + i + 2, sizeof(M));
+    // c(u) by bit select (a vector ?: would become per-lane branches on SSE2).
+    const V c0 =
+        reinterpret_cast<V>((reinterpret_cast<M>(vp) & pos0) | (reinterpret_cast<M>(vn) & ~pos0));
+    const V c1 =
+        reinterpret_cast<V>((reinterpret_cast<M>(vp) & pos1) | (reinterpret_cast<M>(vn) & ~pos1));
+    const V e0 = vr - u0 * c0, e1 = vr - u1 * c1;
+    const V j0 = e0 * e0, j1 = e1 * e1;
+    std::memcpy(j + i, &j0, sizeof(V));
+    std::memcpy(j + i + 2, &j1, sizeof(V));
+    m0 = j0 < m0 ? j0 : m0;
+    m1 = j1 < m1 ? j1 : m1;
   }
-  return best_u;
+  m0 = m1 < m0 ? m1 : m0;
+  const double best_j = m0[1] < m0[0] ? m0[1] : m0[0];
+  if (!(best_j < kInf)) return 0.0;  // nothing finite: stay closed
+  std::size_t i = 0;
+  while (!(j[i] == best_j)) ++i;
+  return scan_u_[i];
 }
 
 void MbcController::Step(const Measurements& m, const ReferenceSample& ref, ValveCommand* out) {
-  ModelBasedGains g;
-  table_.Lookup(ref.max_lift_m, m.rpm, &g);
+  if (ref.max_lift_m != gains_lift_m_ || m.rpm != gains_rpm_) {
+    table_.Lookup(ref.max_lift_m, m.rpm, &gains_);
+    gains_lift_m_ = ref.max_lift_m;
+    gains_rpm_ = m.rpm;
+  }
+  const ModelBasedGains& g = gains_;
   double v_req = VelocityRequest(g, ref, m.position_m);
   v_req = boost_.Apply(v_req, g.start_velocity_m_s, ref.phase, m.position_m);
   last_v_req_ = v_req;

@@ -10,7 +10,9 @@
 // side: ceil((states-1)/2) openings on the P side (step 1/that) and floor((states-1)/2) on the
 // T side. The default 101 states give 2 % steps; 100 states give 2 % on the P side and 1/49 on
 // the T side. The search is a linear scan (bounded time, no allocation); ties go to the
-// smaller |u| (the scan runs in order of increasing |u|, P side first).
+// smaller |u| (the scan runs in order of increasing |u|, P side first). The scan is laid out
+// as arrays of openings and evaluated two at a time without branches, then the first opening
+// with the smallest J is taken (the same choice as a sequential scan with a strict "<").
 // Gains from the adaptive table (mbdc/velocity_request.h), keyed by the event lift and rpm.
 
 #include <vector>
@@ -58,6 +60,14 @@ class MbcController final : public Controller {
   MbcParams params_;
   AdaptiveGainTable table_;
   std::vector<double> openings_;
+  // Search layout: the openings padded to a multiple of 4, their side (-1: P side, u > 0) and
+  // the J of each (scratch, sized at construction).
+  std::vector<double> scan_u_;
+  std::vector<long long> scan_positive_;
+  mutable std::vector<double> j_buffer_;
+  // Gains of the last (lift, rpm) looked up (the table is only read when they change).
+  ModelBasedGains gains_;
+  double gains_lift_m_ = -1.0, gains_rpm_ = -1.0;
   StartBoost boost_;
   double last_v_req_ = 0.0;
 };

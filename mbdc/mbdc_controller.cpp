@@ -16,14 +16,6 @@ namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
-// Number of set bits of every code of one edge (std::popcount is a library call without
-// -mpopcnt).
-constexpr std::array<double, kMaxBankCodes> kPopCount = [] {
-  std::array<double, kMaxBankCodes> a{};
-  for (int c = 0; c < kMaxBankCodes; ++c)
-    a[c] = static_cast<double>(std::popcount(static_cast<unsigned>(c)));
-  return a;
-}();
 // Time at which SetSettledCode() puts its commands: far enough back for every valve to rest.
 constexpr double kSettledCommandTimeS = -1.0e3;
 
@@ -121,13 +113,13 @@ MbdcController::MbdcController(const MbdcParams& params, const ValveBank& supply
   request_lead_s_ =
       params_.request_lead_s < 0.0 ? params_.command_latency_s + dead_time : params_.request_lead_s;
 
+  // sqrt of the scaled weights w_v / v_s^2, w_x / (A_A v_s)^2, w_p / p_s^2 (mbdc/mbdc_cost.h).
   const double vs = params_.velocity_scale_m_s;
-  const double qs = params_.area_a_m2 * vs;
-  wv_ = params_.weights.velocity / (vs * vs);
-  wx_ = params_.weights.cross_flow / (qs * qs);
+  sqrt_wv_ = std::sqrt(params_.weights.velocity) / vs;
+  sqrt_wx_ = std::sqrt(params_.weights.cross_flow) / (params_.area_a_m2 * vs);
   ws_ = params_.weights.switching;
-  const double ps = params_.pressure_scale_pa;
-  wp_ = params_.weights.pressure / (ps * ps);
+  sqrt_wp_ = std::sqrt(params_.weights.pressure) / params_.pressure_scale_pa;
+  has_pressure_ = params_.weights.pressure > 0.0;
   p_per_q_ = params_.period_s / params_.chamber_capacitance_m3_per_pa;
 
   // Neighbourhood: every XOR mask of weight 1 .. d over the nP + nT bits.
@@ -138,19 +130,9 @@ MbdcController::MbdcController(const MbdcParams& params, const ValveBank& supply
     }
   }
 
-  const std::size_t cp = 1u << n_p_, ct = 1u << n_t_;
-  s_.q_p.assign(cp, 0.0);
-  s_.q_t.assign(ct, 0.0);
-  s_.sw_p.assign(cp, 0.0);
-  s_.sw_t.assign(ct, 0.0);
-  s_.open_p.assign(cp, 0);
-  s_.open_t.assign(ct, 0);
-  for (std::uint32_t c = 0; c < cp; ++c) s_.open_p[c] = static_cast<std::uint8_t>(std::popcount(c));
-  for (std::uint32_t c = 0; c < ct; ++c) s_.open_t[c] = static_cast<std::uint8_t>(std::popcount(c));
-  s_.inv_area = 1.0 / params_.area_a_m2;
-  k_sum_p_.assign(cp, 0.0);
-  k_sum_t_.assign(ct, 0.0);
-  s_.j_buffer.assign(cp, 0.0);
+  for (std::uint32_t c = 0; c < kMaxBankCodes; ++c) {
+    open_count_[c] = static_cast<std::uint8_t>(std::popcount(c));
+  }
   has_min_times_ = params_.min_on_s > 0.0 || params_.min_off_s > 0.0;
   Reset();
 }
@@ -183,6 +165,8 @@ void MbdcController::RefreshFaultData() {
   for (int i = 0; i < n_t_; ++i) {
     if (IsStuck(state_t_.valves[i].fault)) stuck_t_ |= 1u << i;
   }
+  paths_p_.Rebuild(bank_p_, state_p_);
+  paths_t_.Rebuild(bank_t_, state_t_);
 }
 
 void MbdcController::SetValveFault(ValveEdge edge, int index, ValveFault fault, double factor) {
@@ -208,16 +192,38 @@ void MbdcController::SetSettledCode(std::uint32_t supply_code, std::uint32_t tan
   };
   settle(bank_p_, supply_code, &state_p_);
   settle(bank_t_, tank_code, &state_t_);
+  paths_p_.Rebuild(bank_p_, state_p_);
+  paths_t_.Rebuild(bank_t_, state_t_);
   prev_p_ = supply_code;
   prev_t_ = tank_code;
+}
+
+void MbdcController::ApplyToModel(std::uint32_t cp, std::uint32_t ct, double t_apply) {
+  // ValveBank::ApplyCode, for the valves whose command changes only (the others ignore an
+  // unchanged command), and their issued-flow paths.
+  auto apply = [t_apply](const ValveBank& bank, std::uint32_t code, ValveBankState* state,
+                         BankOpeningPaths* paths) {
+    const std::uint32_t changed = code ^ state->code;
+    for (std::uint32_t bits = changed; bits != 0; bits &= bits - 1) {
+      const int i = std::countr_zero(bits);
+      bank.valve(i).Command(((code >> i) & 1u) != 0, t_apply, &state->valves[i]);
+    }
+    state->code = code;
+    paths->Update(bank, *state, changed);
+  };
+  apply(bank_p_, cp, &state_p_, &paths_p_);
+  apply(bank_t_, ct, &state_t_, &paths_t_);
+}
+
+double MbdcController::IssuedMeanConductance(ValveEdge edge, double a, double b) const {
+  return edge == ValveEdge::kSupply ? paths_p_.Mean(bank_p_, state_p_, a, b)
+                                    : paths_t_.Mean(bank_t_, state_t_, a, b);
 }
 
 void MbdcController::Prepare(const MbdcSearchInput& in) const {
   Scratch& s = s_;
   const double t_apply = in.time_s + params_.command_latency_s;
   s.v_req = in.v_req_m_s;
-  s.v_ref = in.v_ref_m_s;
-  s.p_a = in.p_a_pa;
   if (!s.g_valid) {  // (Step() may have computed them for the same pressures)
     s.g_p = OrificeG(in.p_supply_pa - in.p_a_pa, params_.transition_dp_pa);
     s.g_t = OrificeG(in.p_a_pa - in.p_tank_pa, params_.transition_dp_pa);
@@ -262,49 +268,42 @@ void MbdcController::Prepare(const MbdcSearchInput& in) const {
   edge(bank_t_, state_t_, stuck_t_, n_t_, &s.k_on_t, &s.k_off_t, &s.base_t, &s.free_t);
   s.tables_valid = settled_prediction_ && !any_held;
 
-  auto flows = [&](const std::array<double, kMaxBankValves>& k_on,
-                   const std::array<double, kMaxBankValves>& k_off, int n, double g,
-                   const std::vector<double>& k_sum, std::uint32_t prev, std::vector<double>* q,
-                   std::vector<double>* sw) {
-    const std::uint32_t count = 1u << n;
-    if (settled_prediction_) {
-      // The table's own K_sum: the sorted search and exhaustive see identical numbers.
-      const double* k = k_sum.data();
-      double* qq = q->data();
-      for (std::uint32_t c = 0; c < count; ++c) qq[c] = k[c] * g;
-    } else {
-      double q0 = 0.0;
-      for (int i = 0; i < n; ++i) q0 += k_off[i];
-      (*q)[0] = q0 * g;
-      for (std::uint32_t c = 1; c < count; ++c) {
-        const int i = std::countr_zero(c);
-        (*q)[c] = (*q)[c & (c - 1)] + (k_on[i] - k_off[i]) * g;
-      }
+  // Conductance of every code: the table's own K_sum when every valve has settled in the
+  // prediction window (the sorted search and exhaustive then see identical numbers), else
+  // built from each valve's on/off mean conductance.
+  auto code_k = [&](const std::array<double, kMaxBankValves>& k_on,
+                    const std::array<double, kMaxBankValves>& k_off, int n,
+                    const std::array<double, kMaxBankCodes>& k_sum,
+                    std::array<double, kMaxBankCodes>* transient) -> const double* {
+    if (settled_prediction_) return k_sum.data();
+    double k0 = 0.0;
+    for (int i = 0; i < n; ++i) k0 += k_off[i];
+    (*transient)[0] = k0;
+    for (std::uint32_t c = 1; c < (1u << n); ++c) {
+      const int i = std::countr_zero(c);
+      (*transient)[c] = (*transient)[c & (c - 1)] + (k_on[i] - k_off[i]);
     }
-    for (std::uint32_t c = 0; c < count; ++c) (*sw)[c] = ws_ * kPopCount[c ^ prev];
+    return transient->data();
   };
-  flows(s.k_on_p, s.k_off_p, n_p_, s.g_p, k_sum_p_, prev_p_, &s.q_p, &s.sw_p);
-  flows(s.k_on_t, s.k_off_t, n_t_, s.g_t, k_sum_t_, prev_t_, &s.q_t, &s.sw_t);
+  CostScales k;
+  k.velocity_per_flow = sqrt_wv_ / params_.area_a_m2;
+  k.velocity_offset = sqrt_wv_ * in.v_req_m_s;
+  k.cross_per_flow = sqrt_wx_;
+  k.pressure_per_flow = sqrt_wp_ * p_per_q_;
+  k.pressure_offset = sqrt_wp_ * (in.p_a_pa - params_.pressure_ref_pa -
+                                  p_per_q_ * params_.area_a_m2 * in.v_ref_m_s);
+  k.switching = ws_;
+  k.with_pressure = has_pressure_;
+  FillEdgeCostTerms(k, true, code_k(s.k_on_p, s.k_off_p, n_p_, k_sum_p_, &s.transient_k_p), s.g_p,
+                    1 << n_p_, prev_p_, s.q_p.data(), &s.terms_p);
+  FillEdgeCostTerms(k, false, code_k(s.k_on_t, s.k_off_t, n_t_, k_sum_t_, &s.transient_k_t), s.g_t,
+                    1 << n_t_, prev_t_, s.q_t.data(), &s.terms_t);
   s.evaluated = 0;
 }
 
 double MbdcController::CostOf(std::uint32_t cp, std::uint32_t ct) const {
-  const Scratch& s = s_;
-  const double qp = s.q_p[cp], qt = s.q_t[ct];
-  const double q = qp - qt;
-  const double e = s.v_req - q * s.inv_area;
-  double j = wv_ * e * e;
-  const double x = std::min(qp, qt);
-  if (x > 0.0) j += wx_ * x * x;
-  // Same association as the exhaustive inner loop: ties must compare equal in every mode.
-  j += s.sw_p[cp];
-  j += s.sw_t[ct];
-  if (wp_ > 0.0) {
-    const double dp =
-        s.p_a + (q - params_.area_a_m2 * s.v_ref) * p_per_q_ - params_.pressure_ref_pa;
-    j += wp_ * dp * dp;
-  }
-  return j;
+  return has_pressure_ ? CodeCostOf<true>(s_.terms_p, cp, s_.terms_t, ct)
+                       : CodeCostOf<false>(s_.terms_p, cp, s_.terms_t, ct);
 }
 
 namespace {
@@ -334,11 +333,16 @@ void MbdcController::Exhaustive(std::uint32_t* cp, std::uint32_t* ct) const {
   const Scratch& s = s_;
   const std::uint32_t all_p = (1u << n_p_) - 1u, all_t = (1u << n_t_) - 1u;
   if (s.base_p == 0 && s.free_p == all_p && s.base_t == 0 && s.free_t == all_t) {
-    if (wp_ > 0.0) {
-      ExhaustiveFull<true>(cp, ct);
+    const int np = 1 << n_p_, nt = 1 << n_t_;
+    double* jb = s_.j_buffer.data();
+    if (has_pressure_) {
+      ExhaustiveSearch<true>(s.terms_p, np, s.terms_t, nt, open_count_.data(), open_count_.data(),
+                             jb, cp, ct);
     } else {
-      ExhaustiveFull<false>(cp, ct);
+      ExhaustiveSearch<false>(s.terms_p, np, s.terms_t, nt, open_count_.data(), open_count_.data(),
+                              jb, cp, ct);
     }
+    s_.evaluated += np * nt;
     return;
   }
   // Some bits fixed (stuck valves, minimum on/off times): enumerate the allowed submasks.
@@ -350,7 +354,7 @@ void MbdcController::Exhaustive(std::uint32_t* cp, std::uint32_t* ct) const {
       const std::uint32_t p = s.base_p | subp;
       const double j = CostOf(p, t);
       ++evaluated;
-      if (j <= best.j) best.Offer(j, p, t, s.open_p[p] + s.open_t[t], n_p_);
+      if (j <= best.j) best.Offer(j, p, t, open_count_[p] + open_count_[t], n_p_);
       if (subp == 0) break;
     }
     if (subt == 0) break;
@@ -360,78 +364,19 @@ void MbdcController::Exhaustive(std::uint32_t* cp, std::uint32_t* ct) const {
   *ct = best.ct;
 }
 
-// All codes allowed: for each T code, J of every P code into a buffer (a branch-free loop the
-// compiler vectorizes), then the minimum in increasing combined-code order, so that on equal
-// J and equal open-valve count the first (lowest) code wins. Same arithmetic as CostOf().
-template <bool kPressure>
-void MbdcController::ExhaustiveFull(std::uint32_t* cp, std::uint32_t* ct) const {
-  const Scratch& s = s_;
-  const int np = 1 << n_p_, nt = 1 << n_t_;
-  const double* q_p = s.q_p.data();
-  const double* sw_p = s.sw_p.data();
-  double* jb = s_.j_buffer.data();
-  const double v = s.v_req, inv_a = s.inv_area, wv = wv_, wx = wx_, wp = wp_;
-  const double p_per_q = p_per_q_;
-  double best_j = kInf;
-  int best_open = 1 << 20;
-  std::uint32_t best_p = 0, best_t = 0;
-  for (int t = 0; t < nt; ++t) {
-    const double qt = s.q_t[t];
-    const double swt = s.sw_t[t];
-    for (int p = 0; p < np; ++p) {
-      const double qp = q_p[p];
-      const double q = qp - qt;
-      const double e = v - q * inv_a;
-      double x = qp < qt ? qp : qt;
-      x = x > 0.0 ? x : 0.0;
-      double j = wv * e * e + wx * x * x + sw_p[p] + swt;
-      if constexpr (kPressure) {
-        const double dp =
-            s.p_a + (q - params_.area_a_m2 * s.v_ref) * p_per_q - params_.pressure_ref_pa;
-        j += wp * dp * dp;
-      }
-      jb[p] = j;
-    }
-    // Row minimum first (branch-free); the tie-aware scan only runs for a row that can win.
-    double m0 = jb[0], m1 = jb[np - 1];
-    for (int p = 1; p + 1 < np; p += 2) {
-      m0 = jb[p] < m0 ? jb[p] : m0;
-      m1 = jb[p + 1] < m1 ? jb[p + 1] : m1;
-    }
-    const double row_min = m0 < m1 ? m0 : m1;
-    if (!(row_min <= best_j)) continue;
-    const int open_t = s.open_t[t];
-    for (int p = 0; p < np; ++p) {
-      const double j = jb[p];
-      if (j <= best_j) {
-        const int open = s.open_p[p] + open_t;
-        if (j < best_j || open < best_open) {
-          best_j = j;
-          best_open = open;
-          best_p = static_cast<std::uint32_t>(p);
-          best_t = static_cast<std::uint32_t>(t);
-        }
-      }
-    }
-  }
-  s_.evaluated += np * nt;
-  *cp = best_p;
-  *ct = best_t;
-}
-
 void MbdcController::CrossFree(std::uint32_t* cp, std::uint32_t* ct) const {
   const Scratch& s = s_;
   Best best;
   int evaluated = 0;
   for (std::uint32_t subp = s.free_p;; subp = (subp - 1) & s.free_p) {
     const std::uint32_t p = s.base_p | subp;
-    best.Offer(CostOf(p, s.base_t), p, s.base_t, s.open_p[p] + s.open_t[s.base_t], n_p_);
+    best.Offer(CostOf(p, s.base_t), p, s.base_t, open_count_[p] + open_count_[s.base_t], n_p_);
     ++evaluated;
     if (subp == 0) break;
   }
   for (std::uint32_t subt = s.free_t; subt != 0; subt = (subt - 1) & s.free_t) {
     const std::uint32_t t = s.base_t | subt;
-    best.Offer(CostOf(s.base_p, t), s.base_p, t, s.open_p[s.base_p] + s.open_t[t], n_p_);
+    best.Offer(CostOf(s.base_p, t), s.base_p, t, open_count_[s.base_p] + open_count_[t], n_p_);
     ++evaluated;
   }
   s_.evaluated += evaluated;
@@ -442,7 +387,7 @@ void MbdcController::CrossFree(std::uint32_t* cp, std::uint32_t* ct) const {
 void MbdcController::Sorted(std::uint32_t* cp, std::uint32_t* ct) const {
   const Scratch& s = s_;
   if (!s.tables_valid) {
-    if (wx_ > 0.0) {
+    if (sqrt_wx_ > 0.0) {
       CrossFree(cp, ct);
     } else {
       Exhaustive(cp, ct);
@@ -464,17 +409,17 @@ void MbdcController::Sorted(std::uint32_t* cp, std::uint32_t* ct) const {
       const std::uint32_t code = entries[k].code;
       if (supply_side) {
         if (code & ~s.free_p) continue;
-        best.Offer(CostOf(code, other), code, other, s.open_p[code] + s.open_t[other], n_p_);
+        best.Offer(CostOf(code, other), code, other, open_count_[code] + open_count_[other], n_p_);
       } else {
         if (code & ~s.free_t) continue;
-        best.Offer(CostOf(other, code), other, code, s.open_p[other] + s.open_t[code], n_p_);
+        best.Offer(CostOf(other, code), other, code, open_count_[other] + open_count_[code], n_p_);
       }
       ++evaluated;
     }
   };
   // Edge flow K * g must equal A v + (other edge's flow): K* = target / g (g = 0: code 0).
   auto k_target = [](double flow, double g) { return g != 0.0 ? flow / g : 0.0; };
-  if (wx_ > 0.0) {
+  if (sqrt_wx_ > 0.0) {
     // Cross-flow-free codes: P with T closed, T with P closed.
     offer_edge(table_p_, k_target(area * s.v_req + s.q_t[0], s.g_p), true, 0u);
     offer_edge(table_t_, k_target(s.q_p[0] - area * s.v_req, s.g_t), false, 0u);
@@ -498,7 +443,7 @@ void MbdcController::Neighbourhood(std::uint32_t* cp, std::uint32_t* ct) const {
   int evaluated = 1;
   {
     const std::uint32_t p = prev & mask_p, t = prev >> n_p_;
-    best.Offer(CostOf(p, t), p, t, s.open_p[p] + s.open_t[t], n_p_);
+    best.Offer(CostOf(p, t), p, t, open_count_[p] + open_count_[t], n_p_);
   }
   for (const std::uint32_t flip : flips_) {
     if (flip & ~free_comb) continue;
@@ -506,7 +451,7 @@ void MbdcController::Neighbourhood(std::uint32_t* cp, std::uint32_t* ct) const {
     const std::uint32_t p = c & mask_p, t = c >> n_p_;
     const double j = CostOf(p, t);
     ++evaluated;
-    if (j <= best.j) best.Offer(j, p, t, s.open_p[p] + s.open_t[t], n_p_);
+    if (j <= best.j) best.Offer(j, p, t, open_count_[p] + open_count_[t], n_p_);
   }
   s_.evaluated += evaluated;
   *cp = best.cp;
@@ -538,29 +483,28 @@ void MbdcController::Search(const MbdcSearchInput& in, MbdcSearch mode, std::uin
 }
 
 MbdcCost MbdcController::Cost(const MbdcSearchInput& in, std::uint32_t cp, std::uint32_t ct) const {
+  if (cp >= (1u << n_p_) || ct >= (1u << n_t_)) {
+    throw std::out_of_range("MBDC controller: code out of range");
+  }
   Prepare(in);
-  const Scratch& s = s_;
+  CodeCostParts<double> parts;
   MbdcCost c;
-  const double qp = s.q_p.at(cp), qt = s.q_t.at(ct);
-  const double q = qp - qt;
-  const double e = s.v_req - q * s.inv_area;
-  c.velocity = wv_ * e * e;
-  const double x = std::max(0.0, std::min(qp, qt));
-  c.cross_flow = wx_ * x * x;
-  c.switching = s.sw_p.at(cp) + s.sw_t.at(ct);
-  const double dp =
-      s.p_a +
-      (q - params_.area_a_m2 * s.v_ref) * params_.period_s / params_.chamber_capacitance_m3_per_pa -
-      params_.pressure_ref_pa;
-  c.pressure = wp_ * dp * dp;
-  c.total = CostOf(cp, ct);
+  c.total = has_pressure_ ? CodeCostOf<true>(s_.terms_p, cp, s_.terms_t, ct, &parts)
+                          : CodeCostOf<false>(s_.terms_p, cp, s_.terms_t, ct, &parts);
+  c.velocity = parts.velocity;
+  c.cross_flow = parts.cross_flow;
+  c.pressure = parts.pressure;
+  c.switching = parts.switching;
   return c;
 }
 
 double MbdcController::PredictedFlow(const MbdcSearchInput& in, std::uint32_t cp,
                                      std::uint32_t ct) const {
+  if (cp >= (1u << n_p_) || ct >= (1u << n_t_)) {
+    throw std::out_of_range("MBDC controller: code out of range");
+  }
   Prepare(in);
-  return s_.q_p.at(cp) - s_.q_t.at(ct);
+  return s_.q_p[cp] - s_.q_t[ct];
 }
 
 void MbdcController::Step(const Measurements& m, const ReferenceSample& ref, ValveCommand* out) {
@@ -583,11 +527,8 @@ void MbdcController::Step(const Measurements& m, const ReferenceSample& ref, Val
     const double g_t = s_.g_t = OrificeG(m.p_a_pa - m.p_tank_pa, params_.transition_dp_pa);
     s_.g_valid = true;
     const double t0 = m.time_s, t1 = m.time_s + tau;
-    double k_p = 0.0, k_t = 0.0;
-    for (int i = 0; i < n_p_; ++i)
-      k_p += MeanConductance(bank_p_.valve(i), state_p_.valves[i], t0, t1);
-    for (int i = 0; i < n_t_; ++i)
-      k_t += MeanConductance(bank_t_.valve(i), state_t_.valves[i], t0, t1);
+    const double k_p = paths_p_.Mean(bank_p_, state_p_, t0, t1);
+    const double k_t = paths_t_.Mean(bank_t_, state_t_, t0, t1);
     const double y_ahead = m.position_m + (k_p * g_p - k_t * g_t) * tau / params_.area_a_m2;
     v_req = VelocityRequest(g, ahead, y_ahead);
   } else {
@@ -611,8 +552,7 @@ void MbdcController::Step(const Measurements& m, const ReferenceSample& ref, Val
   }
 
   const double t_apply = m.time_s + params_.command_latency_s;
-  bank_p_.ApplyCode(cp, t_apply, &state_p_);
-  bank_t_.ApplyCode(ct, t_apply, &state_t_);
+  ApplyToModel(cp, ct, t_apply);
   prev_p_ = cp;
   prev_t_ = ct;
   last_time_s_ = t_apply;

@@ -19,6 +19,9 @@
 //   Q_x(c)      = max(0, min(Q_P(c_P), Q_T(c_T)))  the flow that passes straight from P to T
 //   p_A_pred(c) = p_A + (Q(c) - A_A * v_ref) * T / C_A   one control period T ahead, with the
 //                 chamber capacitance C_A = V_A / B_eff (default 4.7e-5 m^3 / 1200 MPa)
+// J is written once, in per-code terms of each edge (mbdc/mbdc_cost.h), and every search mode
+// evaluates it there: the exhaustive search as a vector loop over the supply codes of each
+// tank code, the other modes code by code with the same operations.
 //
 // Timing and the controller's own valve model. The controller never sees the plant: it keeps
 // a ValveBankState per edge driven by its own commands (applied at t + command_latency_s, the
@@ -39,7 +42,8 @@
 // now acts from about t + tau, so the request is made for that time, Smith-predictor style:
 //   v_req = Kff_dir * (v_ref + tau a_ref) + Kp_dir * (y_ref + tau v_ref + tau^2/2 a_ref - y_hat)
 //   y_hat = y + tau / A_A * (mean over [t, t + tau] of the flow the commands already issued
-//           pass at the measured pressures; own valve model)
+//           pass at the measured pressures; own valve model, kept incrementally as opening
+//           paths per valve: mbdc/valve_paths.h)
 // (the reference extrapolated with its analytic derivatives). In closed loop on the w20-exhaust
 // plant with the 3+3 banks this cut the seating velocity from ~0.56 to ~0.12 m/s and the rms
 // error from ~1.1 to ~0.5 mm (Kff = 1); the reference advance then only has to cover the
@@ -69,7 +73,7 @@
 //                  over all nP + nT bits: sum_{k<=d} C(nP+nT, k) codes; d = nP+nT is
 //                  exhaustive.
 // Every mode breaks exact ties of J the same way: fewer open valves, then the lower combined
-// code c_P | c_T << nP.
+// code c_P | c_T << nP (equal codes have bit-equal J in every mode).
 
 #include <array>
 #include <cstdint>
@@ -78,6 +82,8 @@
 
 #include "core/units.h"
 #include "mbdc/controller.h"
+#include "mbdc/mbdc_cost.h"
+#include "mbdc/valve_paths.h"
 #include "mbdc/velocity_request.h"
 #include "valvebank/flow_state_table.h"
 #include "valvebank/valve_bank.h"
@@ -166,6 +172,9 @@ class MbdcController final : public Controller {
   // J of one code under the same prediction.
   MbdcCost Cost(const MbdcSearchInput& in, std::uint32_t supply_code,
                 std::uint32_t tank_code) const;
+  // Mean conductance over [a, b] of the commands already issued to an edge's valves (own
+  // model; what the dead-time compensation predicts with) [m^3/s/sqrt(Pa)].
+  double IssuedMeanConductance(ValveEdge edge, double a, double b) const;
   // Predicted flow into A of a code [m^3/s].
   double PredictedFlow(const MbdcSearchInput& in, std::uint32_t supply_code,
                        std::uint32_t tank_code) const;
@@ -198,11 +207,11 @@ class MbdcController final : public Controller {
   void RunSearch(MbdcSearch mode, std::uint32_t* cp, std::uint32_t* ct) const;
   double CostOf(std::uint32_t cp, std::uint32_t ct) const;
   void Exhaustive(std::uint32_t* cp, std::uint32_t* ct) const;
-  template <bool kPressure>
-  void ExhaustiveFull(std::uint32_t* cp, std::uint32_t* ct) const;
   void CrossFree(std::uint32_t* cp, std::uint32_t* ct) const;
   void Sorted(std::uint32_t* cp, std::uint32_t* ct) const;
   void Neighbourhood(std::uint32_t* cp, std::uint32_t* ct) const;
+  // Commands the controller's own bank model and keeps the issued-flow paths in step.
+  void ApplyToModel(std::uint32_t cp, std::uint32_t ct, double t_apply);
 
   MbdcParams params_;
   ValveBank bank_p_, bank_t_;
@@ -212,34 +221,36 @@ class MbdcController final : public Controller {
   double lead_s_ = 0.0;
   double request_lead_s_ = 0.0;
   bool settled_prediction_ = true;  // lead covers every valve's full response
-  // Scaled weights.
-  double wv_ = 0.0, wx_ = 0.0, ws_ = 0.0, wp_ = 0.0;
+  // Scales of the cost terms (mbdc/mbdc_cost.h): square roots of the scaled weights.
+  double sqrt_wv_ = 0.0, sqrt_wx_ = 0.0, ws_ = 0.0, sqrt_wp_ = 0.0;
+  bool has_pressure_ = false;         // w_p > 0
   double p_per_q_ = 0.0;              // T / C_A: pressure change per unit net flow over one period
   std::vector<std::uint32_t> flips_;  // neighbourhood: XOR masks of weight 1..d
 
   // Model state.
   ValveBankState state_p_, state_t_;
+  BankOpeningPaths paths_p_, paths_t_;  // of the commands issued (dead-time compensation)
   std::uint32_t prev_p_ = 0, prev_t_ = 0;
   double last_time_s_ = 0.0;
   FlowStateTable table_p_, table_t_;
   std::array<double, kMaxBankValves> k_open_p_{}, k_closed_p_{}, k_open_t_{}, k_closed_t_{};
-  std::uint32_t stuck_p_ = 0, stuck_t_ = 0;  // bits held 0
-  std::vector<double> k_sum_p_, k_sum_t_;    // K_sum of every code (faults included)
+  std::uint32_t stuck_p_ = 0, stuck_t_ = 0;                  // bits held 0
+  std::array<double, kMaxBankCodes> k_sum_p_{}, k_sum_t_{};  // K_sum of every code (faults in)
+  std::array<std::uint8_t, kMaxBankCodes> open_count_{};     // commanded-open valves of a code
   bool has_min_times_ = false;
 
-  // Per-step scratch (preallocated in the constructor).
+  // Per-step scratch (fixed capacity, nothing allocated per step).
   struct Scratch {
-    std::vector<double> q_p, q_t;              // predicted edge flow of every code [m^3/s]
-    std::vector<double> sw_p, sw_t;            // w_s * switches of every code
-    std::vector<std::uint8_t> open_p, open_t;  // commanded-open valves of every code
-    std::vector<double> j_buffer;              // J of every P code for one T code
+    alignas(16) std::array<double, kMaxBankCodes> q_p{}, q_t{};  // predicted edge flow [m^3/s]
+    std::array<double, kMaxBankCodes> transient_k_p{}, transient_k_t{};  // short-lead K(c)
+    EdgeCostTerms terms_p, terms_t;                                      // J's terms of every code
+    alignas(16) std::array<double, kMaxBankCodes> j_buffer{};            // row minima (exhaustive)
     std::array<double, kMaxBankValves> k_on_p{}, k_off_p{}, k_on_t{}, k_off_t{};
     std::uint32_t base_p = 0, free_p = 0, base_t = 0, free_t = 0;
     bool tables_valid = true;  // prediction == table K_sum and nothing held
     double g_p = 0.0, g_t = 0.0;
     bool g_valid = false;  // g_p, g_t already computed for this step's pressures
-    double v_req = 0.0, v_ref = 0.0, p_a = 0.0;
-    double inv_area = 0.0;
+    double v_req = 0.0;
     int evaluated = 0;
   };
   mutable Scratch s_;

@@ -1,0 +1,51 @@
+#pragma once
+// The flow the commands already issued to one valve bank will pass: the mean conductance of
+// the edge over a window, from the controller's own model of its valves (the dead-time
+// compensation of mbdc/mbdc_controller.h),
+//
+//   K_mean(a, b) = sum_i K_eff_i * 1/(b - a) * integral_a^b x_i(t) dt
+//
+// the same quantity as summing MeanConductance() (mbdc/valve_prediction.h) over the valves,
+// kept incrementally. With linear ramps a valve's opening is piecewise linear: its path is
+// stored as four knots t_0 <= t_1 <= t_2 <= t_3 with
+//   x = x_0 before t_0, x_0 + m_0 (t - t_0) up to t_1 (the motion in force), x_1 up to t_2,
+//   x_1 + m_2 (t - t_2) up to t_3 (the pending edge's motion, if any), x_3 after t_3
+// (m = +-1/transition: a full stroke per transition time, on_off_valve.h). A path changes
+// only when a command edge or a fault reaches its valve, so Update() rebuilds just those
+// valves; Mean() integrates every path over [a, b] with clamps (no branches, structure of
+// arrays over the valves), and once every path has ended before a it is the stored sum at
+// rest. Smooth ramps fall back to MeanConductance() per valve. No allocation.
+
+#include <array>
+#include <cstdint>
+
+#include "valvebank/valve_bank.h"
+
+namespace digihyd {
+
+class BankOpeningPaths {
+ public:
+  // Paths of every valve of `bank` in `state`.
+  void Rebuild(const ValveBank& bank, const ValveBankState& state);
+  // Rebuilds the valves whose bit is set in `changed` (their command or fault changed).
+  void Update(const ValveBank& bank, const ValveBankState& state, std::uint32_t changed);
+  // K_mean(a, b) [m^3/s/sqrt(Pa)], b > a.
+  double Mean(const ValveBank& bank, const ValveBankState& state, double a, double b) const;
+
+ private:
+  void RebuildValve(const ValveBank& bank, const ValveBankState& state, int i);
+  void RefreshRest();
+
+  int n_ = 0;
+  bool linear_ = true;
+  // Per valve (padded with k = 0 and empty paths): K_eff, knots, levels and ramp rates.
+  alignas(16) std::array<double, kMaxBankValves> k_{};
+  alignas(16) std::array<double, kMaxBankValves> t0_{}, t1_{}, t2_{}, t3_{};
+  alignas(16) std::array<double, kMaxBankValves> x0_{}, x1_{}, x3_{}, m0_{}, m2_{};
+  // The valves' transition times and rates +1/transition_on, -1/transition_off.
+  std::array<double, kMaxBankValves> transition_on_{}, transition_off_{}, rate_on_{}, rate_off_{};
+  double rest_k_ = 0.0;   // sum_i K_eff_i * x_3,i
+  double rest_from_ = 0;  // max_i t_3,i: from here on K_mean = rest_k_
+};
+
+}  // namespace digihyd
