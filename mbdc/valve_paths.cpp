@@ -111,12 +111,12 @@ void BankOpeningPaths::RefreshRest() {
 
 double BankOpeningPaths::Mean(const ValveBank& bank, const ValveBankState& state, double a,
                               double b) const {
-  if (a >= rest_from_) return rest_k_;  // every valve at rest over the window
   if (!linear_) {
     double k = 0.0;
     for (int i = 0; i < n_; ++i) k += MeanConductance(bank.valve(i), state.valves[i], a, b);
     return k;
   }
+  if (a >= rest_from_) return rest_k_;  // every valve at rest over the window
   const V va = Splat(a), vb = Splat(b);
   V sum = Splat(0.0);
   const int lanes = (n_ + kCostLanes - 1) / kCostLanes;

@@ -8,6 +8,7 @@
 
 #include "core/config.h"
 #include "core/orifice.h"
+#include "mbdc/valve_prediction.h"
 
 namespace digihyd {
 namespace {
@@ -502,6 +503,86 @@ TEST(MbdcSearchProperty, ModesAgreeWithStuckValves) {
         ASSERT_EQ(fp, ep) << MbdcSearchName(mode) << " n=" << n << " trial " << i;
         ASSERT_EQ(ft, et) << MbdcSearchName(mode) << " n=" << n << " trial " << i;
       }
+    }
+  }
+}
+
+// Exact ties of J: with p_A = p_S every supply code passes nothing, and with the tank edge
+// quantized by a Fibonacci bank several tank codes pass the same flow. The vector search
+// (lanes of codes) and the code-by-code modes must break them alike (fewer open valves, then
+// the lower combined code), with and without the pressure term.
+TEST(MbdcSearchProperty, ModesBreakExactTiesAlike) {
+  std::mt19937 rng(41);
+  for (const double pressure_weight : {0.0, 0.3}) {
+    for (int n = 2; n <= 5; ++n) {
+      MbdcParams p;
+      p.weights.pressure = pressure_weight;
+      p.hamming_distance = 2 * n;
+      const ValveBank supply = Bank(n, 2.5), tank = Bank(n, 4.5, CodingScheme::kFibonacci);
+      MbdcController c(p, supply, tank);
+      std::uniform_int_distribution<std::uint32_t> code(0, (1u << n) - 1);
+      for (int i = 0; i < 300; ++i) {
+        c.SetSettledCode(code(rng), code(rng));
+        MbdcSearchInput in = RandomInput(rng);
+        in.p_a_pa = in.p_supply_pa;  // g_P = 0: every supply code ties
+        std::uint32_t ep, et, np, nt;
+        c.Search(in, MbdcSearch::kExhaustive, &ep, &et);
+        c.Search(in, MbdcSearch::kNeighbourhood, &np, &nt);
+        ASSERT_EQ(np, ep) << "n=" << n << " trial " << i;
+        ASSERT_EQ(nt, et) << "n=" << n << " trial " << i;
+        // The chosen supply code is the one with the fewest open valves among the cheapest:
+        // with nothing to gain from the supply edge, the fewest switches from the previous.
+        const double j = c.Cost(in, ep, et).total;
+        for (std::uint32_t q = 0; q < (1u << n); ++q) {
+          const double jq = c.Cost(in, q, et).total;
+          ASSERT_LE(j, jq);
+          if (jq == j) {
+            ASSERT_LE(std::popcount(ep), std::popcount(q));
+          }
+        }
+      }
+    }
+  }
+}
+
+// The dead-time compensation's prediction of the flow already commanded, kept incrementally
+// through steps, faults and resets, is the valve model's mean conductance of the controller's
+// own bank states.
+TEST(MbdcControllerTest, IssuedFlowFollowsTheOwnValveModel) {
+  MbdcParams p;
+  Rig rig(p, 3, 3);
+  MbdcController& c = rig.controller;
+  std::mt19937 rng(17);
+  std::uniform_real_distribution<double> y(0.0, 0.017), v(-3.0, 3.0), pa(2e6, 18e6);
+  auto reference = [&](ValveEdge edge, double a, double b) {
+    const ValveBank& bank = edge == ValveEdge::kSupply ? rig.supply : rig.tank;
+    double k = 0.0;
+    for (int i = 0; i < 3; ++i)
+      k += MeanConductance(bank.valve(i), c.model_state(edge).valves[i], a, b);
+    return k;
+  };
+  const double k_all = 7.0 * rig.tank.valve(0).NominalFlowCoefficient();
+  ValveCommand out;
+  for (int k = 0; k < 2000; ++k) {
+    if (k == 700) c.SetValveFault(ValveEdge::kSupply, 1, ValveFault::kStuckOpen);
+    if (k == 900) c.SetValveFault(ValveEdge::kTank, 2, ValveFault::kDegraded, 0.5);
+    if (k == 1200) c.Reset();
+    if (k == 1500) c.SetSettledCode(0b101, 0b010);
+    Measurements m;
+    m.time_s = k * p.period_s;
+    m.position_m = y(rng);
+    m.p_supply_pa = 25e6;
+    m.p_a_pa = pa(rng);
+    m.p_tank_pa = 0.3e6;
+    ReferenceSample r;
+    r.position_m = m.position_m + 1e-3 * v(rng);
+    r.velocity_m_s = v(rng);
+    r.phase = ProfilePhase::kOpening;
+    c.Step(m, r, &out);
+    for (const ValveEdge edge : {ValveEdge::kSupply, ValveEdge::kTank}) {
+      const double a = m.time_s + p.period_s, b = a + c.request_lead_s();
+      ASSERT_NEAR(c.IssuedMeanConductance(edge, a, b), reference(edge, a, b), 1e-12 * k_all)
+          << "step " << k;
     }
   }
 }

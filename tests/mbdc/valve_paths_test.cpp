@@ -1,0 +1,114 @@
+#include "mbdc/valve_paths.h"
+
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "mbdc/valve_prediction.h"
+
+namespace digihyd {
+namespace {
+
+// Three valves with different ratings and switching times (linear or smooth ramps).
+ValveBank Bank(ValveRamp ramp) {
+  ValveBankParams p;
+  const double ratings_lpm[] = {2.5, 5.0, 10.0};
+  const double delays_ms[] = {0.5, 0.3, 0.8};
+  const double transitions_ms[] = {0.5, 0.9, 0.2};
+  for (int i = 0; i < 3; ++i) {
+    OnOffValveParams v;
+    v.rating_m3s = units::Lpm(ratings_lpm[i]);
+    v.delay_on_s = delays_ms[i] * 1e-3;
+    v.delay_off_s = 0.7 * delays_ms[i] * 1e-3;
+    v.transition_on_s = transitions_ms[i] * 1e-3;
+    v.transition_off_s = 1.3 * transitions_ms[i] * 1e-3;
+    v.ramp = ramp;
+    p.valves.push_back(v);
+  }
+  return ValveBank(p);
+}
+
+double Reference(const ValveBank& bank, const ValveBankState& s, double a, double b) {
+  double k = 0.0;
+  for (int i = 0; i < bank.valve_count(); ++i)
+    k += MeanConductance(bank.valve(i), s.valves[i], a, b);
+  return k;
+}
+
+// Random codes at random times (pulses shorter than the delays, reversals mid-stroke, long
+// rests) and now and then a fault: after every change the incrementally kept paths give the
+// mean conductance that summing MeanConductance() over the valves gives, over windows that
+// start before, inside and after the motions.
+void CheckAgainstValvePrediction(ValveRamp ramp, double tolerance) {
+  const ValveBank bank = Bank(ramp);
+  const double k_all = bank.valve(0).NominalFlowCoefficient() +
+                       bank.valve(1).NominalFlowCoefficient() +
+                       bank.valve(2).NominalFlowCoefficient();
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> step(0.05e-3, 1.5e-3), window(0.01e-3, 2e-3),
+      offset(-1e-3, 2e-3), factor(0.2, 1.0);
+  std::uniform_int_distribution<std::uint32_t> code(0, 7);
+  std::uniform_int_distribution<int> valve(0, 2), kind(0, 30);
+  ValveBankState state = bank.InitialState();
+  BankOpeningPaths paths;
+  paths.Rebuild(bank, state);
+  double t = 0.0;
+  int checks = 0;
+  for (int k = 0; k < 3000; ++k) {
+    t += step(rng);
+    const int event = kind(rng);
+    if (event == 0) {
+      const ValveFault f[] = {ValveFault::kStuckClosed, ValveFault::kStuckOpen,
+                              ValveFault::kDegraded, ValveFault::kHealthy};
+      const int i = valve(rng);
+      bank.SetFault(i, f[k % 4], factor(rng), t, &state);
+      paths.Update(bank, state, 1u << i);
+    } else {
+      const std::uint32_t c = code(rng);
+      const std::uint32_t changed = c ^ state.code;
+      bank.ApplyCode(c, t, &state);
+      paths.Update(bank, state, changed);
+    }
+    for (int w = 0; w < 4; ++w) {
+      const double a = t + offset(rng), b = a + window(rng);
+      ASSERT_NEAR(paths.Mean(bank, state, a, b), Reference(bank, state, a, b), tolerance * k_all)
+          << "step " << k << " window [" << a << ", " << b << "]";
+      ++checks;
+    }
+  }
+  // Long after the last command every valve rests: the stored sum at rest.
+  ASSERT_NEAR(paths.Mean(bank, state, t + 1.0, t + 1.001),
+              Reference(bank, state, t + 1.0, t + 1.001), 1e-15 * k_all);
+  EXPECT_EQ(checks, 12000);
+}
+
+TEST(BankOpeningPathsTest, LinearRampsEqualTheValvePredictionIncrementally) {
+  CheckAgainstValvePrediction(ValveRamp::kLinear, 1e-12);
+}
+
+TEST(BankOpeningPathsTest, SmoothRampsFallBackToTheValvePrediction) {
+  CheckAgainstValvePrediction(ValveRamp::kSmooth, 0.0);
+}
+
+TEST(BankOpeningPathsTest, RebuildMatchesIncrementalUpdates) {
+  const ValveBank bank = Bank(ValveRamp::kLinear);
+  ValveBankState state = bank.InitialState();
+  BankOpeningPaths incremental, rebuilt;
+  incremental.Rebuild(bank, state);
+  const std::uint32_t codes[] = {5, 7, 2, 2, 0, 6, 1};
+  double t = 0.0;
+  for (const std::uint32_t c : codes) {
+    t += 0.4e-3;
+    const std::uint32_t changed = c ^ state.code;
+    bank.ApplyCode(c, t, &state);
+    incremental.Update(bank, state, changed);
+    rebuilt.Rebuild(bank, state);
+    for (double a = t - 1e-3; a < t + 3e-3; a += 0.25e-3) {
+      EXPECT_EQ(incremental.Mean(bank, state, a, a + 0.5e-3),
+                rebuilt.Mean(bank, state, a, a + 0.5e-3));
+    }
+  }
+}
+
+}  // namespace
+}  // namespace digihyd
