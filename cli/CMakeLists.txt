@@ -4,7 +4,8 @@ add_executable(digihyd
   simulate_command.cpp
   linearize_command.cpp
   fit_command.cpp
-  rig_log_command.cpp)
+  rig_log_command.cpp
+  bench_command.cpp)
 target_include_directories(digihyd PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(digihyd PRIVATE digihyd::sim digihyd::plant digihyd::calibration CLI11::CLI11 fmt::fmt
                                       nlohmann_json::nlohmann_json)

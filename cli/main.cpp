@@ -1,4 +1,5 @@
-// digihyd: simulate, linearize, fit and synthesize rig logs for the digital-hydraulic EHVA.
+// digihyd: simulate, linearize, fit, synthesize rig logs and benchmark the controller step for
+// the digital-hydraulic EHVA.
 //
 // Exit status: 0 success, 2 bad input (one message on stderr, no output folder left behind),
 // 3 a simulation that diverged (message names time, crank angle and state).
@@ -9,6 +10,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "cli/bench_command.h"
 #include "cli/fit_command.h"
 #include "cli/linearize_command.h"
 #include "cli/rig_log_command.h"
@@ -101,6 +103,24 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   rig_cmd->add_flag("--json", rig.json, "Print the truth as JSON");
 
+  digihyd::BenchOptions bench;
+  bench.config_path = ConfigPath("w20-exhaust-3p3.yaml");
+  auto* bench_cmd = app.add_subcommand(
+      "bench", "Controller step time on the inputs of a recorded closed-loop run");
+  bench_cmd->add_option("--config", bench.config_path, "YAML run configuration")
+      ->capture_default_str();
+  bench_cmd->add_option("--banks", bench.banks, "Bank sizes N+M, comma separated (MBDC)")
+      ->default_str("2+2,3+3,4+4,5+5,6+6");
+  bench_cmd->add_option("--search", bench.search, "all or one MBDC search mode")
+      ->capture_default_str();
+  bench_cmd->add_option("--cycles", bench.cycles, "Closed-loop cycles recorded (default: config)")
+      ->check(CLI::Range(1, 10000));
+  bench_cmd->add_option("--repeat", bench.repeat, "Timed replays per row")
+      ->check(CLI::Range(2, 100))
+      ->capture_default_str();
+  bench_cmd->add_flag("--json", bench.json, "Print one JSON object");
+  bench_cmd->add_option("--out", bench.out_dir, "Folder for bench.csv, bench.json, bench.png");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -116,6 +136,7 @@ int main(int argc, char** argv) {
     if (*linearize) return digihyd::RunLinearize(lin);
     if (*fit_cmd) return digihyd::RunFit(fit);
     if (*rig_cmd) return digihyd::RunRigLog(rig);
+    if (*bench_cmd) return digihyd::RunBench(bench);
   } catch (const digihyd::InputError& e) {
     return Fail(e.what(), 2);
   } catch (const digihyd::SimulationDiverged& e) {

@@ -44,6 +44,13 @@ struct ValveCommand {
   std::uint32_t tank_code = 0;    // A->T
 };
 
+// What one control step hands a controller: replaying a recorded sequence of these through
+// Step() reproduces a run's controller workload (`digihyd bench`).
+struct ControllerInput {
+  Measurements measurements;
+  ReferenceSample reference;
+};
+
 class Controller {
  public:
   virtual ~Controller() = default;

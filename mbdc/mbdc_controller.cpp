@@ -336,11 +336,9 @@ void MbdcController::Exhaustive(std::uint32_t* cp, std::uint32_t* ct) const {
     const int np = 1 << n_p_, nt = 1 << n_t_;
     double* jb = s_.j_buffer.data();
     if (has_pressure_) {
-      ExhaustiveSearch<true>(s.terms_p, np, s.terms_t, nt, open_count_.data(), open_count_.data(),
-                             jb, cp, ct);
+      ExhaustiveSearch<true>(s.terms_p, np, s.terms_t, nt, jb, cp, ct);
     } else {
-      ExhaustiveSearch<false>(s.terms_p, np, s.terms_t, nt, open_count_.data(), open_count_.data(),
-                              jb, cp, ct);
+      ExhaustiveSearch<false>(s.terms_p, np, s.terms_t, nt, jb, cp, ct);
     }
     s_.evaluated += np * nt;
     return;

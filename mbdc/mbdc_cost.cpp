@@ -1,6 +1,7 @@
 #include "mbdc/mbdc_cost.h"
 
 #include <bit>
+#include <cmath>
 #include <cstring>
 #include <limits>
 
@@ -115,33 +116,91 @@ template <int kLanes, bool kPressure>
   return LaneMin<kLanes>(overall);
 }
 
-using RowMinimaFn = double (*)(const EdgeCostTerms&, int, const EdgeCostTerms&, int, double*);
+// Tie-break key of a supply code: open valves * 2^16 + code (as double, exact), and the index.
+// The key of (c_P, c_T) adds open(c_T) * 2^16 + c_T * np: open valves, then the combined code.
+constexpr std::array<double, kMaxBankCodes> kSupplyKey = [] {
+  std::array<double, kMaxBankCodes> a{};
+  for (int c = 0; c < kMaxBankCodes; ++c) {
+    a[c] = std::popcount(static_cast<unsigned>(c)) * 65536.0 + c;
+  }
+  return a;
+}();
+constexpr std::array<double, kMaxBankCodes> kCodeIndex = [] {
+  std::array<double, kMaxBankCodes> a{};
+  for (int c = 0; c < kMaxBankCodes; ++c) a[c] = c;
+  return a;
+}();
+
+// Pass 2 for one row: the smallest key among its codes with J = J*, or +inf. Lanes over the
+// supply codes (padding lanes past np masked off), no branches.
+template <int kLanes, bool kPressure>
+[[gnu::always_inline]] inline double RowBestKey(const EdgeCostTerms& p, int np,
+                                                const TankCodeTerms<double>& tank, double row_key,
+                                                double j_min) {
+  using V = typename LanesOf<kLanes>::type;
+  using M = decltype(V{} < V{});
+  const TankCodeTerms<V> row{Broadcast<kLanes>(tank.a), Broadcast<kLanes>(tank.x),
+                             Broadcast<kLanes>(tank.b), Broadcast<kLanes>(tank.s)};
+  const V jm = Broadcast<kLanes>(j_min), rk = Broadcast<kLanes>(row_key);
+  const V count = Broadcast<kLanes>(np), none = Broadcast<kLanes>(kInf);
+  V best = none;
+  const int padded = np < kLanes ? kLanes : np;
+  for (int k = 0; k < padded; k += kLanes) {
+    const V j = CodeCost<kPressure>(row, Load<kLanes>(p.velocity, k), Load<kLanes>(p.cross_flow, k),
+                                    Load<kLanes>(p.pressure, k), Load<kLanes>(p.switching, k));
+    const M match = (j == jm) & (Load<kLanes>(kCodeIndex, k) < count);
+    const V key = Load<kLanes>(kSupplyKey, k) + rk;
+    // Bit select (a vector ?: may become per-lane branches without a blend instruction).
+    const V candidate = reinterpret_cast<V>((reinterpret_cast<M>(key) & match) |
+                                            (reinterpret_cast<M>(none) & ~match));
+    best = candidate < best ? candidate : best;
+  }
+  return LaneMin<kLanes>(best);
+}
+
+// Both passes: the key of the chosen code, or +inf when no J is comparable (all NaN).
+template <int kLanes, bool kPressure>
+[[gnu::always_inline]] inline double SearchKey(const EdgeCostTerms& p, int np,
+                                               const EdgeCostTerms& t, int nt, double* row_min) {
+  const double j_min = RowMinima<kLanes, kPressure>(p, np, t, nt, row_min);
+  double best = kInf;
+  for (int ct = 0; ct < nt; ++ct) {
+    if (!(row_min[ct] == j_min)) continue;  // usually one row reaches J*
+    const double row_key = (kSupplyKey[ct] - ct) + static_cast<double>(ct) * np;  // open(c_T)
+    const double k = RowBestKey<kLanes, kPressure>(
+        p, np, TankTermsOf(t, static_cast<std::uint32_t>(ct)), row_key, j_min);
+    best = k < best ? k : best;
+  }
+  return best;
+}
+
+using SearchKeyFn = double (*)(const EdgeCostTerms&, int, const EdgeCostTerms&, int, double*);
 
 template <bool kPressure>
-double RowMinima2(const EdgeCostTerms& p, int np, const EdgeCostTerms& t, int nt, double* m) {
-  return RowMinima<2, kPressure>(p, np, t, nt, m);
+double SearchKey2(const EdgeCostTerms& p, int np, const EdgeCostTerms& t, int nt, double* m) {
+  return SearchKey<2, kPressure>(p, np, t, nt, m);
 }
 #if defined(__x86_64__) && defined(__GNUC__)
 template <bool kPressure>
-__attribute__((target("avx2"))) double RowMinima4(const EdgeCostTerms& p, int np,
+__attribute__((target("avx2"))) double SearchKey4(const EdgeCostTerms& p, int np,
                                                   const EdgeCostTerms& t, int nt, double* m) {
-  return RowMinima<4, kPressure>(p, np, t, nt, m);
+  return SearchKey<4, kPressure>(p, np, t, nt, m);
 }
 template <bool kPressure>
-__attribute__((target("avx512f"))) double RowMinima8(const EdgeCostTerms& p, int np,
+__attribute__((target("avx512f"))) double SearchKey8(const EdgeCostTerms& p, int np,
                                                      const EdgeCostTerms& t, int nt, double* m) {
-  return RowMinima<8, kPressure>(p, np, t, nt, m);
+  return SearchKey<8, kPressure>(p, np, t, nt, m);
 }
 #endif
 
 // The widest form this CPU runs (chosen once).
 template <bool kPressure>
-RowMinimaFn SelectRowMinima() {
+SearchKeyFn SelectSearchKey() {
 #if defined(__x86_64__) && defined(__GNUC__)
-  if (__builtin_cpu_supports("avx512f")) return &RowMinima8<kPressure>;
-  if (__builtin_cpu_supports("avx2")) return &RowMinima4<kPressure>;
+  if (__builtin_cpu_supports("avx512f")) return &SearchKey8<kPressure>;
+  if (__builtin_cpu_supports("avx2")) return &SearchKey4<kPressure>;
 #endif
-  return &RowMinima2<kPressure>;
+  return &SearchKey2<kPressure>;
 }
 
 }  // namespace
@@ -187,42 +246,24 @@ void FillEdgeCostTerms(const CostScales& k, bool supply_edge, const double* code
 }
 
 // Two passes. First the minimum J* of J over every code, row by row (RowMinima). Then the
-// rows whose minimum is J* (usually one) are evaluated again, code by code, and scanned in
-// code order for the entry with J = J* and the fewest open valves: the first one found is the
-// lowest combined code. Both passes evaluate CodeCost(), so the J compared are bit-equal.
+// rows whose minimum is J* (usually one) are evaluated again and the smallest tie-break key
+// among their codes with J = J* is taken (RowBestKey): the fewest open valves, then the lowest
+// combined code. Both passes evaluate CodeCost(), so the J compared are bit-equal.
 template <bool kPressure>
 void ExhaustiveSearch(const EdgeCostTerms& p, int np, const EdgeCostTerms& t, int nt,
-                      const std::uint8_t* open_p, const std::uint8_t* open_t, double* row_buffer,
-                      std::uint32_t* best_p, std::uint32_t* best_t) {
-  static const RowMinimaFn row_minima = SelectRowMinima<kPressure>();
-  const double j_min = row_minima(p, np, t, nt, row_buffer);
-  // Key of a code: open valves, then the combined code c_P | c_T << nP (< 2^16): the smallest
-  // key among the codes with J = J* is the tie-break's choice. Branch-free within a row.
+                      double* row_buffer, std::uint32_t* best_p, std::uint32_t* best_t) {
+  static const SearchKeyFn search = SelectSearchKey<kPressure>();
+  const double key = search(p, np, t, nt, row_buffer);
+  const std::uint32_t combined =
+      key < kInf ? static_cast<std::uint32_t>(std::fmod(key, 65536.0)) : 0u;
   const int p_bits = std::countr_zero(static_cast<unsigned>(np));
-  std::uint32_t best_key = ~0u;
-  for (int ct = 0; ct < nt; ++ct) {
-    if (!(row_buffer[ct] == j_min)) continue;
-    const TankCodeTerms<double> row = TankTermsOf(t, static_cast<std::uint32_t>(ct));
-    const std::uint32_t row_key =
-        (static_cast<std::uint32_t>(open_t[ct]) << 16) | (static_cast<std::uint32_t>(ct) << p_bits);
-    for (int cp = 0; cp < np; ++cp) {
-      const double j = CodeCost<kPressure>(row, p.velocity[cp], p.cross_flow[cp], p.pressure[cp],
-                                           p.switching[cp]);
-      const std::uint32_t key =
-          row_key + (static_cast<std::uint32_t>(open_p[cp]) << 16) + static_cast<std::uint32_t>(cp);
-      best_key = j == j_min && key < best_key ? key : best_key;
-    }
-  }
-  const std::uint32_t combined = best_key == ~0u ? 0u : best_key & 0xFFFFu;
   *best_p = combined & static_cast<std::uint32_t>(np - 1);
   *best_t = combined >> p_bits;
 }
 
-template void ExhaustiveSearch<false>(const EdgeCostTerms&, int, const EdgeCostTerms&, int,
-                                      const std::uint8_t*, const std::uint8_t*, double*,
+template void ExhaustiveSearch<false>(const EdgeCostTerms&, int, const EdgeCostTerms&, int, double*,
                                       std::uint32_t*, std::uint32_t*);
-template void ExhaustiveSearch<true>(const EdgeCostTerms&, int, const EdgeCostTerms&, int,
-                                     const std::uint8_t*, const std::uint8_t*, double*,
+template void ExhaustiveSearch<true>(const EdgeCostTerms&, int, const EdgeCostTerms&, int, double*,
                                      std::uint32_t*, std::uint32_t*);
 
 }  // namespace digihyd

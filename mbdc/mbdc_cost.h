@@ -114,8 +114,7 @@ inline double CodeCostOf(const EdgeCostTerms& p, std::uint32_t cp, const EdgeCos
 // row_buffer holds nt values.
 template <bool kPressure>
 void ExhaustiveSearch(const EdgeCostTerms& p, int np, const EdgeCostTerms& t, int nt,
-                      const std::uint8_t* open_p, const std::uint8_t* open_t, double* row_buffer,
-                      std::uint32_t* best_p, std::uint32_t* best_t);
+                      double* row_buffer, std::uint32_t* best_p, std::uint32_t* best_t);
 
 // Codes the exhaustive search evaluates at once on this CPU: 8 (AVX-512), 4 (AVX2) or 2.
 int ExhaustiveSearchLanes();

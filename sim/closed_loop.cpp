@@ -79,6 +79,11 @@ class Runner {
           trace_names_.size());
     }
 
+    if (opt_.controller_inputs != nullptr) {
+      opt_.controller_inputs->reserve(opt_.controller_inputs->size() +
+                                      static_cast<std::size_t>(cycles * cycle_s_ /
+                                                               cfg_.controller.period_s) + 2);
+    }
     EquilibriumOptions eq;
     eq.theta_deg = 0.0;
     StateVector x = plant_.EquilibriumState(eq);
@@ -221,6 +226,7 @@ class Runner {
     m.has_spool_position = !banks_;
     ReferenceSample ref;
     refgen_.SampleAtTime(t, clock_, &ref);
+    if (opt_.controller_inputs != nullptr) opt_.controller_inputs->push_back({m, ref});
     controller_->Step(m, ref, cmd);
     if (banks_) {
       supply_->ApplyCode(cmd->supply_code, t, &supply_state_);

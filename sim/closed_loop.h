@@ -10,7 +10,9 @@
 #include <memory>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
+#include "mbdc/controller.h"
 #include "sim/run_config.h"
 #include "sim/run_result.h"
 
@@ -26,6 +28,8 @@ class SimulationDiverged : public std::runtime_error {
 struct RunOptions {
   int cycles = 0;  // 0: the configuration's simulation.cycles
   bool record_trace = true;
+  // Optional: every control step's controller inputs are appended here (reserved up front).
+  std::vector<ControllerInput>* controller_inputs = nullptr;
 };
 
 // Builds plant, valves and controller from the configuration (throws InputError on invalid

@@ -192,4 +192,46 @@ TEST_F(CliTest, LinearizeJsonHasTheAnalysisKeys) {
   }
 }
 
+// digihyd bench on the default configuration (every bank and mode, a short recording): every
+// row replays the recorded steps without allocating, and its percentiles are ordered.
+TEST_F(CliTest, BenchOnTheDefaultConfigAllocatesNothingAndOrdersItsPercentiles) {
+  const fs::path out = dir_ / "bench";
+  const Result r = Run("bench --cycles 2 --repeat 2 --json --out " + out.string());
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["controller"], "mbdc");
+  EXPECT_GT(j["steps"].get<int>(), 1300);  // 2 cycles of 133 ms at 0.2 ms
+  EXPECT_TRUE(j["noise"].contains("median_spread"));
+  ASSERT_EQ(j["rows"].size(), 20u);  // 2+2 .. 6+6, four modes
+  for (const auto& row : j["rows"]) {
+    const std::string what =
+        row["banks"].get<std::string>() + " " + row["search"].get<std::string>();
+    EXPECT_EQ(row["allocations"].get<long>(), 0) << what;
+    EXPECT_GE(row["p99_ns"].get<double>(), row["median_ns"].get<double>()) << what;
+    EXPECT_GE(row["p99_9_ns"].get<double>(), row["p99_ns"].get<double>()) << what;
+    EXPECT_GE(row["max_ns"].get<double>(), row["p99_9_ns"].get<double>()) << what;
+    EXPECT_GT(row["codes_per_step"].get<double>(), 0.0) << what;
+  }
+  EXPECT_EQ(j["rows"][4]["banks"], "3+3");
+  EXPECT_TRUE(j["rows"][4]["config_bank"].get<bool>());
+  EXPECT_EQ(j["rows"][4]["codes_per_step"].get<double>(), 64.0);  // exhaustive 3+3
+  EXPECT_TRUE(fs::exists(out / "bench.csv"));
+  EXPECT_TRUE(fs::exists(out / "bench.json"));
+}
+
+TEST_F(CliTest, BenchBadInputExitsTwoWithoutOutput) {
+  const fs::path out = dir_ / "bench";
+  const fs::path bad_yaml = Write("bad.yaml", "engine:\n  rpm: [900\n");
+  for (const std::string& args :
+       {std::string("--search fastest"), std::string("--banks 3x3"), std::string("--banks 9+9"),
+        std::string("--banks 2+2,"), "--config " + (dir_ / "nope.yaml").string(),
+        "--config " + bad_yaml.string(),
+        "--config " + Config("w20-exhaust-p.yaml") + " --search exhaustive"}) {
+    const Result r = Run("bench " + args + " --out " + out.string());
+    EXPECT_EQ(r.status, 2) << args;
+    ExpectOneLine(r.err);
+    EXPECT_FALSE(fs::exists(out)) << args;
+  }
+}
+
 }  // namespace

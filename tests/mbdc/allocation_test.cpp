@@ -1,87 +1,29 @@
 // Step() of every controller allocates nothing (controllers.md: "the step allocates
-// nothing"). This executable replaces the global operator new/delete with counting versions,
-// so it is kept apart from the other tests.
+// nothing"). This executable replaces the global operator new/delete with counting versions
+// (core/allocation_counter.h), so it is kept apart from the other tests.
 
-#include <atomic>
-#include <cstdlib>
 #include <memory>
-#include <new>
 #include <random>
 
 #include <gtest/gtest.h>
 
+#include "core/allocation_counter.h"
 #include "mbdc/computation_delay.h"
 #include "mbdc/controller_config.h"
 #include "mbdc/delay_compensation.h"
 #include "mbdc/reference_generator.h"
 #include "valvebank/bank_config.h"
 
-namespace {
-std::atomic<bool> g_counting{false};
-std::atomic<long> g_allocations{0};
-
-void* Allocate(std::size_t n) {
-  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1);
-  if (void* p = std::malloc(n == 0 ? 1 : n)) return p;
-  throw std::bad_alloc();
-}
-void* AllocateAligned(std::size_t n, std::align_val_t a) {
-  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1);
-  const std::size_t al = static_cast<std::size_t>(a);
-  const std::size_t size = ((n == 0 ? 1 : n) + al - 1) / al * al;
-  if (void* p = std::aligned_alloc(al, size)) return p;
-  throw std::bad_alloc();
-}
-}  // namespace
-
-void* operator new(std::size_t n) { return Allocate(n); }
-void* operator new[](std::size_t n) { return Allocate(n); }
-void* operator new(std::size_t n, const std::nothrow_t&) noexcept {
-  try {
-    return Allocate(n);
-  } catch (...) {
-    return nullptr;
-  }
-}
-void* operator new[](std::size_t n, const std::nothrow_t&) noexcept {
-  try {
-    return Allocate(n);
-  } catch (...) {
-    return nullptr;
-  }
-}
-void* operator new(std::size_t n, std::align_val_t a) { return AllocateAligned(n, a); }
-void* operator new[](std::size_t n, std::align_val_t a) { return AllocateAligned(n, a); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
-void operator delete(void* p, std::align_val_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::align_val_t) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
-
 namespace digihyd {
 namespace {
 
-class CountAllocations {
- public:
-  CountAllocations() {
-    g_allocations = 0;
-    g_counting = true;
-  }
-  ~CountAllocations() { g_counting = false; }
-  long count() const { return g_allocations.load(); }
-};
+void* volatile g_escape = nullptr;  // keeps the allocation below from being elided
 
 TEST(AllocationCounterTest, CountsWhenEnabled) {
-  long n;
-  {
-    CountAllocations c;
-    auto p = std::make_unique<int>(3);
-    n = c.count();
-  }
-  EXPECT_EQ(n, 1);
+  allocation_count::Window c;
+  auto p = std::make_unique<int>(3);
+  g_escape = p.get();
+  EXPECT_EQ(c.Stop(), 1);
 }
 
 // Drives `c` through whole cycles at 900 rpm with noisy measurements; returns the number of
@@ -108,9 +50,9 @@ long AllocationsInSteps(Controller& c, int steps, unsigned seed) {
     ms[k] = m;
     rs[k] = r;
   }
-  CountAllocations counter;
+  allocation_count::Window counter;
   for (int k = 0; k < steps; ++k) c.Step(ms[k], rs[k], &out);
-  return counter.count();
+  return counter.Stop();
 }
 
 TEST(AllocationTest, PControllerStep) {
@@ -144,17 +86,17 @@ TEST(AllocationTest, MbdcStepInEveryModeWithFaultsAndTimingConstraints) {
       EXPECT_EQ(AllocationsInSteps(c, 3000, 4), 0) << MbdcSearchName(mode);
       long n;
       {
-        CountAllocations counter;
+        allocation_count::Window counter;
         c.SetValveFault(ValveEdge::kSupply, 1, ValveFault::kStuckClosed);
         c.SetValveFault(ValveEdge::kTank, 0, ValveFault::kDegraded, 0.5);
-        n = counter.count();
+        n = counter.Stop();
       }
       EXPECT_EQ(n, 0) << "SetValveFault";
       EXPECT_EQ(AllocationsInSteps(c, 3000, 5), 0) << MbdcSearchName(mode) << " with faults";
       {
-        CountAllocations counter;
+        allocation_count::Window counter;
         c.Reset();
-        n = counter.count();
+        n = counter.Stop();
       }
       EXPECT_EQ(n, 0) << "Reset";
     }
@@ -181,7 +123,7 @@ TEST(AllocationTest, ReferenceAndDelayCompensationPerStepParts) {
   DelayCompensation dc(DelayCompensationParams{});
   FlankLagMeter meter(0.017, 0.5);
   ReferenceSample r;
-  CountAllocations counter;
+  allocation_count::Window counter;
   for (int k = 0; k < 700; ++k) {
     const double t = k * 0.2e-3;
     gen.Sample(5400.0 * t, 900.0, &r);
@@ -190,7 +132,7 @@ TEST(AllocationTest, ReferenceAndDelayCompensationPerStepParts) {
   dc.Update(meter.Lags());
   gen.SetAdvance(dc.Advance());
   meter.Restart();
-  EXPECT_EQ(counter.count(), 0);
+  EXPECT_EQ(counter.Stop(), 0);
 }
 
 }  // namespace

@@ -76,8 +76,7 @@ void CheckExhaustive(double quantum, unsigned seed) {
         Terms s;
         FillRandom(rng, n_p, n_t, kPressure, quantum, &s);
         std::uint32_t ep, et, bp, bt;
-        ExhaustiveSearch<kPressure>(s.p, 1 << n_p, s.t, 1 << n_t, s.open.data(), s.open.data(),
-                                    buffer.data(), &ep, &et);
+        ExhaustiveSearch<kPressure>(s.p, 1 << n_p, s.t, 1 << n_t, buffer.data(), &ep, &et);
         BruteForce<kPressure>(s, n_p, n_t, &bp, &bt);
         ASSERT_EQ(ep, bp) << n_p << "+" << n_t << " trial " << trial;
         ASSERT_EQ(et, bt) << n_p << "+" << n_t << " trial " << trial;

@@ -2,7 +2,7 @@
 
 #include <gtest/gtest.h>
 
-#include "tests/valvebank/allocation_counter.h"
+#include "core/allocation_counter.h"
 
 #include <algorithm>
 #include <bit>
@@ -183,7 +183,7 @@ TEST(FlowStateTableTest, NearestFloorAndCeilAgreeWithLinearScan) {
 void* volatile g_escape = nullptr;
 
 TEST(FlowStateTableTest, AllocationCounterSeesAllocations) {
-  testing_alloc::Window window;
+  allocation_count::Window window;
   std::vector<double>* v = new std::vector<double>(100);
   g_escape = v;
   const long n = window.Stop();
@@ -195,7 +195,7 @@ TEST(FlowStateTableTest, RebuildAllocatesNothing) {
   FlowStateTable t(Ks(CodingScheme::kBinary, 8));
   const std::array<double, 8> k_open{1e-7, 2e-7, 3e-7, 5e-7, 8e-7, 13e-7, 21e-7, 34e-7};
   const std::array<double, 8> k_closed{0, 0, 3e-7, 0, 0, 0, 0, 0};
-  testing_alloc::Window window;
+  allocation_count::Window window;
   t.Rebuild(k_open, k_closed);
   const int states = t.distinct_state_count();
   const int nearest = t.NearestIndex(1e-6);

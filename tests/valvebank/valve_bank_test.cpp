@@ -2,7 +2,7 @@
 
 #include <gtest/gtest.h>
 
-#include "tests/valvebank/allocation_counter.h"
+#include "core/allocation_counter.h"
 
 #include <bit>
 #include <cmath>
@@ -198,7 +198,7 @@ TEST(ValveBankTest, PerStepFunctionsAllocateNothing) {
   FlowStateTable table;
   BankEdgeValues e;
   double sum = 0.0;
-  testing_alloc::Window window;
+  allocation_count::Window window;
   for (int step = 0; step < 100; ++step) {
     const double t = step * 0.2e-3;
     bank.ApplyScheduledFaults(t, &s);
