@@ -5,7 +5,8 @@ add_executable(digihyd
   linearize_command.cpp
   fit_command.cpp
   rig_log_command.cpp
-  envelope_command.cpp)
+  envelope_command.cpp
+  bench_command.cpp)
 target_include_directories(digihyd PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(digihyd PRIVATE digihyd::sim digihyd::plant digihyd::calibration digihyd::study
                                       CLI11::CLI11 fmt::fmt

@@ -1,5 +1,5 @@
-// digihyd: simulate, linearize, fit, synthesize rig logs and evaluate operating envelopes for the
-// digital-hydraulic EHVA.
+// digihyd: simulate, linearize, fit, synthesize rig logs, evaluate operating envelopes and
+// benchmark the controller step for the digital-hydraulic EHVA.
 //
 // Exit status: 0 success, 2 bad input (one message on stderr, no output folder left behind),
 // 3 a simulation that diverged (message names time, crank angle and state), 130 a study
@@ -13,6 +13,7 @@
 #include <CLI/CLI.hpp>
 
 #include "cli/envelope_command.h"
+#include "cli/bench_command.h"
 #include "cli/fit_command.h"
 #include "cli/linearize_command.h"
 #include "cli/rig_log_command.h"
@@ -144,6 +145,23 @@ int main(int argc, char** argv) {
       "--no-progress", [&](std::int64_t) { env.progress = false; }, "No progress line on stderr");
   envelope->add_option("--out", env.out_dir, "Output folder")->required();
   env.command_line = CommandLine(argc, argv);
+  digihyd::BenchOptions bench;
+  bench.config_path = ConfigPath("w20-exhaust-3p3.yaml");
+  auto* bench_cmd = app.add_subcommand(
+      "bench", "Controller step time on the inputs of a recorded closed-loop run");
+  bench_cmd->add_option("--config", bench.config_path, "YAML run configuration")
+      ->capture_default_str();
+  bench_cmd->add_option("--banks", bench.banks, "Bank sizes N+M, comma separated (MBDC)")
+      ->default_str("2+2,3+3,4+4,5+5,6+6");
+  bench_cmd->add_option("--search", bench.search, "all or one MBDC search mode")
+      ->capture_default_str();
+  bench_cmd->add_option("--cycles", bench.cycles, "Closed-loop cycles recorded (default: config)")
+      ->check(CLI::Range(1, 10000));
+  bench_cmd->add_option("--repeat", bench.repeat, "Timed replays per row")
+      ->check(CLI::Range(2, 100))
+      ->capture_default_str();
+  bench_cmd->add_flag("--json", bench.json, "Print one JSON object");
+  bench_cmd->add_option("--out", bench.out_dir, "Folder for bench.csv, bench.json, bench.png");
 
   try {
     app.parse(argc, argv);
@@ -161,6 +179,7 @@ int main(int argc, char** argv) {
     if (*fit_cmd) return digihyd::RunFit(fit);
     if (*rig_cmd) return digihyd::RunRigLog(rig);
     if (*envelope) return digihyd::RunEnvelope(env);
+    if (*bench_cmd) return digihyd::RunBench(bench);
   } catch (const digihyd::InputError& e) {
     return Fail(e.what(), 2);
   } catch (const digihyd::SimulationDiverged& e) {

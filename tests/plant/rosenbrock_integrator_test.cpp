@@ -10,7 +10,7 @@
 #include "core/cylinder_pressure.h"
 #include "core/units.h"
 #include "plant/integrator.h"
-#include "tests/valvebank/allocation_counter.h"
+#include "core/allocation_counter.h"
 
 namespace digihyd {
 namespace {
@@ -220,7 +220,7 @@ TEST(RosenbrockIntegratorTest, LandsOnTheSegmentEndAndAllocatesNothing) {
   StateVector x = plant.EquilibriumState();
   Recorder rec;
   ASSERT_TRUE(ros.Advance(0.0, 1e-3, u, &x, &rec).ok());  // warm up (first Jacobian)
-  testing_alloc::Window window;
+  allocation_count::Window window;
   const IntegrationReport r = ros.Advance(1e-3, 1.137e-3, u, &x, nullptr);
   EXPECT_EQ(window.Stop(), 0);
   ASSERT_TRUE(r.ok());
