@@ -5,6 +5,7 @@ option(DIGIHYD_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(DIGIHYD_BUILD_BENCH "Build the Google Benchmark programs" ON)
 option(DIGIHYD_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(DIGIHYD_WERROR "Treat warnings as errors" OFF)
+option(DIGIHYD_BUILD_FUZZ "Build the libFuzzer targets in fuzz/ (clang; ASan + UBSan)" OFF)
 
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 if(NOT CMAKE_BUILD_TYPE)
@@ -16,8 +17,20 @@ if(DIGIHYD_SANITIZE)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
+if(DIGIHYD_BUILD_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "DIGIHYD_BUILD_FUZZ needs clang (libFuzzer): "
+                        "CXX=clang++-14 cmake -DDIGIHYD_BUILD_FUZZ=ON ... (scripts/fuzz does it)")
+  endif()
+  # Coverage for libFuzzer in every target; a sanitizer report aborts the run.
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=all
+                      -fno-omit-frame-pointer -g)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
 list(APPEND CMAKE_MODULE_PATH ${PROJECT_SOURCE_DIR}/cmake)
 include(DigihydHelpers)
+include(DigihydInstall)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(yaml-cpp REQUIRED)
@@ -35,11 +48,19 @@ add_subdirectory(sim)
 add_subdirectory(calibration)
 add_subdirectory(cli)
 
+# After every folder: digihyd::digihyd, the exported targets and the package files.
+digihyd_install_package()
+digihyd_package_deb()
+
 if(DIGIHYD_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)
   include(GoogleTest)
   add_subdirectory(tests)
+endif()
+
+if(DIGIHYD_BUILD_FUZZ)
+  add_subdirectory(fuzz)
 endif()
 
 if(DIGIHYD_BUILD_BENCH)

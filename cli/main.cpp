@@ -9,20 +9,17 @@
 
 #include <CLI/CLI.hpp>
 
+#include "cli/completion.h"
 #include "cli/fit_command.h"
 #include "cli/linearize_command.h"
 #include "cli/rig_log_command.h"
 #include "cli/simulate_command.h"
 #include "core/config.h"
+#include "core/data_dir.h"
+#include "core/version.h"
 #include "sim/closed_loop.h"
 
-#ifndef DIGIHYD_CONFIG_DIR
-#define DIGIHYD_CONFIG_DIR "configs"
-#endif
-
 namespace {
-
-std::string ConfigPath(const char* name) { return std::string(DIGIHYD_CONFIG_DIR) + "/" + name; }
 
 int Fail(const std::string& msg, int status) {
   std::fprintf(stderr, "digihyd: %s\n", msg.c_str());
@@ -34,9 +31,10 @@ int Fail(const std::string& msg, int status) {
 int main(int argc, char** argv) {
   CLI::App app{"digihyd: digital-hydraulic valve actuator simulator and controller", "digihyd"};
   app.require_subcommand(1);
+  app.set_version_flag("--version", digihyd::VersionString());
 
   digihyd::SimulateOptions sim;
-  sim.config_path = ConfigPath("w20-exhaust-3p3.yaml");
+  sim.config_path = digihyd::ShippedConfigPath("w20-exhaust-3p3.yaml");
   auto* simulate = app.add_subcommand("simulate", "Closed-loop simulation of engine cycles");
   simulate->add_option("--config", sim.config_path, "YAML run configuration")
       ->capture_default_str();
@@ -46,14 +44,14 @@ int main(int argc, char** argv) {
   simulate->add_flag("--json", sim.json, "Print summary.json to stdout");
 
   digihyd::LinearizeOptions lin;
-  lin.config_path = ConfigPath("thesis-linear.yaml");
+  lin.config_path = digihyd::ShippedConfigPath("thesis-linear.yaml");
   auto* linearize = app.add_subcommand("linearize", "Linear analysis of the thesis-linear model");
   linearize->add_option("--config", lin.config_path, "YAML configuration")->capture_default_str();
   linearize->add_flag("--json", lin.json, "Print one JSON object");
   linearize->add_option("--out", lin.out_dir, "Folder for Bode plots (PNG)");
 
   digihyd::FitCommandOptions fit;
-  fit.config_path = ConfigPath("w20-exhaust-3p3.yaml");
+  fit.config_path = digihyd::ShippedConfigPath("w20-exhaust-3p3.yaml");
   auto* fit_cmd =
       app.add_subcommand("fit", "Fit valve ratings, switching times and bulk modulus to rig logs");
   fit_cmd->add_option("--config", fit.config_path, "YAML configuration (geometry, bank layout)")
@@ -76,7 +74,7 @@ int main(int argc, char** argv) {
       ->check(CLI::NonNegativeNumber);
 
   digihyd::RigLogOptions rig;
-  rig.config_path = ConfigPath("w20-exhaust-3p3.yaml");
+  rig.config_path = digihyd::ShippedConfigPath("w20-exhaust-3p3.yaml");
   auto* rig_cmd = app.add_subcommand("rig-log", "Synthesize a rig log from a simulated rig test");
   rig_cmd->add_option("--config", rig.config_path, "YAML configuration")->capture_default_str();
   rig_cmd->add_option("--out", rig.out_path, "Log file to write")->required();
@@ -101,11 +99,17 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   rig_cmd->add_flag("--json", rig.json, "Print the truth as JSON");
 
+  std::string shell = "bash";
+  auto* completion = app.add_subcommand("completion", "Print a shell completion script");
+  completion->add_option("shell", shell, "Shell")->check(CLI::IsMember({"bash"}));
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
     return app.exit(e);
   } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
     return Fail(std::string(e.what()) + " (see digihyd --help)", 2);
@@ -116,6 +120,10 @@ int main(int argc, char** argv) {
     if (*linearize) return digihyd::RunLinearize(lin);
     if (*fit_cmd) return digihyd::RunFit(fit);
     if (*rig_cmd) return digihyd::RunRigLog(rig);
+    if (*completion) {
+      std::fputs(digihyd::BashCompletion(app).c_str(), stdout);
+      return 0;
+    }
   } catch (const digihyd::InputError& e) {
     return Fail(e.what(), 2);
   } catch (const digihyd::SimulationDiverged& e) {
