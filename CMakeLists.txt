@@ -5,6 +5,7 @@ option(DIGIHYD_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(DIGIHYD_BUILD_BENCH "Build the Google Benchmark programs" ON)
 option(DIGIHYD_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(DIGIHYD_WERROR "Treat warnings as errors" OFF)
+option(DIGIHYD_BUILD_PYTHON "Build the Python module in python/ (pybind11)" OFF)
 option(DIGIHYD_BUILD_FUZZ "Build the libFuzzer targets in fuzz/ (clang; ASan + UBSan)" OFF)
 
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
@@ -47,6 +48,9 @@ add_subdirectory(mbdc)
 add_subdirectory(sim)
 add_subdirectory(calibration)
 add_subdirectory(cli)
+if(DIGIHYD_BUILD_PYTHON)
+  add_subdirectory(python)
+endif()
 
 # After every folder: digihyd::digihyd, the exported targets and the package files.
 digihyd_install_package()

@@ -4,6 +4,9 @@ foreach(folder core plant valvebank mbdc sim calibration cli)
     add_subdirectory(${folder})
   endif()
 endforeach()
+if(DIGIHYD_BUILD_PYTHON)
+  add_subdirectory(python)
+endif()
 
 # The installed package, used from a project of its own (tests/install/). Not in a sanitizer
 # build: the installed libraries would carry ASan references the consumer does not link.

@@ -1,0 +1,172 @@
+"""Tests of the digihyd Python module (python/): the same answers and messages as the command
+line, numpy traces, and runs in parallel threads."""
+
+import concurrent.futures
+import csv
+import json
+import os
+import subprocess
+import threading
+import time
+
+import numpy as np
+import pytest
+
+import digihyd
+
+EXE = os.environ.get("DIGIHYD_EXE", "digihyd")
+SOURCE = os.environ.get("DIGIHYD_SOURCE_DIR", os.path.join(os.path.dirname(__file__), "..", ".."))
+
+
+def config(name):
+    return os.path.join(SOURCE, "configs", name)
+
+
+def cli(*args):
+    return subprocess.run([EXE, *args], capture_output=True, text=True)
+
+
+def without_timing(summary):
+    return {k: v for k, v in summary.items() if k not in ("wall_time_s", "real_time_factor")}
+
+
+def test_version_matches_the_program():
+    assert cli("--version").stdout.strip() == digihyd.__version__
+
+
+def test_shipped_configs_are_found():
+    assert os.path.isfile(digihyd.config_path("w20-exhaust-3p3.yaml"))
+
+
+def test_load_config():
+    cfg = digihyd.load_config(config("w20-exhaust-3p3.yaml"))
+    assert cfg.valve_kind == "banks"
+    assert cfg.controller == "mbdc"
+    assert cfg.rpm == 900
+    assert cfg.cycles == 20
+    assert "supply_bank" in cfg.yaml
+
+
+def test_simulate_summary_and_trace_match_the_command_line(tmp_path):
+    run = digihyd.simulate(config("w20-exhaust-3p3.yaml"), cycles=2, out=tmp_path / "py")
+    assert run.summary["cycles"] == 2
+    assert run.summary["controller"] == "mbdc"
+    assert run.summary["banks"] == "3+3"
+    result = cli("simulate", "--config", config("w20-exhaust-3p3.yaml"), "--cycles", "2",
+                 "--json", "--out", str(tmp_path / "cli"))
+    assert result.returncode == 0, result.stderr
+    assert without_timing(run.summary) == without_timing(json.loads(result.stdout))
+
+    # The trace: the columns of trace.csv, as numpy arrays, with its values (%.9g there).
+    with open(tmp_path / "cli" / "trace.csv") as f:
+        rows = [r for r in csv.reader(f) if r and not r[0].startswith("#")]
+    header, values = rows[0], np.array(rows[1:], dtype=float)
+    assert run.columns == header
+    assert set(run.trace) == set(header)
+    assert run.trace_array.shape == values.shape
+    for j, name in enumerate(header):
+        assert isinstance(run.trace[name], np.ndarray)
+        np.testing.assert_allclose(run.trace[name], values[:, j], rtol=1e-8, atol=1e-300)
+    assert np.all(np.diff(run.trace["time_s"]) > 0)
+    assert (tmp_path / "py" / "summary.json").exists()
+
+
+def test_simulate_defaults_to_the_shipped_default_case():
+    run = digihyd.simulate(cycles=1)
+    assert run.summary["controller"] == "mbdc" and run.summary["cycles"] == 1
+
+
+def test_linearize_matches_the_command_line():
+    result = cli("linearize", "--json", "--config", config("thesis-linear.yaml"))
+    assert result.returncode == 0, result.stderr
+    lin = digihyd.linearize(config("thesis-linear.yaml"))
+    assert lin == json.loads(result.stdout)
+    assert lin["natural_frequency_hz"] == pytest.approx(349.10, abs=0.01)
+
+
+def test_fit_matches_the_command_line(tmp_path):
+    log = tmp_path / "rig.csv"
+    made = cli("rig-log", "--config", config("w20-exhaust-3p3.yaml"), "--out", str(log),
+               "--duration", "0.3", "--perturb", "0.1", "--seed", "5")
+    assert made.returncode == 0, made.stderr
+    result = cli("fit", "--config", config("w20-exhaust-3p3.yaml"), "--log", str(log), "--json",
+                 "--threads", "1")
+    assert result.returncode == 0, result.stderr
+    expected = json.loads(result.stdout)
+    fitted = digihyd.fit(config("w20-exhaust-3p3.yaml"), [log], threads=1)
+    timing = ("solve_time_s",)
+    assert {k: v for k, v in fitted.items() if k not in timing} == \
+        {k: v for k, v in expected.items() if k not in timing}
+    assert len(fitted["valves"]) == 6
+
+
+def test_flow_state_table_of_the_binary_banks():
+    cfg = digihyd.load_config(config("w20-exhaust-3p3.yaml"))
+    supply = digihyd.flow_state_table(cfg, "supply")
+    # Binary 2.5/5/10 L/min at 0.5 MPa: eight states 2.5 L/min apart, code = state.
+    np.testing.assert_allclose(supply["flow_lpm"], 2.5 * np.arange(8), atol=1e-9)
+    np.testing.assert_array_equal(supply["code"], np.arange(8))
+    np.testing.assert_array_equal(supply["open_valves"], [0, 1, 1, 2, 1, 2, 2, 3])
+    assert supply["resolution"] == pytest.approx(1 / 7)
+    assert supply["rating_dp_pa"] == pytest.approx(0.5e6)
+    tank = digihyd.flow_state_table(cfg, edge="tank")
+    np.testing.assert_allclose(tank["flow_lpm"], 4.5 * np.arange(8), atol=1e-9)
+    with pytest.raises(digihyd.InputError, match="valves.kind: banks"):
+        digihyd.flow_state_table(config("w20-exhaust-p.yaml"))
+
+
+def test_errors_carry_the_command_line_message(tmp_path):
+    missing = str(tmp_path / "nope.yaml")
+    result = cli("simulate", "--config", missing, "--out", str(tmp_path / "o"))
+    assert result.returncode == 2
+    with pytest.raises(digihyd.InputError) as error:
+        digihyd.load_config(missing)
+    assert result.stderr == "digihyd: %s\n" % error.value
+    assert isinstance(error.value, ValueError)
+
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("engine:\n  rpm: 900\n  rpmm: 3\n")
+    result = cli("simulate", "--config", str(bad), "--out", str(tmp_path / "o"))
+    with pytest.raises(digihyd.InputError) as error:
+        digihyd.simulate(bad, cycles=1)
+    assert result.stderr == "digihyd: %s\n" % error.value
+    assert "bad.yaml:3" in str(error.value)
+
+
+def test_divergence_raises_simulation_diverged(tmp_path):
+    # A 100 us RK4 step is far outside the stability region of the contact and chamber modes.
+    cfg = tmp_path / "diverge.yaml"
+    cfg.write_text("controller:\n  period_ms: 1\nsimulation:\n  step_us: 100\n")
+    result = cli("simulate", "--config", str(cfg), "--cycles", "1", "--out", str(tmp_path / "o"))
+    assert result.returncode == 3
+    with pytest.raises(digihyd.SimulationDiverged) as error:
+        digihyd.simulate(cfg, cycles=1)
+    assert result.stderr == "digihyd: %s\n" % error.value
+
+
+def test_two_simulations_in_parallel_threads_give_the_serial_results():
+    configs = [digihyd.load_config(config("w20-exhaust-3p3.yaml")),
+               digihyd.load_config(config("w20-exhaust-p.yaml"))]
+    serial = [digihyd.simulate(c, cycles=2) for c in configs]
+    with concurrent.futures.ThreadPoolExecutor(max_workers=2) as pool:
+        parallel = list(pool.map(lambda c: digihyd.simulate(c, cycles=2), configs))
+    for s, p in zip(serial, parallel):
+        assert without_timing(s.summary) == without_timing(p.summary)
+        assert s.columns == p.columns
+        np.testing.assert_array_equal(s.trace_array, p.trace_array)
+
+
+def test_a_run_releases_the_gil():
+    # While a simulation runs in another thread, this thread keeps running Python code: had
+    # the run held the GIL, this thread would stall for about the whole run.
+    done = threading.Event()
+    worker = threading.Thread(target=lambda: (digihyd.simulate(cycles=3), done.set()))
+    start = last = time.perf_counter()
+    worker.start()
+    longest_stall = 0.0
+    while not done.is_set():
+        now = time.perf_counter()
+        longest_stall = max(longest_stall, now - last)
+        last = now
+    worker.join()
+    assert longest_stall < 0.5 * (time.perf_counter() - start)
