@@ -12,6 +12,7 @@
 #include "core/gnuplot.h"
 #include "core/staging_dir.h"
 #include "core/units.h"
+#include "core/version.h"
 
 namespace digihyd {
 namespace {
@@ -80,6 +81,7 @@ std::string FitSummaryTable(const FitSummary& s) {
 
 std::string FitSummaryJson(const FitSummary& s, int indent) {
   nlohmann::json j;
+  j["digihyd_version"] = VersionString();
   nlohmann::json valves = nlohmann::json::array();
   for (const FitValveEstimate& v : s.valves) {
     valves.push_back({{"edge", std::string(1, v.edge)},

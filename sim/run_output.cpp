@@ -9,6 +9,7 @@
 #include "core/config.h"
 #include "core/csv.h"
 #include "core/gnuplot.h"
+#include "core/version.h"
 
 namespace digihyd {
 
@@ -88,6 +89,7 @@ json CycleMetricsJson(const CycleReport& c) {
 
 json SummaryJson(const RunResult& r, const std::string& config_echo, int settled_cycles) {
   json j;
+  j["digihyd_version"] = VersionString();
   j["controller"] = r.controller;
   j["valve_kind"] = r.valve_kind;
   if (r.valve_kind == "banks") j["banks"] = fmt::format("{}+{}", r.supply_valves, r.tank_valves);

@@ -11,6 +11,7 @@
 
 #include "core/config.h"
 #include "core/units.h"
+#include "core/version.h"
 #include "valvebank/bank_config.h"
 
 namespace digihyd {
@@ -105,6 +106,7 @@ TEST(FitReportTest, JsonHasTheDocumentedFields) {
   EXPECT_EQ(j["samples_used"], 4951);
   EXPECT_EQ(j["samples_discounted"], 37);
   EXPECT_DOUBLE_EQ(j["residual_rms"].get<double>(), 21e3);
+  EXPECT_EQ(j["digihyd_version"], VersionString());
 }
 
 TEST(FitReportTest, TableListsFittedParametersWithSigmaAndInitialValue) {

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include "core/config.h"
+#include "core/version.h"
 
 namespace digihyd {
 namespace {
@@ -37,6 +38,7 @@ TEST(RunOutputTest, SummaryHasTheContractKeysAndNullForNotReached) {
   EXPECT_EQ(j["events"][0]["kind"], "contact_loss");
   EXPECT_EQ(j["config"], "echo: 1\n");
   EXPECT_EQ(j["settled"]["cycles"], 1);
+  EXPECT_EQ(j["digihyd_version"], VersionString());
 }
 
 TEST(RunOutputTest, WritesTraceAndSummary) {
