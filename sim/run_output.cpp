@@ -172,14 +172,19 @@ std::string PlotScript(const RunResult& r, const std::string& dir) {
   std::string s;
   s += "set datafile separator ','\nset terminal pngcairo size 1000,600 font ',10'\n";
   s += "set key outside right\nset grid\n";
+  // One engine cycle on the crank-angle axis, 0 to 720 deg.
+  s += "set xrange [0:720]\nset xtics 90\n";
   // Last cycle only for lift and pressures.
   double t0 = 0.0;
   if (!r.cycles.empty()) t0 = r.cycles.back().metrics.start_time_s;
   const int ct = Col(t, "time_s");
   // Lift with tracking error.
   s += fmt::format("set output {}\n", GnuplotQuote(dir + "/lift.png"));
+  // The stacked panels share the x axis: fixed side margins (the keys differ in width), crank
+  // angle labels on the lower panel only.
+  s += "set lmargin at screen 0.08\nset rmargin at screen 0.80\n";
   s += "set multiplot layout 2,1 title 'Last cycle: lift and tracking error'\n";
-  s += "set ylabel 'lift [mm]'\nunset xlabel\n";
+  s += "set ylabel 'lift [mm]'\nunset xlabel\nset format x ''\n";
   s += fmt::format(
       "plot {0} every ::1 using (${1}>={2} ? $2 : 1/0):(${1}>={2} ? ${3}*1e3 : 1/0) w l lw 2 t "
       "'target', "
@@ -190,12 +195,12 @@ std::string PlotScript(const RunResult& r, const std::string& dir) {
       "train'\n",
       trace, ct, t0, Col(t, "target_m"), Col(t, "reference_m"), Col(t, "y_actuator_m"),
       Col(t, "y_valve_m"));
-  s += "set ylabel 'error [mm]'\nset xlabel 'crank angle [deg]'\n";
+  s += "set ylabel 'error [mm]'\nset xlabel 'crank angle [deg]'\nset format x '% h'\n";
   s += fmt::format(
       "plot {0} every ::1 using (${1}>={2} ? $2 : 1/0):(${1}>={2} ? ${3}*1e3 : 1/0) w l t 'target "
       "- actuator', 0.5 w l dt 3 lc 'red' t '+-0.5 mm', -0.5 w l dt 3 lc 'red' notitle\n",
       trace, ct, t0, Col(t, "tracking_error_m"));
-  s += "unset multiplot\n";
+  s += "unset multiplot\nset lmargin -1\nset rmargin -1\n";
   // Pressures.
   s += fmt::format("set output {}\n", GnuplotQuote(dir + "/pressures.png"));
   s += "set title 'Last cycle: pressures'\nset ylabel 'pressure [MPa]'\nset xlabel 'crank angle "
