@@ -9,12 +9,14 @@
 #include <fmt/format.h>
 
 #include "core/crank_angle.h"
+#include "mbdc/closed_phase.h"
 #include "mbdc/computation_delay.h"
 #include "mbdc/delay_compensation.h"
 #include "mbdc/mbdc_controller.h"
 #include "mbdc/reference_generator.h"
 #include "plant/actuator_plant.h"
 #include "plant/integrator.h"
+#include "plant/rosenbrock_integrator.h"
 #include "sim/cycle_metrics.h"
 #include "valvebank/valve_bank.h"
 
@@ -24,19 +26,24 @@ namespace {
 
 constexpr int kMaxLoggedContactLosses = 50;
 
-// Tells a model-based digital controller (possibly behind a computation delay) about a fault.
+// Tells a model-based digital controller (possibly behind a computation delay and the
+// closed-phase logic, which keeps a valve model of its own) about a fault.
 void NotifyFault(Controller* c, ValveEdge edge, int index, ValveFault fault, double factor) {
   if (auto* d = dynamic_cast<ComputationDelayController*>(c)) c = &d->inner();
+  if (auto* p = dynamic_cast<ClosedPhaseController*>(c)) {
+    p->SetValveFault(edge == ValveEdge::kSupply, index, fault, factor);
+    c = &p->inner();
+  }
   if (auto* m = dynamic_cast<MbdcController*>(c)) m->SetValveFault(edge, index, fault, factor);
 }
 
-class Runner {
+class Runner final : public StepObserver {
  public:
   Runner(const RunConfig& cfg, const RunOptions& opt)
       : cfg_(cfg),
         opt_(opt),
         plant_(cfg.plant, cfg.cylinder_pressure),
-        integrator_(plant_, cfg.simulation.step_s),
+        integrator_(MakePlantIntegrator(plant_, cfg.simulation.integrator)),
         refgen_(cfg.profile, {cfg.controller.advance.open_s, cfg.controller.advance.close_s}),
         delay_comp_(cfg.controller.advance),
         lag_meter_(cfg.profile.MaxLiftM(), cfg.controller.advance.lift_fraction),
@@ -47,6 +54,8 @@ class Runner {
     ctx.area_a_m2 = cfg.plant.geometry.area_a_m2;
     ctx.transition_dp_pa = cfg.plant.oil.orifice_transition_pa;
     ctx.proportional_k = cfg.plant.proportional_valve.FlowCoefficient();
+    ctx.open_start_deg = cfg.profile.OpenStartDeg();
+    ctx.close_end_deg = cfg.profile.CloseEndDeg();
     if (banks_) {
       supply_.emplace(cfg.banks.supply_bank);
       tank_.emplace(cfg.banks.tank_bank);
@@ -58,7 +67,7 @@ class Runner {
     controller_ = MakeController(cfg.controller, ctx);
     cycle_s_ = CycleDurationS(cfg.engine.rpm);
     const auto per_cycle = static_cast<std::size_t>(cycle_s_ / cfg.simulation.step_s) + 64;
-    metrics_.emplace(CycleMetricsOptions{}, per_cycle);
+    metrics_.emplace(cfg.simulation.metrics, per_cycle);
     SetUpTrace();
   }
 
@@ -85,20 +94,26 @@ class Runner {
     PlantInput u;
     u.crank_rate_deg_s = rate;
     u.spool_powered = true;
-    ValveCommand cmd;
     const double tc = cfg_.controller.period_s;
-    const double h = cfg_.simulation.step_s;
     long k_ctrl = 0;
-    long k_trace = 0;
     double t = 0.0;
-    double ke_prev = KineticEnergy(x);
+    step_.result = &r;
+    step_.cmd = &cmd_;
+    step_.input = &u;
+    step_.ke_prev = KineticEnergy(x);
+    step_.t_prev = 0.0;
+    step_.x_prev = x;
+    step_.k_trace = 0;
     std::vector<std::uint64_t> sw_p0(r.supply_valves, 0), sw_t0(r.tank_valves, 0);
     for (int cycle = 0; cycle < cycles; ++cycle) {
+      if (opt_.cancel != nullptr && opt_.cancel->load(std::memory_order_relaxed)) {
+        throw RunCancelled(fmt::format("run cancelled before cycle {}", cycle + 1));
+      }
       const double t_start = cycle * cycle_s_;
       const double t_end = (cycle + 1) * cycle_s_;
       const StateVector x_start = x;
-      double recoverable = 0.0;
-      bool was_separated = false;
+      step_.recoverable = 0.0;
+      step_.was_separated = false;
       lag_meter_.Restart(cfg_.profile.MaxLiftM());
       CycleReport rep;
       rep.advance_open_s = refgen_.advance().open_s;
@@ -106,68 +121,37 @@ class Runner {
       while (t < t_end - 1e-12) {
         // Controller step at its own period; commands are held in between.
         if (t >= static_cast<double>(k_ctrl) * tc - 1e-12) {
-          ControlStep(t, x, &cmd, &u);
+          ControlStep(t, x, &cmd_, &u);
           ++k_ctrl;
         }
-        double t_next = std::min({t + h, static_cast<double>(k_ctrl) * tc, t_end});
+        // One smooth segment: up to the next control instant, valve-ramp kink or fault.
+        double t_next = std::min(static_cast<double>(k_ctrl) * tc, t_end);
         if (banks_) {
           ApplyFaults(t, &r);
           t_next = std::min({t_next, supply_->NextKinkTime(t, supply_state_),
                              tank_->NextKinkTime(t, tank_state_),
                              supply_->NextScheduledFaultTime(supply_state_),
                              tank_->NextScheduledFaultTime(tank_state_)});
-          if (t_next <= t + 1e-10) t_next = std::min(t + h, t + 1e-9 + (t_next - t));
           if (t_next <= t) t_next = t + 1e-9;
           FillBankInput(t, &u);
         }
         u.t0_s = t;
         u.theta0_deg = clock_.AngleDeg(t);
-        const IntegrationReport ir = integrator_.Step(t, t_next - t, u, &x);
+        const IntegrationReport ir = integrator_->Advance(t, t_next, u, &x, this);
         if (!ir.ok()) {
           throw SimulationDiverged(DescribeDivergence(ir,
                                                       WrapCrankAngleDeg(clock_.AngleDeg(ir.t_s)),
                                                       2.0 * plant_.HighestSupplyPressurePa()));
         }
         t = t_next;
-        // Per-step bookkeeping.
-        const double ke = KineticEnergy(x);
-        if (ke < ke_prev) recoverable += ke_prev - ke;
-        ke_prev = ke;
-        ReferenceSample ref;
-        refgen_.SampleAtTime(t, clock_, &ref);
-        CycleSample s;
-        s.t_s = t;
-        s.theta_deg = clock_.AngleDeg(t);
-        s.target_m = ref.target_m;
-        s.position_m = x[kYa];
-        s.valve_lift_m = x[kYv];
-        s.valve_velocity_m_s = x[kVv];
-        s.piston_curve_m = PistonCurveM(cfg_.engine.geometry, s.theta_deg);
-        s.valve_seated = x[kYv] <= 0.0;
-        s.yoke_contact = x[kYa] - x[kYv] - cfg_.plant.geometry.lash_m > 0.0;
-        s.flow_limited = flow_limited_;
-        metrics_->Add(s);
-        lag_meter_.Add(t, ref.target_m, x[kYa]);
-        const bool separated = !s.yoke_contact && s.valve_lift_m > 5e-5;
-        if (separated && !was_separated && contact_losses_logged_ < kMaxLoggedContactLosses) {
-          ++contact_losses_logged_;
-          r.events.push_back({t, WrapCrankAngleDeg(s.theta_deg), "contact_loss",
-                              fmt::format("yoke lifted off the actuator at {:.3f} mm valve lift",
-                                          s.valve_lift_m * 1e3)});
-        }
-        was_separated = separated;
-        if (opt_.record_trace &&
-            t >= static_cast<double>(k_trace) * cfg_.simulation.trace_interval_s - 1e-12) {
-          ++k_trace;
-          AppendTrace(t, x, u, ref, cmd, &r.trace);
-        }
       }
       // End of cycle: metrics, energy, switches, delay compensation.
-      metrics_->Finish(cycle, t_start, clock_.AngleDeg(t_start), &rep.metrics);
+      metrics_->Finish(cycle, t_start, clock_.AngleDeg(t_start), &rep.metrics,
+                       r.cycles.empty() ? nullptr : &r.cycles.back().metrics);
       const FlankLags lags = lag_meter_.Lags();
       rep.metrics.lag_open_s = lags.opening_valid ? lags.opening_lag_s : CycleMetrics::kNaN;
       rep.metrics.lag_close_s = lags.closing_valid ? lags.closing_lag_s : CycleMetrics::kNaN;
-      FillEnergy(x_start, x, recoverable, &rep.energy);
+      FillEnergy(x_start, x, step_.recoverable, &rep.energy);
       if (banks_) {
         for (int i = 0; i < r.supply_valves; ++i) {
           const auto n = supply_state_.valves[i].switch_count;
@@ -195,11 +179,83 @@ class Runner {
       r.total_switches_tank = sw_t0;
     }
     r.simulated_time_s = t;
+    r.integrator = std::string(integrator_->Name());
+    r.integrator_steps = integrator_->stats().steps;
+    r.integrator_rejected_steps = integrator_->stats().rejected_steps;
+    r.integrator_jacobians = integrator_->stats().jacobians;
+    r.integrator_factorizations = integrator_->stats().factorizations;
+    r.integrator_derivatives = integrator_->stats().derivative_calls;
     r.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
     return r;
   }
 
  private:
+  // Per accepted plant step: metrics sample, lag meter, contact-loss events, recoverable kinetic
+  // energy, trace row.
+  void OnStep(double t, const StateVector& x) override {
+    const double ke = KineticEnergy(x);
+    if (ke < step_.ke_prev) step_.recoverable += step_.ke_prev - ke;
+    step_.ke_prev = ke;
+    ReferenceSample ref;
+    refgen_.SampleAtTime(t, clock_, &ref);
+    CycleSample s;
+    s.t_s = t;
+    s.theta_deg = clock_.AngleDeg(t);
+    s.target_m = ref.target_m;
+    s.position_m = x[kYa];
+    s.valve_lift_m = x[kYv];
+    s.valve_velocity_m_s = x[kVv];
+    s.piston_curve_m = PistonCurveM(cfg_.engine.geometry, s.theta_deg);
+    s.valve_seated = x[kYv] <= 0.0;
+    s.yoke_contact = x[kYa] - x[kYv] - cfg_.plant.geometry.lash_m > 0.0;
+    s.flow_limited = flow_limited_;
+    metrics_->Add(s);
+    lag_meter_.Add(t, ref.target_m, x[kYa]);
+    const bool separated = !s.yoke_contact && s.valve_lift_m > 5e-5;
+    if (separated && !step_.was_separated && contact_losses_logged_ < kMaxLoggedContactLosses) {
+      ++contact_losses_logged_;
+      step_.result->events.push_back(
+          {t, WrapCrankAngleDeg(s.theta_deg), "contact_loss",
+           fmt::format("yoke lifted off the actuator at {:.3f} mm valve lift",
+                       s.valve_lift_m * 1e3)});
+    }
+    step_.was_separated = separated;
+    if (opt_.record_trace) {
+      // Trace rows on the trace interval's grid, interpolated inside the step: cubic Hermite for
+      // the positions (their velocities are states), linear for the rest.
+      const double dt_trace = cfg_.simulation.trace_interval_s;
+      for (;;) {
+        const double tau = static_cast<double>(step_.k_trace) * dt_trace;
+        if (tau > t + 1e-12) break;
+        ++step_.k_trace;
+        if (tau < step_.t_prev - 1e-12) continue;
+        StateVector xi;
+        InterpolateState(step_.t_prev, step_.x_prev, t, x, tau, &xi);
+        ReferenceSample ref_i;
+        refgen_.SampleAtTime(tau, clock_, &ref_i);
+        AppendTrace(tau, xi, *step_.input, ref_i, *step_.cmd, &step_.result->trace);
+      }
+    }
+    step_.t_prev = t;
+    step_.x_prev = x;
+  }
+
+  static void InterpolateState(double t0, const StateVector& x0, double t1, const StateVector& x1,
+                               double tau, StateVector* out) {
+    const double h = t1 - t0;
+    if (!(h > 0.0) || tau >= t1) {
+      *out = x1;
+      return;
+    }
+    const double s = std::clamp((tau - t0) / h, 0.0, 1.0);
+    *out = x0 + s * (x1 - x0);
+    const double h00 = (1.0 + 2.0 * s) * (1.0 - s) * (1.0 - s), h10 = s * (1.0 - s) * (1.0 - s);
+    const double h01 = s * s * (3.0 - 2.0 * s), h11 = s * s * (s - 1.0);
+    for (const auto& [y, v] : {std::pair{kYa, kVa}, std::pair{kYv, kVv}}) {
+      (*out)[y] = h00 * x0[y] + h10 * h * x0[v] + h01 * x1[y] + h11 * h * x1[v];
+    }
+  }
+
   double KineticEnergy(const StateVector& x) const {
     const auto& b = cfg_.plant.bodies;
     return 0.5 * b.actuator_mass_kg * x[kVa] * x[kVa] +
@@ -278,7 +334,7 @@ class Runner {
                     "tracking_error_m", "p_a_pa",         "p_rail_pa",         "p_tank_pa",
                     "p_b_pa",           "p_cyl_pa",       "q_supply_edge_m3s", "q_tank_edge_m3s",
                     "q_pump_m3s",       "f_gas_n",        "f_contact_n",       "yoke_contact",
-                    "valve_seated"};
+                    "valve_seated",     "control_mode"};
     if (banks_) {
       for (int i = 0; i < supply_->valve_count(); ++i) {
         trace_names_.push_back(fmt::format("cmd_p{}", i + 1));
@@ -323,7 +379,8 @@ class Runner {
                        o.f_gas_n,
                        o.f_contact_n,
                        o.actuator_yoke_contact ? 1.0 : 0.0,
-                       o.valve_seated ? 1.0 : 0.0});
+                       o.valve_seated ? 1.0 : 0.0,
+                       static_cast<double>(cmd.mode)});
     if (banks_) {
       for (int i = 0; i < supply_->valve_count(); ++i) {
         v.push_back((cmd.supply_code >> i) & 1u);
@@ -342,7 +399,20 @@ class Runner {
   const RunConfig& cfg_;
   RunOptions opt_;
   ActuatorPlant plant_;
-  Rk4Integrator integrator_;
+  std::unique_ptr<PlantIntegrator> integrator_;
+  // Bookkeeping shared by Run() and OnStep().
+  struct StepBookkeeping {
+    RunResult* result = nullptr;
+    const ValveCommand* cmd = nullptr;
+    const PlantInput* input = nullptr;
+    double ke_prev = 0.0;
+    double recoverable = 0.0;
+    bool was_separated = false;
+    long k_trace = 0;
+    double t_prev = 0.0;
+    StateVector x_prev = StateVector::Zero();
+  } step_;
+  ValveCommand cmd_;
   ReferenceGenerator refgen_;
   DelayCompensation delay_comp_;
   FlankLagMeter lag_meter_;

@@ -11,6 +11,35 @@ namespace {
 
 double Lerp(double a, double b, double f) { return a + (b - a) * f; }
 
+// Valve-train speed at the seat onset between samples i-1 (lifted) and i (on the seat). The seat
+// contact (critically damped, ~20 us) takes much of the speed away within one sample interval,
+// so the sample after the onset says little unless it is just past it (an integrator that ends
+// a step at the onset); otherwise the approach is extrapolated from the samples before it with
+// a constant acceleration: y + v dt + a dt^2 / 2 = 0.
+double ImpactSpeed(const std::vector<CycleSample>& s, std::size_t i) {
+  constexpr double kJustPastOnsetM = 1e-6;
+  const CycleSample& a = s[i - 1];
+  const CycleSample& b = s[i];
+  if (-b.valve_lift_m <= kJustPastOnsetM || i < 2 || !(a.valve_velocity_m_s < 0.0)) {
+    const double f = (a.valve_lift_m - 0.0) / (a.valve_lift_m - b.valve_lift_m);
+    return std::abs(-b.valve_lift_m <= kJustPastOnsetM
+                        ? b.valve_velocity_m_s
+                        : a.valve_velocity_m_s + f * (b.valve_velocity_m_s - a.valve_velocity_m_s));
+  }
+  const CycleSample& p = s[i - 2];
+  const double accel = (a.valve_velocity_m_s - p.valve_velocity_m_s) / (a.t_s - p.t_s);
+  const double y = a.valve_lift_m, v = a.valve_velocity_m_s;
+  // Smallest positive root of (accel/2) dt^2 + v dt + y = 0 (v < 0, y > 0), within the interval.
+  double dt = -y / v;
+  if (std::abs(accel) * dt > 1e-9 * std::abs(v)) {
+    const double disc = v * v - 2.0 * accel * y;
+    if (disc >= 0.0) dt = (-v - std::sqrt(disc)) / accel;
+    if (!(dt > 0.0)) dt = -y / v;
+  }
+  dt = std::min(dt, b.t_s - a.t_s);
+  return std::abs(v + accel * dt);
+}
+
 // Fraction at which a linear segment from va to vb reaches level.
 double SegmentFraction(double va, double vb, double level) {
   const double d = vb - va;
@@ -67,11 +96,88 @@ CycleMetricsRecorder::CycleMetricsRecorder(const CycleMetricsOptions& options,
   samples_.reserve(samples_per_cycle + 16);
 }
 
+void CycleMetricsRecorder::EndClosedPhase(double theta_deg, bool complete) {
+  ClosedPhaseMetrics& p = seat_phase_;
+  p.complete = complete;
+  p.end_deg = WrapCrankAngleDeg(theta_deg);
+  if (p.duration_s > 0.0) {
+    p.unseated_fraction = p.unseated_s / p.duration_s;
+  } else {
+    p = ClosedPhaseMetrics{};  // began and ended at the same sample: nothing judged
+  }
+}
+
+void CycleMetricsRecorder::ScanClosedPhase(int cycle, CycleMetrics* out, CycleMetrics* previous) {
+  auto deliver = [&](int owner) {
+    if (owner == cycle) {
+      out->closed_phase = seat_phase_;
+    } else if (previous != nullptr && previous->cycle == owner) {
+      previous->closed_phase = seat_phase_;
+    }
+  };
+  auto unseated = [this](const CycleSample& x) {
+    return !x.valve_seated && x.valve_lift_m > options_.seated_lift_m;
+  };
+  const std::vector<CycleSample>& s = samples_;
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    const CycleSample& c = s[i];
+    const CycleSample* prev = i > 0 ? &s[i - 1] : (has_last_ ? &last_ : nullptr);
+    // [prev, c) counts with prev's state (the phase was being judged at prev).
+    if (seat_state_ == SeatState::kJudging && prev != nullptr) {
+      const double dt = c.t_s - prev->t_s;
+      seat_phase_.duration_s += dt;
+      if (unseated(*prev)) seat_phase_.unseated_s += dt;
+    }
+    if (c.target_m > 0.0) {
+      if (seat_state_ == SeatState::kJudging) {
+        EndClosedPhase(c.theta_deg, true);
+        deliver(seat_owner_);
+      } else if (seat_state_ == SeatState::kWaiting) {
+        seat_phase_ = ClosedPhaseMetrics{};  // the next event came before the interval began
+        deliver(seat_owner_);
+      }
+      seat_state_ = SeatState::kEvent;
+      continue;
+    }
+    if (seat_state_ == SeatState::kEvent) {
+      seat_state_ = SeatState::kWaiting;
+      seat_owner_ = cycle;
+      seat_judge_from_deg_ = c.theta_deg + options_.seated_delay_deg;
+      seat_phase_ = ClosedPhaseMetrics{};
+    }
+    if (seat_state_ == SeatState::kWaiting && c.theta_deg >= seat_judge_from_deg_) {
+      seat_state_ = SeatState::kJudging;
+      seat_phase_.judged = true;
+      seat_phase_.start_deg = WrapCrankAngleDeg(c.theta_deg);
+      seat_phase_.max_valve_lift_m = c.valve_lift_m;
+    }
+    if (seat_state_ == SeatState::kJudging) {
+      seat_phase_.max_valve_lift_m = std::max(seat_phase_.max_valve_lift_m, c.valve_lift_m);
+    }
+  }
+  // A phase still open at the end of this cycle: judged so far (completed by the next Finish).
+  if (seat_owner_ == cycle && !s.empty()) {
+    if (seat_state_ == SeatState::kJudging) {
+      const ClosedPhaseMetrics running = seat_phase_;
+      EndClosedPhase(s.back().theta_deg, false);
+      deliver(cycle);
+      seat_phase_ = running;
+    } else if (seat_state_ == SeatState::kWaiting) {
+      out->closed_phase = ClosedPhaseMetrics{};
+    }
+  }
+  if (!s.empty()) {
+    last_ = s.back();
+    has_last_ = true;
+  }
+}
+
 void CycleMetricsRecorder::Finish(int cycle, double start_time_s, double start_theta_deg,
-                                  CycleMetrics* out) {
+                                  CycleMetrics* out, CycleMetrics* previous) {
   *out = CycleMetrics{};
   out->cycle = cycle;
   out->start_time_s = start_time_s;
+  ScanClosedPhase(cycle, out, previous);
   const std::vector<CycleSample>& s = samples_;
   if (s.size() < 2) {
     samples_.clear();
@@ -191,11 +297,7 @@ void CycleMetricsRecorder::Finish(int cycle, double start_time_s, double start_t
     if (s[i].valve_lift_m > lo) lifted = true;
     if (lifted && !s[i - 1].valve_seated && s[i].valve_seated) {
       ++out->seat_impacts;
-      if (out->seat_impacts == 1) {
-        const double f = SegmentFraction(s[i - 1].valve_lift_m, s[i].valve_lift_m, 0.0);
-        out->seating_velocity_m_s =
-            std::abs(Lerp(s[i - 1].valve_velocity_m_s, s[i].valve_velocity_m_s, f));
-      }
+      if (out->seat_impacts == 1) out->seating_velocity_m_s = ImpactSpeed(s, i);
     }
   }
   samples_.clear();
