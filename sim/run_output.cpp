@@ -9,6 +9,8 @@
 #include "core/config.h"
 #include "core/csv.h"
 #include "core/gnuplot.h"
+#include "core/version.h"
+#include "sim/requirements.h"
 
 namespace digihyd {
 
