@@ -14,6 +14,7 @@
 #include "core/number_format.h"
 #include "core/staging_dir.h"
 #include "core/units.h"
+#include "core/version.h"
 
 namespace digihyd {
 namespace {
@@ -82,6 +83,7 @@ std::string FitSummaryTable(const FitSummary& s) {
 
 std::string FitSummaryJson(const FitSummary& s, int indent) {
   nlohmann::json j;
+  j["digihyd_version"] = VersionString();
   nlohmann::json valves = nlohmann::json::array();
   for (const FitValveEstimate& v : s.valves) {
     valves.push_back({{"edge", std::string(1, v.edge)},

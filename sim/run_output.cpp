@@ -10,6 +10,7 @@
 #include "core/config.h"
 #include "core/csv.h"
 #include "core/gnuplot.h"
+#include "core/version.h"
 #include "sim/requirements.h"
 #include "core/number_format.h"
 
@@ -109,6 +110,7 @@ json CycleMetricsJson(const CycleReport& c) {
 
 json SummaryJson(const RunResult& r, const std::string& config_echo, int settled_cycles) {
   json j;
+  j["digihyd_version"] = VersionString();
   j["controller"] = r.controller;
   j["valve_kind"] = r.valve_kind;
   if (r.valve_kind == "banks") j["banks"] = fmt::format("{}+{}", r.supply_valves, r.tank_valves);
@@ -304,16 +306,21 @@ std::string RunPlotScript(const RunResult& r, const std::string& dir) {
   AppendLastCycleBlocks(r, &s);
   s += "set terminal pngcairo size 1000,600 font ',10'\n";
   s += "set key outside right\nset grid\n";
+  // One engine cycle on the crank-angle axis, 0 to 720 deg.
+  s += "set xrange [0:720]\nset xtics 90\n";
   // Lift with tracking error.
   s += fmt::format("set output {}\n", GnuplotQuote(dir + "/lift.png"));
+  // The stacked panels share the x axis: fixed side margins (the keys differ in width), crank
+  // angle labels on the lower panel only.
+  s += "set lmargin at screen 0.08\nset rmargin at screen 0.80\n";
   s += "set multiplot layout 2,1 title 'Last cycle: lift and tracking error'\n";
-  s += "set ylabel 'lift [mm]'\nunset xlabel\n";
+  s += "set ylabel 'lift [mm]'\nunset xlabel\nset format x ''\n";
   s += "plot $C using 1:2 w l lw 2 t 'target', $C using 1:3 w l dt 2 t 'reference', "
        "$C using 1:4 w l t 'actuator', $C using 1:5 w l t 'valve train'\n";
-  s += "set ylabel 'error [mm]'\nset xlabel 'crank angle [deg]'\n";
+  s += "set ylabel 'error [mm]'\nset xlabel 'crank angle [deg]'\nset format x '% h'\n";
   s += "plot $C using 1:6 w l t 'target - actuator', 0.5 w l dt 3 lc 'red' t '+-0.5 mm', "
        "-0.5 w l dt 3 lc 'red' notitle\n";
-  s += "unset multiplot\n";
+  s += "unset multiplot\nset lmargin -1\nset rmargin -1\n";
   // Pressures.
   s += fmt::format("set output {}\n", GnuplotQuote(dir + "/pressures.png"));
   s += "set title 'Last cycle: pressures'\nset ylabel 'pressure [MPa]'\nset xlabel 'crank angle "

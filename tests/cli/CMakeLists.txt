@@ -13,3 +13,7 @@ endif()
 # tests/cli/digihyd_process.h, the fixture both share.
 target_include_directories(cli_test PRIVATE ${PROJECT_SOURCE_DIR})
 target_include_directories(cli_envelope_command_test PRIVATE ${PROJECT_SOURCE_DIR})
+
+digihyd_add_test(cli_completion_test SOURCES completion_test.cpp ${PROJECT_SOURCE_DIR}/cli/completion.cpp
+                 DEPS CLI11::CLI11 fmt::fmt)
+target_include_directories(cli_completion_test PRIVATE ${PROJECT_SOURCE_DIR})

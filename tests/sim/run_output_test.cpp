@@ -8,6 +8,7 @@
 
 #include "core/config.h"
 #include "core/gnuplot.h"
+#include "core/version.h"
 
 namespace digihyd {
 namespace {
@@ -39,6 +40,7 @@ TEST(RunOutputTest, SummaryHasTheContractKeysAndNullForNotReached) {
   EXPECT_EQ(j["events"][0]["kind"], "contact_loss");
   EXPECT_EQ(j["config"], "echo: 1\n");
   EXPECT_EQ(j["settled"]["cycles"], 1);
+  EXPECT_EQ(j["digihyd_version"], VersionString());
 }
 
 TEST(RunOutputTest, SeatedBetweenEventsAndRequirementsPerCycle) {
