@@ -144,7 +144,7 @@ int main(int argc, char** argv) {
   envelope->add_option("--out", env.out_dir, "Output folder")->required();
   env.command_line = CommandLine(argc, argv);
   digihyd::BenchOptions bench;
-  bench.config_path = ConfigPath("w20-exhaust-3p3.yaml");
+  bench.config_path = digihyd::ShippedConfigPath("w20-exhaust-3p3.yaml");
   auto* bench_cmd = app.add_subcommand(
       "bench", "Controller step time on the inputs of a recorded closed-loop run");
   bench_cmd->add_option("--config", bench.config_path, "YAML run configuration")
