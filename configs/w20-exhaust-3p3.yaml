@@ -54,8 +54,13 @@ controller:
     # velocity at the dwell pressure drop) is then about +-0.3 mm; Kff 0.9/0.85 below 1: the
     # chamber's compression volume (0.055 mm of stroke per MPa of p_A) comes back out as p_A
     # falls after the gas force collapses, so the feedforward flow is trimmed.
+    # 400 rpm: the same gains with a lower start velocity (the closed phase pre-fills chamber A,
+    # and at 0.6 m/s the boost overshoots the slower rise: 30 cycles at 400 rpm, settled max
+    # 1.81 mm with one row, 1.19 mm with this one; 1.40 mm before the closed phase). The other
+    # gains at 400 rpm are not tuned yet.
     table:
       - [0.017, 900, 650, 300, 0.9, 0.85, 0.6]
+      - [0.017, 400, 650, 300, 0.9, 0.85, 0.15]
     start_boost_lift_mm: 0.3  # fill chamber A (0.6 m/s request) until the valve has cracked
   mbdc:
     search: exhaustive

@@ -38,9 +38,20 @@ controller:
     # Kff 0.7/0.8: the advanced reference (~0.9 ms, no request lead in MBC) already leads, and
     # the chamber's decompression flow adds velocity the feedforward does not know about
     # (Kff 0.8/0.8: settled max 0.66 mm, 0.9/0.8: 0.95 mm, 0.7/0.7: closing 15.6 ms).
+    # Start velocity 0.3 m/s (was 0.6 before the closed phase): chamber A is pre-filled now,
+    # and the boost only has to crack the valve.
+    # 400 rpm: start velocity 0.15 m/s, the other gains as at 900 rpm (30 cycles at 400 rpm:
+    # settled max 0.45 mm; 0.98 mm with the 900 rpm row alone).
     table:
-      - [0.017, 900, 300, 200, 0.7, 0.8, 0.6]
-    start_boost_lift_mm: 0.3  # fill chamber A (0.6 m/s request) until the valve has cracked
+      - [0.017, 900, 300, 200, 0.7, 0.8, 0.3]
+      - [0.017, 400, 300, 200, 0.7, 0.8, 0.15]
+    start_boost_lift_mm: 0.3  # boost until the valve has cracked
+  closed_phase:
+    # Pre-fill to 1 MPa below the cracking pressure (30 cycles, 900 rpm; settled max error,
+    # mean / worst: dp_evo 2 MPa 0.37 / 0.45 mm, dp_evo 0 0.44 / 0.50 mm; a fraction of
+    # p_crack with the 0.6 m/s boost: 0.52 / 0.64 and 0.71 / 0.80 mm at 0.6).
+    prefill_fraction: 1.0
+    prefill_margin_mpa: 1
   advance:
     open_ms: 0.5
     close_ms: 0.5

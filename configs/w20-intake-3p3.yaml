@@ -61,6 +61,11 @@ controller:
     # No start boost: the charge air already pushes the valve open (no gas force to overcome).
     table:
       - [0.017, 900, 300, 400, 0.95, 0.9, 0.3]
+  closed_phase:
+    # No start boost here: pre-fill closer to the cracking pressure than the default 0.5
+    # (40 cycles at 900 rpm: settled max 0.55 / 0.77 mm mean / worst; 0.76 / 1.02 at 0.5).
+    prefill_fraction: 0.7
+    prefill_margin_mpa: 1
   mbdc:
     search: exhaustive
     request_lead_ms: 0.3

@@ -22,8 +22,8 @@ void CheckRange(double v, double lo, double hi, const std::string& name) {
   }
 }
 
-// Re-opening the pre-fill valve once p_A has fallen this far below the target (leakage).
-constexpr double kRefillBandPa = 1.0e6;
+// The proportional pre-fill counts as reached this far below its target.
+constexpr double kPrefillReachedBandPa = 0.5e6;
 
 // A valve the closed phase can switch (a stuck one passes nothing or cannot be closed).
 bool Switchable(const OnOffValveState& s) {
@@ -37,11 +37,18 @@ void ValidateClosedPhaseParams(const ClosedPhaseParams& p) {
   CheckRange(p.prefill_before_open_deg, 0.0, 360.0, "prefill_before_open_deg");
   CheckRange(p.prefill_fraction, 0.0, 1.0, "prefill_fraction");
   CheckRange(p.crack_lift_m, 1e-6, 5e-3, "crack lift");
+  CheckRange(p.seated_compliance_m_per_n, 0.0, 1e-3, "seated compliance");
+  CheckRange(p.area_a_m2, 1e-9, 1.0, "A_A");
+  CheckRange(p.area_b_m2, 0.0, 1.0, "A_B");
   CheckRange(p.crack_learning_gain, 1e-6, 1.0, "crack_learning_gain");
   CheckRange(p.initial_crack_pressure_pa, 0.0, 1e9, "initial cracking pressure");
   CheckRange(p.vent_spool_opening, 1e-6, 1.0, "vent_spool_opening");
   CheckRange(p.prefill_spool_opening, 1e-6, 1.0, "prefill_spool_opening");
-  CheckRange(p.prefill_band_pa, 1.0, 1e9, "pre-fill band");
+  CheckRange(p.prefill_time_constant_s, 1e-5, 1.0, "pre-fill time constant");
+  CheckRange(p.spool_lag_s, 0.0, 1.0, "spool lag");
+  CheckRange(p.proportional_k, 1e-15, 1.0, "K_vPA");
+  CheckRange(p.prefill_margin_pa, 0.0, 1e9, "pre-fill margin");
+  CheckRange(p.period_s, 1e-6, 1.0, "control period");
   CheckRange(p.chamber_capacitance_m3_per_pa, 1e-30, 1.0, "chamber capacitance");
   CheckRange(p.transition_dp_pa, 1e-9, 1e9, "transition dp");
   CheckRange(p.command_latency_s, 0.0, 1.0, "command latency");
@@ -92,6 +99,8 @@ void ClosedPhaseController::Reset() {
   last_time_s_ = 0.0;
   crack_pressure_pa_ = params_.initial_crack_pressure_pa;
   below_crack_lift_ = false;
+  rest_pressure_pa_ = 0.0;
+  last_spool_demand_ = 0.0;
   prefill_aborted_ = false;
   prefill_done_ = false;
 }
@@ -140,17 +149,26 @@ CommandMode ClosedPhaseController::ModeAt(double crank_deg, ProfilePhase referen
   return closed ? CommandMode::kPrefill : CommandMode::kTrack;
 }
 
+double ClosedPhaseController::LiftEstimateM(const Measurements& m) const {
+  // The seated actuator presses the yoke with p_A A_A - p_B A_B (p_B: the rail, measured as
+  // p_S); the tappet contact's compression under that force is not lift.
+  const double force = m.p_a_pa * params_.area_a_m2 - m.p_supply_pa * params_.area_b_m2;
+  return m.position_m - params_.seated_compliance_m_per_n * std::max(0.0, force);
+}
+
 void ClosedPhaseController::Learn(const Measurements& m, CommandMode mode) {
-  if (mode != CommandMode::kTrack && m.position_m < params_.crack_lift_m) {
-    below_crack_lift_ = true;
-  }
-  if (!below_crack_lift_ || m.position_m <= params_.crack_lift_m) return;
-  // The valve cracked: p_A now balances the closing forces (plus what accelerates it).
+  const double lift = LiftEstimateM(m);
+  if (mode != CommandMode::kTrack && lift < params_.crack_lift_m) below_crack_lift_ = true;
+  // The valve still at rest (half the detection lift): the pressure it started to move from
+  // is the last one seen here, not the one at detection (the chamber keeps filling while the
+  // valve accelerates: 3 MPa more on the W20 MBC case at dp_evo 0).
+  if (lift <= 0.5 * params_.crack_lift_m) rest_pressure_pa_ = m.p_a_pa;
+  if (!below_crack_lift_ || lift <= params_.crack_lift_m) return;
   below_crack_lift_ = false;
-  crack_pressure_pa_ =
-      crack_pressure_pa_ > 0.0
-          ? crack_pressure_pa_ + params_.crack_learning_gain * (m.p_a_pa - crack_pressure_pa_)
-          : m.p_a_pa;
+  const double p = rest_pressure_pa_;
+  crack_pressure_pa_ = crack_pressure_pa_ > 0.0 ? crack_pressure_pa_ + params_.crack_learning_gain *
+                                                                           (p - crack_pressure_pa_)
+                                                : p;
   if (mode == CommandMode::kPrefill) prefill_aborted_ = true;
 }
 
@@ -160,16 +178,21 @@ void ClosedPhaseController::Vent(ValveCommand* out) const {
   out->spool_demand = supply_ ? 0.0 : -params_.vent_spool_opening;
 }
 
-double ClosedPhaseController::PressureIfClosedNow(const Measurements& m, double t_apply) const {
-  // Volume the supply valves still pass when commanded closed at t_apply, at today's dp.
+double ClosedPhaseController::PressureIfOpenUntil(const Measurements& m, double t_apply,
+                                                  double t_close) const {
+  // Volume the pre-fill valve passes from now on when it is commanded open at t_apply (if
+  // t_close > t_apply) and closed at t_close, at today's pressure drop.
   double volume_per_g = 0.0;
   for (int i = 0; i < supply_->valve_count(); ++i) {
     const OnOffValve& v = supply_->valve(i);
-    OnOffValveState off = supply_state_.valves[i];
-    v.Command(false, t_apply, &off);
-    const double t_end = t_apply + v.ResponseTimeOffS();
-    if (t_end > m.time_s)
-      volume_per_g += MeanConductance(v, off, m.time_s, t_end) * (t_end - m.time_s);
+    OnOffValveState s = supply_state_.valves[i];
+    const bool pulse = ((prefill_code_ >> i) & 1u) != 0 && t_close > t_apply;
+    if (pulse) v.Command(true, t_apply, &s);
+    v.Command(false, pulse ? t_close : t_apply, &s);
+    const double t_end = (pulse ? t_close : t_apply) + v.ResponseTimeOffS();
+    if (t_end > m.time_s) {
+      volume_per_g += MeanConductance(v, s, m.time_s, t_end) * (t_end - m.time_s);
+    }
   }
   const double g = OrificeG(m.p_supply_pa - m.p_a_pa, params_.transition_dp_pa);
   return m.p_a_pa + g * volume_per_g / params_.chamber_capacitance_m3_per_pa;
@@ -186,15 +209,31 @@ void ClosedPhaseController::Prefill(const Measurements& m, ValveCommand* out) {
   out->supply_code = 0;
   out->spool_demand = 0.0;
   if (!supply_) {
-    const double u = params_.prefill_spool_opening * (target - m.p_a_pa) / params_.prefill_band_pa;
-    out->spool_demand =
-        std::clamp(u, -params_.prefill_spool_opening, params_.prefill_spool_opening);
+    // Where p_A settles if the spool is sent to 0 now: the open spool still passes its flow
+    // for about the spool's lag.
+    const double g_p = OrificeG(m.p_supply_pa - m.p_a_pa, params_.transition_dp_pa);
+    const double x = std::max(0.0, m.has_spool_position ? m.spool_position : last_spool_demand_);
+    const double settles_at = m.p_a_pa + params_.proportional_k * g_p * x * params_.spool_lag_s /
+                                             params_.chamber_capacitance_m3_per_pa;
+    const double q_req = params_.chamber_capacitance_m3_per_pa * (target - settles_at) /
+                         params_.prefill_time_constant_s;
+    const double dp = q_req >= 0.0 ? m.p_supply_pa - m.p_a_pa : m.p_a_pa - m.p_tank_pa;
+    const double q_full = params_.proportional_k * OrificeG(dp, params_.transition_dp_pa);
+    const double u_max = params_.prefill_spool_opening;
+    double u =
+        q_full > 0.0 ? std::clamp(q_req / q_full, -u_max, u_max) : (q_req > 0.0 ? u_max : -u_max);
+    // Once there, never fill again (a valve lifting off its seat would draw more oil).
+    if (settles_at >= target - kPrefillReachedBandPa) prefill_done_ = true;
+    if (prefill_done_) u = std::min(u, 0.0);
+    out->spool_demand = u;
     return;
   }
-  // Open while the pressure the chamber settles at, if the valve is closed now, is short of
-  // the target (after reaching it, short by more than the refill band: leakage).
-  const double settles_at = PressureIfClosedNow(m, m.time_s + params_.command_latency_s);
-  prefill_done_ = settles_at >= target - (prefill_done_ ? kRefillBandPa : 0.0);
+  // Keep the valve open only while one more control period open still settles at or below
+  // the target (own valve model, delays included); once closed, it stays closed.
+  const double t_apply = m.time_s + params_.command_latency_s;
+  if (!prefill_done_ && PressureIfOpenUntil(m, t_apply, t_apply + params_.period_s) > target) {
+    prefill_done_ = true;
+  }
   if (!prefill_done_) out->supply_code = prefill_code_;
 }
 
@@ -227,6 +266,7 @@ void ClosedPhaseController::Step(const Measurements& m, const ReferenceSample& r
     inner_->FollowCommand(m, ref, *out);
   }
   ApplyToModel(*out, m.time_s + params_.command_latency_s);
+  last_spool_demand_ = out->spool_demand;
   last_time_s_ = m.time_s;
   mode_ = mode;
 }

@@ -65,6 +65,9 @@ ClosedPhaseParams LoadClosedPhase(const ConfigNode& c) {
   p.prefill_before_open_deg =
       c.Number("prefill_before_open_deg", p.prefill_before_open_deg, {0.0, 360.0});
   p.prefill_fraction = c.Number("prefill_fraction", p.prefill_fraction, Range::Fraction());
+  p.prefill_margin_pa =
+      c.Number("prefill_margin_mpa", units::ToMPa(p.prefill_margin_pa), {0.0, 100.0}) *
+      units::kPaPerMPa;
   p.crack_lift_m =
       c.Number("crack_lift_mm", p.crack_lift_m / units::kMPerMm, {0.001, 5.0}) * units::kMPerMm;
   const double gain = c.Number("crack_learning_gain", p.crack_learning_gain, Range::Fraction());
@@ -82,8 +85,9 @@ ClosedPhaseParams LoadClosedPhase(const ConfigNode& c) {
   };
   p.vent_spool_opening = opening("vent_spool_opening", p.vent_spool_opening);
   p.prefill_spool_opening = opening("prefill_spool_opening", p.prefill_spool_opening);
-  p.prefill_band_pa = c.Number("prefill_band_mpa", units::ToMPa(p.prefill_band_pa), {0.01, 100.0}) *
-                      units::kPaPerMPa;
+  p.prefill_time_constant_s =
+      c.Number("prefill_time_constant_ms", p.prefill_time_constant_s / kSPerMs, {0.01, 100.0}) *
+      kSPerMs;
   return p;
 }
 
@@ -223,7 +227,13 @@ std::unique_ptr<Controller> MakeController(const ControllerConfig& config,
     cp.open_start_deg = context.open_start_deg;
     cp.close_end_deg = context.close_end_deg;
     cp.transition_dp_pa = context.transition_dp_pa;
+    cp.proportional_k = context.proportional_k;
     cp.command_latency_s = config.computation_delay ? config.period_s : 0.0;
+    cp.period_s = config.period_s;
+    cp.area_a_m2 = context.area_a_m2;
+    cp.area_b_m2 = context.area_b_m2;
+    cp.seated_compliance_m_per_n = context.seated_compliance_m_per_n;
+    cp.spool_lag_s = context.spool_lag_s;
     if (config.kind == ControllerKind::kMbdc) {
       c = std::make_unique<ClosedPhaseController>(cp, std::move(c), *context.supply_bank,
                                                   *context.tank_bank);

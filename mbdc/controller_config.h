@@ -18,10 +18,11 @@
 //            seat_drain_lift_mm: 0 (off; see MbdcParams::seat_drain_lift_m),
 //            prediction_lead_ms: (absent: the banks' longest full response),
 //            request_lead_ms: (absent: latency + the valves' delay + half transition; 0: off)}
-//     closed_phase: {enabled: true, vent_after_close_deg: 0, prefill_before_open_deg: 20,
-//            prefill_fraction: 0.8, crack_lift_mm: 0.3, crack_learning_gain: 0.5,
-//            initial_crack_pressure_mpa: 0, vent_tank_valves: smallest|all,
-//            vent_spool_opening: 0.1, prefill_spool_opening: 0.1, prefill_band_mpa: 2}
+//     closed_phase: {enabled: true, vent_after_close_deg: -10, prefill_before_open_deg: 30,
+//            prefill_fraction: 0.5, prefill_margin_mpa: 2, crack_lift_mm: 0.05,
+//            crack_learning_gain: 0.5, initial_crack_pressure_mpa: 0, vent_tank_valves:
+//            smallest|all, vent_spool_opening: 0.1, prefill_spool_opening: 0.1,
+//            prefill_time_constant_ms: 1.5}
 //                                              mbdc/closed_phase.h; every kind
 //
 // The mbc table and start_boost_lift_mm also serve MBDC (same velocity request). Every key is
@@ -76,6 +77,11 @@ struct ControllerContext {
   // The profile's event angles (closed-phase switch-over instants are relative to them).
   double open_start_deg = 110.0;
   double close_end_deg = 370.0;
+  // A_B and the compliance of the actuator-yoke contact (closed phase: lift from position).
+  double area_b_m2 = 9.1e-5;
+  double seated_compliance_m_per_n = 1e-8;
+  // Proportional valve: 2 zeta / omega_n of the spool (closed phase's pre-fill).
+  double spool_lag_s = 0.8e-3;
 };
 
 // Builds the configured controller: the tracking controller inside the closed-phase logic

@@ -55,6 +55,10 @@ class Runner {
     ctx.proportional_k = cfg.plant.proportional_valve.FlowCoefficient();
     ctx.open_start_deg = cfg.profile.OpenStartDeg();
     ctx.close_end_deg = cfg.profile.CloseEndDeg();
+    ctx.area_b_m2 = cfg.plant.geometry.area_b_m2;
+    ctx.seated_compliance_m_per_n = 1.0 / cfg.plant.contact.stiffness_n_per_m;
+    const ProportionalValveParams& pv = cfg.plant.proportional_valve;
+    ctx.spool_lag_s = 2.0 * pv.damping_ratio / (2.0 * units::kPi * pv.natural_frequency_hz);
     if (banks_) {
       supply_.emplace(cfg.banks.supply_bank);
       tank_.emplace(cfg.banks.tank_bank);

@@ -1,5 +1,6 @@
 #include "mbdc/closed_phase.h"
 
+#include <algorithm>
 #include <cmath>
 #include <memory>
 
@@ -33,6 +34,8 @@ ClosedPhaseParams Params() {
   p.prefill_before_open_deg = 30.0;
   p.prefill_fraction = 0.6;
   p.initial_crack_pressure_pa = 15e6;  // pre-fill target 9 MPa
+  p.crack_lift_m = 0.3e-3;
+  p.seated_compliance_m_per_n = 0.0;  // position = lift (the tappet correction: its own test)
   return p;
 }
 
@@ -45,6 +48,7 @@ Measurements At(double crank_deg, double position_m, double p_a_pa) {
   m.p_supply_pa = 25e6;
   m.p_a_pa = p_a_pa;
   m.p_tank_pa = 0.3e6;
+  m.has_spool_position = true;  // spool at 0
   return m;
 }
 
@@ -92,14 +96,32 @@ TEST(ClosedPhaseTest, ProportionalValveVentsToTankAndPrefillsTowardsTheTarget) {
   c.Step(At(400.0, 0.0, 6e6), RefAt(400.0), &out);
   EXPECT_EQ(out.mode, CommandMode::kVent);
   EXPECT_DOUBLE_EQ(out.spool_demand, -0.1);
-  // Pre-fill: P->A while below the 9 MPa target, proportional within the 2 MPa band.
+  // Pre-fill towards the 9 MPa target: the flow that closes the gap in 1.5 ms, as an opening.
+  const ClosedPhaseParams& p = c.params();
+  // The spool still passes its flow for its lag (0.8 ms) after the demand goes to 0.
+  auto opening = [&](double p_a, double dp, double spool) {
+    const double settles = p_a + p.proportional_k * OrificeG(25e6 - p_a, p.transition_dp_pa) *
+                                     spool * 0.8e-3 / p.chamber_capacitance_m3_per_pa;
+    return p.chamber_capacitance_m3_per_pa * (9e6 - settles) / 1.5e-3 /
+           (p.proportional_k * OrificeG(dp, p.transition_dp_pa));
+  };
   c.Step(At(800.0, 0.0, 0.3e6), RefAt(800.0), &out);
   EXPECT_EQ(out.mode, CommandMode::kPrefill);
-  EXPECT_DOUBLE_EQ(out.spool_demand, 0.1);
-  c.Step(At(801.0, 0.0, 8e6), RefAt(801.0), &out);
-  EXPECT_NEAR(out.spool_demand, 0.05, 1e-12);
-  c.Step(At(802.0, 0.0, 10e6), RefAt(802.0), &out);
-  EXPECT_NEAR(out.spool_demand, -0.05, 1e-12);
+  EXPECT_NEAR(out.spool_demand, opening(0.3e6, 24.7e6, 0.0), 1e-12);
+  EXPECT_GT(out.spool_demand, 0.05);
+  Measurements open = At(800.5, 0.0, 3e6);
+  open.spool_position = 0.02;
+  c.Step(open, RefAt(800.5), &out);
+  EXPECT_NEAR(out.spool_demand, opening(3e6, 22e6, 0.02), 1e-12);
+  EXPECT_LT(out.spool_demand, opening(3e6, 22e6, 0.0));
+  c.Step(At(801.0, 0.0, 5e6), RefAt(801.0), &out);
+  EXPECT_NEAR(out.spool_demand, opening(5e6, 20e6, 0.0), 1e-12);
+  EXPECT_GT(out.spool_demand, 0.0);
+  c.Step(At(802.0, 0.0, 10e6), RefAt(802.0), &out);  // above: back through A->T
+  EXPECT_NEAR(out.spool_demand, std::max(-0.1, opening(10e6, 9.7e6, 0.0)), 1e-12);
+  EXPECT_LT(out.spool_demand, 0.0);
+  c.Step(At(803.0, 0.0, 5e6), RefAt(803.0), &out);  // reached once: it never fills again
+  EXPECT_EQ(out.spool_demand, 0.0);
   // The rise: the P controller's own command.
   const ReferenceSample r = RefAt(830.0);
   c.Step(At(830.0, 0.0, 9e6), r, &out);
@@ -182,25 +204,49 @@ TEST(ClosedPhaseTest, LearnsTheCrackingPressureAndAbortsAPrefillThatLiftsTheValv
   c.Step(At(400.0, 0.0, 0.3e6), RefAt(400.0), &out);
   c.Step(At(800.0, 0.0, 0.3e6), RefAt(800.0), &out);
   EXPECT_EQ(out.mode, CommandMode::kVent);
-  // The rise passes 0.3 mm at 18 MPa.
+  // The rise passes 0.3 mm at 18 MPa; the valve was still at rest (below 0.15 mm) at 15 MPa:
+  // that is the pressure it cracked from.
   c.Step(At(835.0, 0.1e-3, 15e6), RefAt(835.0), &out);
   c.Step(At(836.0, 0.4e-3, 18e6), RefAt(836.0), &out);
-  EXPECT_DOUBLE_EQ(c.crack_pressure_pa(), 18e6);
-  EXPECT_DOUBLE_EQ(c.prefill_pressure_pa(), 0.6 * 18e6);
+  EXPECT_DOUBLE_EQ(c.crack_pressure_pa(), 15e6);
+  EXPECT_DOUBLE_EQ(c.prefill_pressure_pa(), 0.6 * 15e6);  // below p_crack - 2 MPa
   // Higher in the next cycle: learned with gain 0.5.
   c.Step(At(1120.0, 0.0, 0.3e6), RefAt(1120.0), &out);
+  c.Step(At(1554.0, 0.1e-3, 17e6), RefAt(1554.0), &out);
   c.Step(At(1555.0, 0.5e-3, 20e6), RefAt(1555.0), &out);
-  EXPECT_DOUBLE_EQ(c.crack_pressure_pa(), 19e6);
-  // Next closed phase: the load fell and the pre-fill lifts the valve at 8 MPa.
+  EXPECT_DOUBLE_EQ(c.crack_pressure_pa(), 16e6);
+  // Next closed phase: the load fell and the pre-fill lifts the valve from 5 MPa.
   c.Step(At(1840.0, 0.0, 0.3e6), RefAt(1840.0), &out);
   c.Step(At(2240.0, 0.0, 5e6), RefAt(2240.0), &out);
   EXPECT_EQ(out.mode, CommandMode::kPrefill);
   c.Step(At(2241.0, 0.35e-3, 8e6), RefAt(2241.0), &out);
   EXPECT_EQ(out.mode, CommandMode::kVent);  // aborted for the rest of this closed phase
   EXPECT_LT(out.spool_demand, 0.0);
-  EXPECT_DOUBLE_EQ(c.crack_pressure_pa(), 13.5e6);
+  EXPECT_DOUBLE_EQ(c.crack_pressure_pa(), 10.5e6);
   c.Step(At(2242.0, 0.1e-3, 1e6), RefAt(2242.0), &out);
   EXPECT_EQ(out.mode, CommandMode::kVent);
+  // A small pressure margin caps the target: min(0.6 * 10.5, 10.5 - 5) MPa.
+  ClosedPhaseParams q = p;
+  q.prefill_margin_pa = 5e6;
+  q.initial_crack_pressure_pa = 10.5e6;
+  const ClosedPhaseController d(q, std::make_unique<PController>(PControllerParams{}));
+  EXPECT_DOUBLE_EQ(d.prefill_pressure_pa(), 5.5e6);
+}
+
+TEST(ClosedPhaseTest, TheTappetCompressionOfTheSeatedActuatorIsNotLift) {
+  ClosedPhaseParams p = Params();
+  p.crack_lift_m = 0.05e-3;
+  p.seated_compliance_m_per_n = 1e-8;  // 1e8 N/m
+  ClosedPhaseController c(p, std::make_unique<PController>(PControllerParams{}));
+  ValveCommand out;
+  c.Step(At(400.0, 0.0, 0.3e6), RefAt(400.0), &out);
+  // F = p_A * 7.07e-4 - 25e6 * 9.1e-5 press the yoke: 17 MPa, 0.0974 mm of compression, 23 um
+  // of lift (at rest, below 25 um); 18 MPa, 0.1045 mm, 45 um: not cracked yet.
+  c.Step(At(834.5, 0.120e-3, 17e6), RefAt(834.5), &out);
+  c.Step(At(835.0, 0.150e-3, 18e6), RefAt(835.0), &out);
+  EXPECT_DOUBLE_EQ(c.crack_pressure_pa(), 15e6);
+  c.Step(At(835.5, 0.160e-3, 18.2e6), RefAt(835.5), &out);  // 54 um: cracked, from 17 MPa
+  EXPECT_DOUBLE_EQ(c.crack_pressure_pa(), 15e6 + 0.5 * (17e6 - 15e6));
 }
 
 TEST(ClosedPhaseTest, VentAllAndFaultsChooseTheValves) {
@@ -227,7 +273,7 @@ TEST(ClosedPhaseTest, FactoryWrapsEveryKindUnlessDisabledAndReadsTheKeys) {
   const ConfigNode root = ConfigNode::FromString(
       "controller:\n  kind: p\n  closed_phase: {vent_after_close_deg: -8, "
       "prefill_before_open_deg: 25, prefill_fraction: 0.55, crack_lift_mm: 0.25, "
-      "vent_tank_valves: all, vent_spool_opening: 0.2, prefill_band_mpa: 3}\n",
+      "vent_tank_valves: all, vent_spool_opening: 0.2, prefill_time_constant_ms: 3}\n",
       "c.yaml");
   const ControllerConfig cfg = LoadControllerConfig(root);
   root.Finish();
@@ -237,7 +283,7 @@ TEST(ClosedPhaseTest, FactoryWrapsEveryKindUnlessDisabledAndReadsTheKeys) {
   EXPECT_DOUBLE_EQ(cfg.closed_phase.crack_lift_m, 0.25e-3);
   EXPECT_EQ(cfg.closed_phase.vent_tank_valves, VentTankValves::kAll);
   EXPECT_DOUBLE_EQ(cfg.closed_phase.vent_spool_opening, 0.2);
-  EXPECT_DOUBLE_EQ(cfg.closed_phase.prefill_band_pa, 3e6);
+  EXPECT_DOUBLE_EQ(cfg.closed_phase.prefill_time_constant_s, 3e-3);
   ControllerContext ctx;
   auto c = MakeController(cfg, ctx);
   EXPECT_NE(dynamic_cast<ClosedPhaseController*>(c.get()), nullptr);

@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 
 #include "mbdc/velocity_request.h"
+#include "sim/requirements.h"
 #include "sim/run_config.h"
 
 namespace digihyd {
@@ -117,6 +118,47 @@ TEST(ClosedLoopTest, TheClosedLoop3p3RunMeetsTheSeatingVelocityRequirement) {
   cfg.controller.mbdc.gain_rows = cfg.controller.mbc.gain_rows;
   const RunResult spec_gains = RunClosedLoop(cfg, o);
   EXPECT_GT(std::abs(spec_gains.cycles.back().metrics.seating_velocity_m_s), kSeatingLimitMS);
+}
+
+// metrics.md "Seated between events", controllers.md §2 "Closed phase": with the closed-phase
+// mode the shipped 3+3 MBDC case has its valve on the seat in every closed phase. Negative
+// control: the mode off (the tracking controller "tracks zero" between events) leaves the valve
+// hovering a few tenths of a millimetre open, and the metric says so.
+TEST(ClosedLoopTest, TheClosedPhaseSeatsTheValveAndTheMetricFlagsTheHover) {
+  constexpr int kCycles = 5;
+  RunConfig cfg = LoadRunConfig(Configs() + "w20-exhaust-3p3.yaml");
+  ASSERT_TRUE(cfg.controller.closed_phase.enabled);
+  RunOptions o;
+  o.cycles = kCycles;
+  o.record_trace = false;
+  const RunResult seated = RunClosedLoop(cfg, o);
+  for (const CycleReport& c : seated.cycles) {
+    const ClosedPhaseMetrics& cp = c.metrics.closed_phase;
+    ASSERT_TRUE(cp.judged) << c.metrics.cycle;
+    EXPECT_TRUE(cp.seated()) << c.metrics.cycle << ": unseated " << cp.unseated_fraction
+                             << ", max lift " << cp.max_valve_lift_m;
+    EXPECT_LT(cp.max_valve_lift_m, 20e-6);
+    EXPECT_LT(std::abs(c.metrics.seating_velocity_m_s), 0.5);
+    EXPECT_EQ(JudgeCycle(c.metrics).of(Requirement::kSeated), Verdict::kMet);
+  }
+  // Each interval but the last ran up to the next opening (about 450 deg CA = 83 ms).
+  EXPECT_TRUE(seated.cycles.front().metrics.closed_phase.complete);
+  EXPECT_NEAR(seated.cycles.front().metrics.closed_phase.duration_s, 450.0 / 5400.0, 2e-3);
+  EXPECT_FALSE(seated.cycles.back().metrics.closed_phase.complete);
+
+  cfg.controller.closed_phase.enabled = false;
+  const RunResult hover = RunClosedLoop(cfg, o);
+  int unseated = 0;
+  for (const CycleReport& c : hover.cycles) {
+    const ClosedPhaseMetrics& cp = c.metrics.closed_phase;
+    if (!cp.seated()) ++unseated;
+    if (!cp.seated()) {
+      EXPECT_GT(cp.max_valve_lift_m, 0.1e-3);
+      EXPECT_GT(cp.unseated_fraction, 0.3);
+      EXPECT_EQ(JudgeCycle(c.metrics).of(Requirement::kSeated), Verdict::kMissed);
+    }
+  }
+  EXPECT_EQ(unseated, kCycles);
 }
 
 }  // namespace
