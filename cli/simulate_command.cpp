@@ -56,7 +56,8 @@ int RunSimulate(const SimulateOptions& o) {
           "lift {})\n",
           cp.seated() ? "yes" : "NO", 100.0 * cp.unseated_fraction, cp.start_deg,
           cp.end_deg == 0.0 ? 720.0 : cp.end_deg,
-          cp.complete ? "" : ", judged up to the end of the run", Mm(cp.max_valve_lift_m));
+          cp.complete ? "" : ", judged up to the end of the run",
+          Mm(std::max(0.0, cp.max_valve_lift_m)));  // below 0: pressed into the seat
     } else {
       fmt::print("  seated between events n/a (no closed phase after an event)\n");
     }
