@@ -47,11 +47,11 @@ controller:
       - [0.017, 400, 300, 200, 0.7, 0.8, 0.15]
     start_boost_lift_mm: 0.3  # boost until the valve has cracked
   closed_phase:
-    # Pre-fill to 1 MPa below the cracking pressure (30 cycles, 900 rpm; settled max error,
-    # mean / worst: dp_evo 2 MPa 0.37 / 0.45 mm, dp_evo 0 0.44 / 0.50 mm; a fraction of
-    # p_crack with the 0.6 m/s boost: 0.52 / 0.64 and 0.71 / 0.80 mm at 0.6).
+    # Pre-fill to 2 MPa (the default margin) below the cracking pressure. 30 cycles at 900 rpm,
+    # settled max error mean / worst: dp_evo 2 MPa 0.39 / 0.47 mm, dp_evo 0 0.41 / 0.46 mm
+    # (1 MPa: the pre-fill lifts the valve 20-80 um at dp_evo 0 in 3 of 21 cycles; 0.6 of
+    # p_crack with the former 0.6 m/s boost: 0.52 / 0.64 and 0.71 / 0.80 mm).
     prefill_fraction: 1.0
-    prefill_margin_mpa: 1
   advance:
     open_ms: 0.5
     close_ms: 0.5

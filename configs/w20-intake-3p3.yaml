@@ -65,7 +65,6 @@ controller:
     # No start boost here: pre-fill closer to the cracking pressure than the default 0.5
     # (40 cycles at 900 rpm: settled max 0.55 / 0.77 mm mean / worst; 0.76 / 1.02 at 0.5).
     prefill_fraction: 0.7
-    prefill_margin_mpa: 1
   mbdc:
     search: exhaustive
     request_lead_ms: 0.3
