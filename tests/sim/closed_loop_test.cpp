@@ -218,6 +218,7 @@ TEST(ClosedLoopTest, FastIntegratorMatchesTheReferenceOnMbcAndMbdcCycleMetrics) 
     }
     EXPECT_NEAR(pump_fast / pump_ref, 1.0, 0.01) << config;
   }
+}
 
 // metrics.md "Seated between events", controllers.md §2 "Closed phase": with the closed-phase
 // mode the shipped 3+3 MBDC case has its valve on the seat in every closed phase. Negative
