@@ -62,7 +62,7 @@ std::string GridHeatmapScript(const std::vector<OperatingPoint>& points,
   for (std::size_t j = 0; j < ys.size(); ++j) {
     s += fmt::format("{}\"{} / {} MPa\" {}", j ? ", " : "", ys[j].first, ys[j].second, j);
   }
-  s += ")\nset tics scale 0\nunset key\n";
+  s += ")\nset tics scale 0\nunset key\nset bmargin 4\n";  // two-line x tic labels
   s += "$cells << EOD\n";
   for (std::size_t j = 0; j < ys.size(); ++j) {
     for (std::size_t i = 0; i < xs.size(); ++i) {

@@ -103,6 +103,20 @@ void Throughput(benchmark::State& state, const std::vector<StudyJob>& jobs,
       benchmark::Counter(static_cast<double>(jobs.size() * state.iterations()) / wall);
 }
 
+// The engine's own cost per job: jobs that return at once, so what is timed is taking the job,
+// building and appending its record (one write()) and the bookkeeping.
+void BM_EngineOverheadPerJob(benchmark::State& state) {
+  const std::vector<StudyJob> jobs = SyntheticJobs(2000);
+  const JobFunction nothing = [](const StudyJob&, const JobContext&) {
+    return nlohmann::json{{"x", 1}};
+  };
+  const int threads = static_cast<int>(state.range(0));
+  double wall = 0.0;
+  for (auto _ : state) wall += TimeStudy(jobs, nothing, threads).wall_s;
+  state.counters["us_per_job"] = 1e6 * wall / static_cast<double>(jobs.size() * state.iterations());
+}
+BENCHMARK(BM_EngineOverheadPerJob)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+
 void BM_SyntheticThroughput(benchmark::State& state) {
   Throughput(state, SyntheticJobs(16), BurnJob);
 }
