@@ -125,48 +125,73 @@ TEST_F(EnvelopeCommandTest, LeftoverPartialResultsNeedResume) {
   EXPECT_FALSE(fs::exists(dir_ / "env"));
 }
 
-TEST_F(EnvelopeCommandTest, CtrlCThenResumeGivesTheUninterruptedEnvelope) {
-  const std::string args = "--config " + Config() + " --grid " + Grid(10).string() +
-                           " --cycles 3 --settled 2 --jobs 1 --out ";
-  const Result whole = Run(args + (dir_ / "whole").string());
-  ASSERT_EQ(whole.status, 0) << whole.err;
-
-  // Interrupted once the first points are in the results file.
-  const fs::path out = dir_ / "env";
-  const fs::path results = dir_ / "env.partial" / "results.jsonl";
-  const std::string command = "exec " + Command(args + out.string());
+// Starts `digihyd envelope ARGS` and sends it `signal` once `results` holds `records` records;
+// returns the raw wait status.
+int RunUntilRecordsThenSignal(const std::string& command, const fs::path& results, int records,
+                              int signal) {
   const pid_t pid = fork();
-  ASSERT_GE(pid, 0);
+  if (pid < 0) return -1;
   if (pid == 0) {
-    execl("/bin/sh", "sh", "-c", command.c_str(), static_cast<char*>(nullptr));
+    execl("/bin/sh", "sh", "-c", ("exec " + command).c_str(), static_cast<char*>(nullptr));
     _exit(127);
   }
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
-  while (CountLines(Slurp(results)) < 3 && std::chrono::steady_clock::now() < deadline) {
+  while (CountLines(Slurp(results)) < records + 1 && std::chrono::steady_clock::now() < deadline) {
     std::this_thread::sleep_for(std::chrono::milliseconds(1));
   }
-  kill(pid, SIGINT);
+  kill(pid, signal);
   int raw = 0;
   waitpid(pid, &raw, 0);
-  const Result stopped = Collect(raw);
+  return raw;
+}
+
+class EnvelopeResumeTest : public EnvelopeCommandTest {
+ protected:
+  std::string Args() const {
+    return "--config " + Config() + " --grid " + Grid(10).string() +
+           " --cycles 3 --settled 2 --jobs 1 --out ";
+  }
+  // After an interruption: --resume skips the finished points (`done` of them) and gives the
+  // envelope of an uninterrupted run.
+  void ExpectResumeGivesTheUninterruptedEnvelope(int done) {
+    const Result whole = Run(Args() + (dir_ / "whole").string());
+    ASSERT_EQ(whole.status, 0) << whole.err;
+    const Result resumed = Run(Args() + (dir_ / "env").string() + " --resume");
+    ASSERT_EQ(resumed.status, 0) << resumed.err;
+    EXPECT_NE(resumed.err.find(std::to_string(done) + " from before"), std::string::npos)
+        << resumed.err;
+    EXPECT_EQ(Slurp(dir_ / "env" / "envelope.csv"), Slurp(dir_ / "whole" / "envelope.csv"));
+    EXPECT_EQ(CountLines(Slurp(dir_ / "env" / "results.jsonl")), 10);
+    EXPECT_FALSE(fs::exists(dir_ / "env.partial"));
+  }
+  fs::path Results() const { return dir_ / "env.partial" / "results.jsonl"; }
+};
+
+TEST_F(EnvelopeResumeTest, CtrlCThenResumeGivesTheUninterruptedEnvelope) {
+  const Result stopped = Collect(
+      RunUntilRecordsThenSignal(Command(Args() + (dir_ / "env").string()), Results(), 2, SIGINT));
   ASSERT_EQ(stopped.status, 130) << stopped.err;
   EXPECT_NE(stopped.err.find("envelope interrupted"), std::string::npos) << stopped.err;
   EXPECT_NE(stopped.err.find("resume with: "), std::string::npos) << stopped.err;
   EXPECT_NE(stopped.err.find(" --resume\n"), std::string::npos) << stopped.err;
-  EXPECT_FALSE(fs::exists(out));
-  const int done = CountLines(Slurp(results)) - 1;
+  EXPECT_FALSE(fs::exists(dir_ / "env"));
+  const int done = CountLines(Slurp(Results())) - 1;
   EXPECT_GE(done, 2);
   EXPECT_LT(done, 10);
   // And a later kill cut a write short.
-  std::ofstream(results, std::ios::app) << "{\"id\": \"lift_mm=17,rpm=82";
+  std::ofstream(Results(), std::ios::app) << "{\"id\": \"lift_mm=17,rpm=82";
+  ExpectResumeGivesTheUninterruptedEnvelope(done);
+}
 
-  const Result resumed = Run(args + out.string() + " --resume");
-  ASSERT_EQ(resumed.status, 0) << resumed.err;
-  EXPECT_NE(resumed.err.find(std::to_string(done) + " from before"), std::string::npos)
-      << resumed.err;
-  EXPECT_EQ(Slurp(out / "envelope.csv"), Slurp(dir_ / "whole" / "envelope.csv"));
-  EXPECT_EQ(CountLines(Slurp(out / "results.jsonl")), 10);
-  EXPECT_FALSE(fs::exists(dir_ / "env.partial"));
+TEST_F(EnvelopeResumeTest, KillNineThenResumeGivesTheUninterruptedEnvelope) {
+  const int raw =
+      RunUntilRecordsThenSignal(Command(Args() + (dir_ / "env").string()), Results(), 3, SIGKILL);
+  ASSERT_TRUE(WIFSIGNALED(raw));
+  EXPECT_FALSE(fs::exists(dir_ / "env"));
+  const int done = CountLines(Slurp(Results())) - 1;
+  EXPECT_GE(done, 3);
+  EXPECT_LT(done, 10);
+  ExpectResumeGivesTheUninterruptedEnvelope(done);
 }
 
 TEST_F(EnvelopeCommandTest, MpirunWithoutMpiSupportIsRefused) {
