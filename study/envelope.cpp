@@ -34,9 +34,9 @@ std::vector<std::string> EnvelopeCycleMetrics() {
           "target_opening_duration_s", "target_closing_duration_s"};
 }
 
-CycleVerdict JudgeCycleAgainstRequirements(const nlohmann::json& cycle,
-                                           const EnvelopeRequirements& req) {
-  CycleVerdict v;
+EnvelopeCycleVerdict JudgeCycleAgainstRequirements(const nlohmann::json& cycle,
+                                                   const EnvelopeRequirements& req) {
+  EnvelopeCycleVerdict v;
   auto miss = [&](std::string kind, std::string detail) {
     v.pass = false;
     v.misses.push_back(std::move(kind));
@@ -97,7 +97,7 @@ EnvelopePoint SummarizeEnvelopePoint(const StudyJob& job, const std::optional<Jo
   int n_e = 0, n_rms = 0;
   for (const nlohmann::json& c : cycles) {
     ++p.settled_cycles;
-    const CycleVerdict verdict = JudgeCycleAgainstRequirements(c, req);
+    const EnvelopeCycleVerdict verdict = JudgeCycleAgainstRequirements(c, req);
     p.cycles_passing += verdict.pass ? 1 : 0;
     for (const std::string& m : verdict.misses) AddMiss(&p.misses, m);
     const int cycle = c.value("cycle", 0) + 1;  // reported from 1, as in "cycles 11..20"

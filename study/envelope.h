@@ -37,7 +37,7 @@ struct EnvelopeRequirements {
 // The per-cycle metrics an envelope job records (SimulationJobOptions::metrics).
 std::vector<std::string> EnvelopeCycleMetrics();
 
-struct CycleVerdict {
+struct EnvelopeCycleVerdict {
   bool pass = true;
   std::vector<std::string> misses;   // kinds: "max |e|", "seating", "opening", "closing"
   std::vector<std::string> details;  // per miss: "max |e| 0.620 mm", "closing 17.1 ms", ...
@@ -46,8 +46,8 @@ struct CycleVerdict {
 // One recorded cycle (an entry of RunSimulationJob's "per_cycle") against the requirements. A
 // metric that is missing (null: the lift never reached the level, the valve never seated)
 // is a miss.
-CycleVerdict JudgeCycleAgainstRequirements(const nlohmann::json& cycle,
-                                           const EnvelopeRequirements& req);
+EnvelopeCycleVerdict JudgeCycleAgainstRequirements(const nlohmann::json& cycle,
+                                                   const EnvelopeRequirements& req);
 
 struct EnvelopePoint {
   OperatingPoint point;

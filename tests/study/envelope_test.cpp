@@ -58,7 +58,7 @@ TEST(EnvelopeTest, JudgesEachRequirement) {
                         Case{Cycle(1, 0.4, 0.1, 10.0, NAN), "closing", "did not cross"},
                         Case{Cycle(1, NAN, 0.1), "max |e|", "missing"}}) {
     SCOPED_TRACE(c.cycle.dump());
-    const CycleVerdict v = JudgeCycleAgainstRequirements(c.cycle, req);
+    const EnvelopeCycleVerdict v = JudgeCycleAgainstRequirements(c.cycle, req);
     EXPECT_FALSE(v.pass);
     ASSERT_EQ(v.misses.size(), 1u);
     EXPECT_EQ(v.misses[0], c.kind);
