@@ -134,6 +134,8 @@ MbdcController::MbdcController(const MbdcParams& params, const ValveBank& supply
     open_count_[c] = static_cast<std::uint8_t>(std::popcount(c));
   }
   has_min_times_ = params_.min_on_s > 0.0 || params_.min_off_s > 0.0;
+  PadEdgeCostTerms(1 << n_p_, &s_.terms_p);
+  PadEdgeCostTerms(1 << n_t_, &s_.terms_t);
   Reset();
 }
 
@@ -364,6 +366,18 @@ void MbdcController::Exhaustive(std::uint32_t* cp, std::uint32_t* ct) const {
 
 void MbdcController::CrossFree(std::uint32_t* cp, std::uint32_t* ct) const {
   const Scratch& s = s_;
+  const std::uint32_t all_p = (1u << n_p_) - 1u, all_t = (1u << n_t_) - 1u;
+  if (s.base_p == 0 && s.free_p == all_p && s.base_t == 0 && s.free_t == all_t) {
+    const int np = 1 << n_p_, nt = 1 << n_t_;
+    if (has_pressure_) {
+      CrossFreeSearch<true>(s.terms_p, np, s.terms_t, nt, cp, ct);
+    } else {
+      CrossFreeSearch<false>(s.terms_p, np, s.terms_t, nt, cp, ct);
+    }
+    s_.evaluated += np + nt - 1;
+    return;
+  }
+  // Some bits fixed (stuck valves, minimum on/off times): the allowed submasks one by one.
   Best best;
   int evaluated = 0;
   for (std::uint32_t subp = s.free_p;; subp = (subp - 1) & s.free_p) {

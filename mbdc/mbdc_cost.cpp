@@ -67,14 +67,14 @@ template <int kLanes>
 
 // Pass 1 of the exhaustive search: the minimum of J of every row (one tank code) into
 // row_min, and the overall minimum, with no branch in the loops. Many supply codes: the
-// supply codes of a row kLanes at a time, then the row's smallest lane. Few (np < 2 kLanes):
+// supply codes of a row kLanes at a time, then the row's smallest lane. Few (np < 4 kLanes):
 // kLanes rows at a time, one per lane, against each supply code broadcast, so the lane-wise
 // minimum is the rows' minima (rows past nt are padding, J = +inf). Same CodeCost() either way.
 template <int kLanes, bool kPressure>
 [[gnu::always_inline]] inline double RowMinima(const EdgeCostTerms& p, int np,
                                                const EdgeCostTerms& t, int nt, double* row_min) {
   using V = typename LanesOf<kLanes>::type;
-  if (np >= 2 * kLanes) {
+  if (np >= 4 * kLanes) {
     double overall = kInf;
     for (int ct = 0; ct < nt; ++ct) {
       const TankCodeTerms<V> row{
@@ -164,85 +164,214 @@ template <int kLanes, bool kPressure>
                                                const EdgeCostTerms& t, int nt, double* row_min) {
   const double j_min = RowMinima<kLanes, kPressure>(p, np, t, nt, row_min);
   double best = kInf;
-  for (int ct = 0; ct < nt; ++ct) {
-    if (!(row_min[ct] == j_min)) continue;  // usually one row reaches J*
+  auto row = [&](int ct) {
     const double row_key = (kSupplyKey[ct] - ct) + static_cast<double>(ct) * np;  // open(c_T)
     const double k = RowBestKey<kLanes, kPressure>(
         p, np, TankTermsOf(t, static_cast<std::uint32_t>(ct)), row_key, j_min);
     best = k < best ? k : best;
+  };
+  // The rows that reach J* (usually one), as a bit set built without branches, 64 at a time.
+  for (int base = 0; base < nt; base += 64) {
+    std::uint64_t rows = 0;
+    const int n = nt - base < 64 ? nt - base : 64;
+    for (int i = 0; i < n; ++i) {
+      rows |= static_cast<std::uint64_t>(row_min[base + i] == j_min) << i;
+    }
+    for (; rows != 0; rows &= rows - 1) row(base + std::countr_zero(rows));
   }
   return best;
 }
 
+// Crossfree: the codes (c_P, 0) for every c_P (row 0) and (0, c_T) for every c_T > 0 (column
+// 0, tank codes in the lanes against supply code 0 broadcast). Same two passes: J* over both,
+// then the smallest key with J = J*. Returns the key, or +inf.
+template <int kLanes, bool kPressure>
+[[gnu::always_inline]] inline typename LanesOf<kLanes>::type ColumnCost(const EdgeCostTerms& p,
+                                                                        const EdgeCostTerms& t,
+                                                                        int k) {
+  const TankCodeTerms<typename LanesOf<kLanes>::type> rows{
+      Load<kLanes>(t.velocity, k), Load<kLanes>(t.cross_flow, k), Load<kLanes>(t.pressure, k),
+      Load<kLanes>(t.switching, k)};
+  return CodeCost<kPressure>(rows, Broadcast<kLanes>(p.velocity[0]),
+                             Broadcast<kLanes>(p.cross_flow[0]), Broadcast<kLanes>(p.pressure[0]),
+                             Broadcast<kLanes>(p.switching[0]));
+}
+
+template <int kLanes, bool kPressure>
+[[gnu::always_inline]] inline double CrossFreeKey(const EdgeCostTerms& p, int np,
+                                                  const EdgeCostTerms& t, int nt) {
+  using V = typename LanesOf<kLanes>::type;
+  using M = decltype(V{} < V{});
+  const TankCodeTerms<double> row0 = TankTermsOf(t, 0);
+  const TankCodeTerms<V> row{Broadcast<kLanes>(row0.a), Broadcast<kLanes>(row0.x),
+                             Broadcast<kLanes>(row0.b), Broadcast<kLanes>(row0.s)};
+  const int padded_p = np < kLanes ? kLanes : np, padded_t = nt < kLanes ? kLanes : nt;
+  V m = Broadcast<kLanes>(kInf);
+  for (int k = 0; k < padded_p; k += kLanes) {
+    const V j = CodeCost<kPressure>(row, Load<kLanes>(p.velocity, k), Load<kLanes>(p.cross_flow, k),
+                                    Load<kLanes>(p.pressure, k), Load<kLanes>(p.switching, k));
+    m = j < m ? j : m;
+  }
+  for (int k = 0; k < padded_t; k += kLanes) {
+    const V j = ColumnCost<kLanes, kPressure>(p, t, k);
+    m = j < m ? j : m;
+  }
+  const double j_min = LaneMin<kLanes>(m);
+  double best = RowBestKey<kLanes, kPressure>(p, np, row0, 0.0, j_min);
+  // Column keys: open(c_T) * 2^16 + c_T * np (supply code 0 adds nothing).
+  const V jm = Broadcast<kLanes>(j_min), count = Broadcast<kLanes>(nt), npv = Broadcast<kLanes>(np);
+  const V none = Broadcast<kLanes>(kInf);
+  V key_min = none;
+  for (int k = 0; k < padded_t; k += kLanes) {
+    const V j = ColumnCost<kLanes, kPressure>(p, t, k);
+    const V index = Load<kLanes>(kCodeIndex, k);
+    const M match = (j == jm) & (index < count);
+    const V key = (Load<kLanes>(kSupplyKey, k) - index) + index * npv;
+    const V candidate = reinterpret_cast<V>((reinterpret_cast<M>(key) & match) |
+                                            (reinterpret_cast<M>(none) & ~match));
+    key_min = candidate < key_min ? candidate : key_min;
+  }
+  const double column = LaneMin<kLanes>(key_min);
+  return column < best ? column : best;
+}
+
+// FillEdgeCostTerms, kLanes codes at a time (count a multiple of kLanes). The switching term
+// of a block of kLanes codes c = b + j (b a multiple of kLanes) is
+// w_s (popcount((b ^ prev) & ~(kLanes-1)) + popcount(j ^ (prev & (kLanes-1)))): one lookup
+// per block plus a lane pattern fixed for the step.
+template <int kLanes>
+[[gnu::always_inline]] inline void FillLanes(const CostScales& k, bool supply_edge,
+                                             const double* code_k, double g, int count,
+                                             std::uint32_t prev, double* q, EdgeCostTerms* out) {
+  using V = typename LanesOf<kLanes>::type;
+  auto load = [](const double* a) {
+    V v;
+    std::memcpy(&v, a, sizeof(V));
+    return v;
+  };
+  auto store = [](double* a, const V& v) { std::memcpy(a, &v, sizeof(V)); };
+  const V gv = Broadcast<kLanes>(g), v0 = Broadcast<kLanes>(supply_edge ? 0.0 : k.velocity_offset);
+  const V kv = Broadcast<kLanes>(k.velocity_per_flow), kx = Broadcast<kLanes>(k.cross_per_flow);
+  const V p0 = Broadcast<kLanes>(supply_edge ? 0.0 : k.pressure_offset);
+  const V kp = Broadcast<kLanes>(supply_edge ? k.pressure_per_flow : -k.pressure_per_flow);
+  const V ks = Broadcast<kLanes>(k.switching);
+  const std::uint32_t low = prev & static_cast<std::uint32_t>(kLanes - 1);
+  V pattern;
+  for (int j = 0; j < kLanes; ++j) pattern[j] = kPopCount[static_cast<std::uint32_t>(j) ^ low];
+  const std::uint32_t high = prev & ~static_cast<std::uint32_t>(kLanes - 1);
+  for (int c = 0; c < count; c += kLanes) {
+    const V qc = load(code_k + c) * gv;
+    store(q + c, qc);
+    store(out->velocity.data() + c, v0 + kv * qc);
+    store(out->cross_flow.data() + c, kx * qc);
+    if (k.with_pressure) store(out->pressure.data() + c, p0 + kp * qc);
+    const V pop = Broadcast<kLanes>(kPopCount[static_cast<std::uint32_t>(c) ^ high]) + pattern;
+    store(out->switching.data() + c, ks * pop);
+  }
+}
+
 using SearchKeyFn = double (*)(const EdgeCostTerms&, int, const EdgeCostTerms&, int, double*);
+using CrossFreeKeyFn = double (*)(const EdgeCostTerms&, int, const EdgeCostTerms&, int);
+using FillFn = void (*)(const CostScales&, bool, const double*, double, int, std::uint32_t, double*,
+                        EdgeCostTerms*);
 
-template <bool kPressure>
-double SearchKey2(const EdgeCostTerms& p, int np, const EdgeCostTerms& t, int nt, double* m) {
-  return SearchKey<2, kPressure>(p, np, t, nt, m);
-}
+// The kernels for one lane width, built for the instruction set it needs.
+#define DIGIHYD_SEARCH_KERNELS(LANES, TARGET)                                                    \
+  template <bool kPressure>                                                                      \
+  TARGET double SearchKey##LANES(const EdgeCostTerms& p, int np, const EdgeCostTerms& t, int nt, \
+                                 double* m) {                                                    \
+    return SearchKey<LANES, kPressure>(p, np, t, nt, m);                                         \
+  }                                                                                              \
+  template <bool kPressure>                                                                      \
+  TARGET double CrossFreeKey##LANES(const EdgeCostTerms& p, int np, const EdgeCostTerms& t,      \
+                                    int nt) {                                                    \
+    return CrossFreeKey<LANES, kPressure>(p, np, t, nt);                                         \
+  }
+#define DIGIHYD_FILL_KERNEL(LANES, TARGET)                                                  \
+  TARGET void Fill##LANES(const CostScales& k, bool supply, const double* code_k, double g, \
+                          int count, std::uint32_t prev, double* q, EdgeCostTerms* out) {   \
+    if (count < LANES) {                                                                    \
+      FillLanes<2>(k, supply, code_k, g, count, prev, q, out);                              \
+    } else {                                                                                \
+      FillLanes<LANES>(k, supply, code_k, g, count, prev, q, out);                          \
+    }                                                                                       \
+  }
+
+DIGIHYD_SEARCH_KERNELS(2, )
+DIGIHYD_FILL_KERNEL(2, )
 #if defined(__x86_64__) && defined(__GNUC__)
-template <bool kPressure>
-__attribute__((target("avx2"))) double SearchKey4(const EdgeCostTerms& p, int np,
-                                                  const EdgeCostTerms& t, int nt, double* m) {
-  return SearchKey<4, kPressure>(p, np, t, nt, m);
-}
-template <bool kPressure>
-__attribute__((target("avx512f"))) double SearchKey8(const EdgeCostTerms& p, int np,
-                                                     const EdgeCostTerms& t, int nt, double* m) {
-  return SearchKey<8, kPressure>(p, np, t, nt, m);
-}
+DIGIHYD_SEARCH_KERNELS(4, __attribute__((target("avx2"))))
+DIGIHYD_FILL_KERNEL(4, __attribute__((target("avx2"))))
+DIGIHYD_SEARCH_KERNELS(8, __attribute__((target("avx512f"))))
 #endif
+#undef DIGIHYD_SEARCH_KERNELS
+#undef DIGIHYD_FILL_KERNEL
 
-// The widest form this CPU runs (chosen once).
-template <bool kPressure>
-SearchKeyFn SelectSearchKey() {
+// The widest lanes this CPU runs (detected once).
+int LanesHere() {
+  static const int lanes = [] {
 #if defined(__x86_64__) && defined(__GNUC__)
-  if (__builtin_cpu_supports("avx512f")) return &SearchKey8<kPressure>;
-  if (__builtin_cpu_supports("avx2")) return &SearchKey4<kPressure>;
+    __builtin_cpu_init();
+    if (__builtin_cpu_supports("avx512f")) return 8;
+    if (__builtin_cpu_supports("avx2")) return 4;
+#endif
+    return 2;
+  }();
+  return lanes;
+}
+
+// Measured on Zen 5 (bench_mbdc): the 8-wide kernels pay off for the exhaustive search from
+// 16 supply codes on (6+6: 1.0 vs 1.5 us), and lose below that and in the crossfree search
+// (6+6: 440 vs 270 ns), so those run 4 wide.
+// The kernel of a lane width (2, 4, 8; narrower where the CPU lacks it).
+template <bool kPressure>
+SearchKeyFn SearchKeyOnLanes(int lanes) {
+#if defined(__x86_64__) && defined(__GNUC__)
+  if (lanes >= 8 && LanesHere() == 8) return &SearchKey8<kPressure>;
+  if (lanes >= 4 && LanesHere() >= 4) return &SearchKey4<kPressure>;
 #endif
   return &SearchKey2<kPressure>;
+}
+template <bool kPressure>
+CrossFreeKeyFn CrossFreeKeyOnLanes(int lanes) {
+#if defined(__x86_64__) && defined(__GNUC__)
+  if (lanes >= 8 && LanesHere() == 8) return &CrossFreeKey8<kPressure>;
+  if (lanes >= 4 && LanesHere() >= 4) return &CrossFreeKey4<kPressure>;
+#endif
+  return &CrossFreeKey2<kPressure>;
+}
+// Measured on Zen 5 (bench_mbdc): the 8-wide kernels pay off for the exhaustive search from
+// 16 supply codes on (6+6: 1.0 vs 1.5 us) and lose below that and in the crossfree search
+// (6+6: 440 vs 270 ns), so those run 4 wide.
+FillFn SelectFill() {
+#if defined(__x86_64__) && defined(__GNUC__)
+  if (LanesHere() >= 4) return &Fill4;
+#endif
+  return &Fill2;
+}
+
+void DecodeKey(double key, int np, std::uint32_t* best_p, std::uint32_t* best_t) {
+  // key = open valves * 2^16 + combined code, an exact integer below 2^21.
+  const std::uint32_t combined = key < kInf ? static_cast<std::uint32_t>(key) & 0xFFFFu : 0u;
+  *best_p = combined & static_cast<std::uint32_t>(np - 1);
+  *best_t = combined >> std::countr_zero(static_cast<unsigned>(np));
 }
 
 }  // namespace
 
-int ExhaustiveSearchLanes() {
-#if defined(__x86_64__) && defined(__GNUC__)
-  if (__builtin_cpu_supports("avx512f")) return 8;
-  if (__builtin_cpu_supports("avx2")) return 4;
-#endif
-  return 2;
-}
+int ExhaustiveSearchLanes() { return LanesHere(); }
 
-void FillEdgeCostTerms(const CostScales& k, bool supply_edge, const double* code_k, double g,
-                       int count, std::uint32_t previous_code, double* q, EdgeCostTerms* out) {
+void PadEdgeCostTerms(int count, EdgeCostTerms* out) {
   for (int c = count; c < kMaxCostLanes; ++c) {
     out->velocity[c] = out->cross_flow[c] = out->pressure[c] = 0.0;
     out->switching[c] = kInf;
   }
-  // Two codes at a time (count = 2^N is even, the arrays are aligned).
-  using V = CostVector;
-  const V gv = Broadcast<2>(g), v0 = Broadcast<2>(supply_edge ? 0.0 : k.velocity_offset);
-  const V kv = Broadcast<2>(k.velocity_per_flow), kx = Broadcast<2>(k.cross_per_flow);
-  const V p0 = Broadcast<2>(supply_edge ? 0.0 : k.pressure_offset);
-  const V kp = Broadcast<2>(supply_edge ? k.pressure_per_flow : -k.pressure_per_flow);
-  for (int c = 0; c < count; c += 2) {
-    V kc;
-    std::memcpy(&kc, code_k + c, sizeof(V));
-    const V qc = kc * gv;
-    std::memcpy(q + c, &qc, sizeof(V));
-    const V vel = v0 + kv * qc, cross = kx * qc;
-    std::memcpy(out->velocity.data() + c, &vel, sizeof(V));
-    std::memcpy(out->cross_flow.data() + c, &cross, sizeof(V));
-    if (k.with_pressure) {
-      const V press = p0 + kp * qc;
-      std::memcpy(out->pressure.data() + c, &press, sizeof(V));
-    }
-  }
-  double* sw = out->switching.data();
-  const double ks = k.switching;
-  for (int c = 0; c < count; ++c) {
-    sw[c] = ks * kPopCount[static_cast<std::uint32_t>(c) ^ previous_code];
-  }
+}
+
+void FillEdgeCostTerms(const CostScales& k, bool supply_edge, const double* code_k, double g,
+                       int count, std::uint32_t previous_code, double* q, EdgeCostTerms* out) {
+  static const FillFn fill = SelectFill();
+  fill(k, supply_edge, code_k, g, count, previous_code, q, out);
 }
 
 // Two passes. First the minimum J* of J over every code, row by row (RowMinima). Then the
@@ -252,18 +381,47 @@ void FillEdgeCostTerms(const CostScales& k, bool supply_edge, const double* code
 template <bool kPressure>
 void ExhaustiveSearch(const EdgeCostTerms& p, int np, const EdgeCostTerms& t, int nt,
                       double* row_buffer, std::uint32_t* best_p, std::uint32_t* best_t) {
-  static const SearchKeyFn search = SelectSearchKey<kPressure>();
-  const double key = search(p, np, t, nt, row_buffer);
-  const std::uint32_t combined =
-      key < kInf ? static_cast<std::uint32_t>(std::fmod(key, 65536.0)) : 0u;
-  const int p_bits = std::countr_zero(static_cast<unsigned>(np));
-  *best_p = combined & static_cast<std::uint32_t>(np - 1);
-  *best_t = combined >> p_bits;
+  static const SearchKeyFn narrow = SearchKeyOnLanes<kPressure>(4);
+  static const SearchKeyFn wide = SearchKeyOnLanes<kPressure>(8);
+  DecodeKey((np >= 16 ? wide : narrow)(p, np, t, nt, row_buffer), np, best_p, best_t);
+}
+
+template <bool kPressure>
+void CrossFreeSearch(const EdgeCostTerms& p, int np, const EdgeCostTerms& t, int nt,
+                     std::uint32_t* best_p, std::uint32_t* best_t) {
+  static const CrossFreeKeyFn search = CrossFreeKeyOnLanes<kPressure>(4);
+  DecodeKey(search(p, np, t, nt), np, best_p, best_t);
+}
+
+template <bool kPressure>
+void ExhaustiveSearchOnLanes(int lanes, const EdgeCostTerms& p, int np, const EdgeCostTerms& t,
+                             int nt, double* row_buffer, std::uint32_t* best_p,
+                             std::uint32_t* best_t) {
+  DecodeKey(SearchKeyOnLanes<kPressure>(lanes)(p, np, t, nt, row_buffer), np, best_p, best_t);
+}
+
+template <bool kPressure>
+void CrossFreeSearchOnLanes(int lanes, const EdgeCostTerms& p, int np, const EdgeCostTerms& t,
+                            int nt, std::uint32_t* best_p, std::uint32_t* best_t) {
+  DecodeKey(CrossFreeKeyOnLanes<kPressure>(lanes)(p, np, t, nt), np, best_p, best_t);
 }
 
 template void ExhaustiveSearch<false>(const EdgeCostTerms&, int, const EdgeCostTerms&, int, double*,
                                       std::uint32_t*, std::uint32_t*);
 template void ExhaustiveSearch<true>(const EdgeCostTerms&, int, const EdgeCostTerms&, int, double*,
                                      std::uint32_t*, std::uint32_t*);
+template void CrossFreeSearch<false>(const EdgeCostTerms&, int, const EdgeCostTerms&, int,
+                                     std::uint32_t*, std::uint32_t*);
+template void CrossFreeSearch<true>(const EdgeCostTerms&, int, const EdgeCostTerms&, int,
+                                    std::uint32_t*, std::uint32_t*);
+
+template void ExhaustiveSearchOnLanes<false>(int, const EdgeCostTerms&, int, const EdgeCostTerms&,
+                                             int, double*, std::uint32_t*, std::uint32_t*);
+template void ExhaustiveSearchOnLanes<true>(int, const EdgeCostTerms&, int, const EdgeCostTerms&,
+                                            int, double*, std::uint32_t*, std::uint32_t*);
+template void CrossFreeSearchOnLanes<false>(int, const EdgeCostTerms&, int, const EdgeCostTerms&,
+                                            int, std::uint32_t*, std::uint32_t*);
+template void CrossFreeSearchOnLanes<true>(int, const EdgeCostTerms&, int, const EdgeCostTerms&,
+                                           int, std::uint32_t*, std::uint32_t*);
 
 }  // namespace digihyd

@@ -91,6 +91,10 @@ struct CostScales {
   bool with_pressure = false;      // w_p > 0 (else the pressure terms are not filled)
 };
 
+// Sets the padding codes count .. kMaxCostLanes-1 (J = +inf); once per EdgeCostTerms, before
+// the first fill (fills never touch them).
+void PadEdgeCostTerms(int count, EdgeCostTerms* out);
+
 // Fills the terms of `count` codes (2^N) of one edge: the predicted flow q[c] = code_k[c] * g
 // of every code (code_k: its conductance, g: the edge's orifice function) into q, and the
 // terms from q and the previous code. supply_edge selects the u/z or the a/b form.
@@ -116,7 +120,24 @@ template <bool kPressure>
 void ExhaustiveSearch(const EdgeCostTerms& p, int np, const EdgeCostTerms& t, int nt,
                       double* row_buffer, std::uint32_t* best_p, std::uint32_t* best_t);
 
-// Codes the exhaustive search evaluates at once on this CPU: 8 (AVX-512), 4 (AVX2) or 2.
+// Crossfree search with every bit free: (c_P, 0) for every c_P and (0, c_T) for every c_T,
+// 2^nP + 2^nT - 1 codes, the same tie-break.
+template <bool kPressure>
+void CrossFreeSearch(const EdgeCostTerms& p, int np, const EdgeCostTerms& t, int nt,
+                     std::uint32_t* best_p, std::uint32_t* best_t);
+
+// The widest lane count this CPU runs: 8 (AVX-512), 4 (AVX2) or 2 (the kernels choose per
+// search what is fastest, see mbdc_cost.cpp).
 int ExhaustiveSearchLanes();
+
+// The same searches on a given lane width (2, 4 or 8; narrower where the CPU lacks it), so
+// that tests cover every kernel.
+template <bool kPressure>
+void ExhaustiveSearchOnLanes(int lanes, const EdgeCostTerms& p, int np, const EdgeCostTerms& t,
+                             int nt, double* row_buffer, std::uint32_t* best_p,
+                             std::uint32_t* best_t);
+template <bool kPressure>
+void CrossFreeSearchOnLanes(int lanes, const EdgeCostTerms& p, int np, const EdgeCostTerms& t,
+                            int nt, std::uint32_t* best_p, std::uint32_t* best_t);
 
 }  // namespace digihyd

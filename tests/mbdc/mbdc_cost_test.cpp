@@ -42,6 +42,8 @@ void FillRandom(std::mt19937& rng, int n_p, int n_t, bool pressure, double quant
   const double g_p = 4000.0 * u(rng), g_t = 3000.0 * u(rng);
   const std::uint32_t prev_p = static_cast<std::uint32_t>(rng() % (1u << n_p));
   const std::uint32_t prev_t = static_cast<std::uint32_t>(rng() % (1u << n_t));
+  PadEdgeCostTerms(1 << n_p, &out->p);
+  PadEdgeCostTerms(1 << n_t, &out->t);
   FillEdgeCostTerms(k, true, kp.data(), g_p, 1 << n_p, prev_p, out->q_p.data(), &out->p);
   FillEdgeCostTerms(k, false, kt.data(), g_t, 1 << n_t, prev_t, out->q_t.data(), &out->t);
 }
@@ -76,10 +78,17 @@ void CheckExhaustive(double quantum, unsigned seed) {
         Terms s;
         FillRandom(rng, n_p, n_t, kPressure, quantum, &s);
         std::uint32_t ep, et, bp, bt;
-        ExhaustiveSearch<kPressure>(s.p, 1 << n_p, s.t, 1 << n_t, buffer.data(), &ep, &et);
         BruteForce<kPressure>(s, n_p, n_t, &bp, &bt);
+        ExhaustiveSearch<kPressure>(s.p, 1 << n_p, s.t, 1 << n_t, buffer.data(), &ep, &et);
         ASSERT_EQ(ep, bp) << n_p << "+" << n_t << " trial " << trial;
         ASSERT_EQ(et, bt) << n_p << "+" << n_t << " trial " << trial;
+        for (const int lanes : {2, 4, 8}) {  // every kernel this CPU has
+          if (lanes > ExhaustiveSearchLanes()) continue;
+          ExhaustiveSearchOnLanes<kPressure>(lanes, s.p, 1 << n_p, s.t, 1 << n_t, buffer.data(),
+                                             &ep, &et);
+          ASSERT_EQ(ep, bp) << n_p << "+" << n_t << " trial " << trial << " lanes " << lanes;
+          ASSERT_EQ(et, bt) << n_p << "+" << n_t << " trial " << trial << " lanes " << lanes;
+        }
       }
     }
   }
@@ -99,6 +108,58 @@ TEST(MbdcCostTest, ExhaustiveSearchBreaksExactTiesByOpenValvesThenCode) {
               ExhaustiveSearchLanes() == 8);
 }
 
+// Crossfree over the codes with c_P = 0 or c_T = 0, against a plain loop, with and without
+// exact ties.
+TEST(MbdcCostTest, CrossFreeSearchEqualsBruteForceOverItsCodes) {
+  std::mt19937 rng(6);
+  for (const double quantum : {0.0, 2e-8}) {
+    for (int n_p = 1; n_p <= 6; ++n_p) {
+      for (int n_t = 1; n_t <= 6; ++n_t) {
+        for (int trial = 0; trial < 30; ++trial) {
+          Terms s;
+          FillRandom(rng, n_p, n_t, trial % 2 == 1, quantum, &s);
+          std::uint32_t fp, ft;
+          auto search = [&](int lanes) {
+            if (lanes == 0 && trial % 2 == 1) {
+              CrossFreeSearch<true>(s.p, 1 << n_p, s.t, 1 << n_t, &fp, &ft);
+            } else if (lanes == 0) {
+              CrossFreeSearch<false>(s.p, 1 << n_p, s.t, 1 << n_t, &fp, &ft);
+            } else if (trial % 2 == 1) {
+              CrossFreeSearchOnLanes<true>(lanes, s.p, 1 << n_p, s.t, 1 << n_t, &fp, &ft);
+            } else {
+              CrossFreeSearchOnLanes<false>(lanes, s.p, 1 << n_p, s.t, 1 << n_t, &fp, &ft);
+            }
+          };
+          double best = INFINITY;
+          int best_open = 1 << 20;
+          std::uint32_t bp = 0, bt = 0;
+          auto offer = [&](std::uint32_t p, std::uint32_t t) {
+            const double j = trial % 2 == 1 ? CodeCostOf<true>(s.p, p, s.t, t)
+                                            : CodeCostOf<false>(s.p, p, s.t, t);
+            const int open = s.open[p] + s.open[t];
+            const std::uint32_t comb = p | (t << n_p), best_comb = bp | (bt << n_p);
+            if (j < best ||
+                (j == best && (open < best_open || (open == best_open && comb < best_comb)))) {
+              best = j;
+              best_open = open;
+              bp = p;
+              bt = t;
+            }
+          };
+          for (std::uint32_t p = 0; p < (1u << n_p); ++p) offer(p, 0);
+          for (std::uint32_t t = 1; t < (1u << n_t); ++t) offer(0, t);
+          for (const int lanes : {0, 2, 4, 8}) {  // 0: the dispatched search
+            if (lanes > ExhaustiveSearchLanes()) continue;
+            search(lanes);
+            ASSERT_EQ(fp, bp) << n_p << "+" << n_t << " trial " << trial << " lanes " << lanes;
+            ASSERT_EQ(ft, bt) << n_p << "+" << n_t << " trial " << trial << " lanes " << lanes;
+          }
+        }
+      }
+    }
+  }
+}
+
 // The per-code terms reproduce the header's J term by term.
 TEST(MbdcCostTest, TermsReproduceTheHeaderCost) {
   const double area = 7.07e-4, vs = 0.1, ps = 1e6, period = 0.2e-3, cap = 4.7e-5 / 1.2e9;
@@ -115,6 +176,8 @@ TEST(MbdcCostTest, TermsReproduceTheHeaderCost) {
   const std::array<double, 4> kp = {0.0, 1e-8, 2e-8, 3e-8}, kt = {0.0, 2e-8, 4e-8, 6e-8};
   const double g_p = 4000.0, g_t = 2500.0;
   Terms s;
+  PadEdgeCostTerms(4, &s.p);
+  PadEdgeCostTerms(4, &s.t);
   FillEdgeCostTerms(k, true, kp.data(), g_p, 4, 0b01, s.q_p.data(), &s.p);
   FillEdgeCostTerms(k, false, kt.data(), g_t, 4, 0b10, s.q_t.data(), &s.t);
   for (std::uint32_t p = 0; p < 4; ++p) {
