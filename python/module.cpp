@@ -21,6 +21,7 @@
 #include "calibration/valve_fit.h"
 #include "cli/linearize_command.h"
 #include "core/config.h"
+#include "core/config_overrides.h"
 #include "core/version.h"
 #include "mbdc/controller_config.h"
 #include "sim/closed_loop.h"
@@ -46,6 +47,28 @@ PyConfig LoadConfig(const std::string& path) {
 PyConfig ParseConfig(const std::string& yaml_text, const std::string& name) {
   py::gil_scoped_release release;
   return {std::make_shared<const RunConfig>(ParseRunConfig(yaml_text, name))};
+}
+
+std::vector<ConfigOverride> Overrides(const std::vector<std::string>& texts) {
+  std::vector<ConfigOverride> overrides;
+  for (const std::string& t : texts) overrides.push_back(ParseConfigOverride(t));
+  return overrides;
+}
+
+// A file with "KEY=VALUE" overrides (sim/run_config.h): the file's own errors keep their line,
+// an error about an overridden key names the override.
+PyConfig LoadConfigWithOverrides(const std::string& path, const std::vector<std::string>& texts) {
+  py::gil_scoped_release release;
+  const std::vector<ConfigOverride> overrides = Overrides(texts);
+  const RunConfig base = LoadRunConfig(path);
+  return {std::make_shared<const RunConfig>(ParseRunConfig(base.yaml_text, path, overrides))};
+}
+
+// A loaded configuration with further overrides on top.
+PyConfig OverrideConfig(const PyConfig& config, const std::vector<std::string>& texts) {
+  py::gil_scoped_release release;
+  return {std::make_shared<const RunConfig>(
+      ParseRunConfig(config.run->yaml_text, config.run->source, Overrides(texts)))};
 }
 
 // A row-major vector handed to numpy without a copy: the array owns it.
@@ -192,6 +215,9 @@ PYBIND11_MODULE(_digihyd, m) {
 
   m.def("load_config", &digihyd::LoadConfig, py::arg("path"));
   m.def("parse_config", &digihyd::ParseConfig, py::arg("yaml_text"), py::arg("name"));
+  m.def("load_config_with_overrides", &digihyd::LoadConfigWithOverrides, py::arg("path"),
+        py::arg("overrides"));
+  m.def("override_config", &digihyd::OverrideConfig, py::arg("config"), py::arg("overrides"));
   m.def("simulate", &digihyd::Simulate, py::arg("config"), py::arg("cycles"), py::arg("out_dir"));
   m.def("linearize", &digihyd::Linearize, py::arg("path"), py::arg("out_dir"));
   m.def("fit", &digihyd::Fit, py::arg("config"), py::arg("logs"), py::arg("loss"),

@@ -21,7 +21,7 @@ from ._digihyd import Config, InputError, SimulationDiverged
 
 __version__ = _digihyd.__version__
 __all__ = ["Config", "InputError", "Run", "SimulationDiverged", "config_path", "data_dir",
-           "fit", "flow_state_table", "linearize", "load_config", "simulate"]
+           "fit", "flow_state_table", "linearize", "load_config", "parse_config", "simulate"]
 
 
 def data_dir():
@@ -69,6 +69,13 @@ def load_config(path, overrides=None):
     if not texts:
         return _digihyd.load_config(os.fspath(path))
     return _digihyd.load_config_with_overrides(os.fspath(path), texts)
+
+
+def parse_config(yaml_text, name="<string>", overrides=None):
+    """A run configuration from YAML text (errors name `name`), with optional overrides."""
+    cfg = _digihyd.parse_config(yaml_text, name)
+    texts = _override_texts(overrides)
+    return _digihyd.override_config(cfg, texts) if texts else cfg
 
 
 def _config(config, overrides=None):

@@ -47,6 +47,36 @@ def test_load_config():
     assert "supply_bank" in cfg.yaml
 
 
+def test_overrides_by_dotted_key():
+    base = digihyd.load_config(config("w20-exhaust-3p3.yaml"))
+    cfg = digihyd.load_config(config("w20-exhaust-3p3.yaml"),
+                              overrides={"engine.rpm": 600, "supply.supply_pressure_mpa": "28 MPa",
+                                         "simulation.cycles": 4})
+    assert (cfg.rpm, cfg.cycles) == (600, 4)
+    assert "28 MPa" in cfg.yaml
+    assert (base.rpm, base.cycles) == (900, 20)  # a Config is never changed
+    # The same overrides as "key=value" texts, on the loaded text: the same configuration.
+    again = digihyd.parse_config(base.yaml, base.source,
+                                 overrides=["engine.rpm=600", "supply.supply_pressure_mpa=28 MPa",
+                                            "simulation.cycles=4"])
+    assert again.yaml == cfg.yaml
+    # simulate(path, overrides) runs what load_config(path, overrides) loads.
+    at_600 = digihyd.load_config(config("w20-exhaust-3p3.yaml"), overrides={"engine.rpm": 600})
+    run = digihyd.simulate(config("w20-exhaust-3p3.yaml"), cycles=1,
+                           overrides={"engine.rpm": 600})
+    assert without_timing(run.summary) == without_timing(digihyd.simulate(at_600, cycles=1).summary)
+    assert run.summary != digihyd.simulate(base, cycles=1).summary
+
+
+def test_bad_overrides_name_the_override():
+    with pytest.raises(digihyd.InputError, match="override 'engine.rpmm=400'"):
+        digihyd.load_config(config("w20-exhaust-3p3.yaml"), overrides={"engine.rpmm": 400})
+    with pytest.raises(digihyd.InputError, match="engine.rpm"):
+        digihyd.load_config(config("w20-exhaust-3p3.yaml"), overrides={"engine.rpm": -5})
+    with pytest.raises(digihyd.InputError, match="="):
+        digihyd.load_config(config("w20-exhaust-3p3.yaml"), overrides=["engine.rpm"])
+
+
 def test_simulate_summary_and_trace_match_the_command_line(tmp_path):
     run = digihyd.simulate(config("w20-exhaust-3p3.yaml"), cycles=2, out=tmp_path / "py")
     assert run.summary["cycles"] == 2
@@ -134,9 +164,11 @@ def test_errors_carry_the_command_line_message(tmp_path):
 
 
 def test_divergence_raises_simulation_diverged(tmp_path):
-    # A 100 us RK4 step is far outside the stability region of the contact and chamber modes.
+    # A 100 us RK4 step (the reference method) is far outside the stability region of the
+    # contact and chamber modes.
     cfg = tmp_path / "diverge.yaml"
-    cfg.write_text("controller:\n  period_ms: 1\nsimulation:\n  step_us: 100\n")
+    cfg.write_text("controller:\n  period_ms: 1\nsimulation:\n  integrator: reference\n"
+                   "  step_us: 100\n")
     result = cli("simulate", "--config", str(cfg), "--cycles", "1", "--out", str(tmp_path / "o"))
     assert result.returncode == 3
     with pytest.raises(digihyd.SimulationDiverged) as error:
