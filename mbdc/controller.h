@@ -49,6 +49,13 @@ struct ValveCommand {
   CommandMode mode = CommandMode::kTrack;
 };
 
+// What one control step hands a controller: replaying a recorded sequence of these through
+// Step() reproduces a run's controller workload (`digihyd bench`).
+struct ControllerInput {
+  Measurements measurements;
+  ReferenceSample reference;
+};
+
 class Controller {
  public:
   virtual ~Controller() = default;

@@ -56,6 +56,10 @@ class Runner final : public StepObserver {
     ctx.proportional_k = cfg.plant.proportional_valve.FlowCoefficient();
     ctx.open_start_deg = cfg.profile.OpenStartDeg();
     ctx.close_end_deg = cfg.profile.CloseEndDeg();
+    ctx.area_b_m2 = cfg.plant.geometry.area_b_m2;
+    ctx.seated_compliance_m_per_n = 1.0 / cfg.plant.contact.stiffness_n_per_m;
+    const ProportionalValveParams& pv = cfg.plant.proportional_valve;
+    ctx.spool_lag_s = 2.0 * pv.damping_ratio / (2.0 * units::kPi * pv.natural_frequency_hz);
     if (banks_) {
       supply_.emplace(cfg.banks.supply_bank);
       tank_.emplace(cfg.banks.tank_bank);
@@ -88,6 +92,11 @@ class Runner final : public StepObserver {
           trace_names_.size());
     }
 
+    if (opt_.controller_inputs != nullptr) {
+      opt_.controller_inputs->reserve(opt_.controller_inputs->size() +
+                                      static_cast<std::size_t>(cycles * cycle_s_ /
+                                                               cfg_.controller.period_s) + 2);
+    }
     EquilibriumOptions eq;
     eq.theta_deg = 0.0;
     StateVector x = plant_.EquilibriumState(eq);
@@ -277,6 +286,7 @@ class Runner final : public StepObserver {
     m.has_spool_position = !banks_;
     ReferenceSample ref;
     refgen_.SampleAtTime(t, clock_, &ref);
+    if (opt_.controller_inputs != nullptr) opt_.controller_inputs->push_back({m, ref});
     controller_->Step(m, ref, cmd);
     if (banks_) {
       supply_->ApplyCode(cmd->supply_code, t, &supply_state_);

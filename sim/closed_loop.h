@@ -11,7 +11,9 @@
 #include <memory>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
+#include "mbdc/controller.h"
 #include "sim/run_config.h"
 #include "sim/run_result.h"
 
@@ -35,6 +37,8 @@ struct RunOptions {
   bool record_trace = true;
   // Checked at the start of every cycle; when set, the run throws RunCancelled.
   const std::atomic<bool>* cancel = nullptr;
+  // Optional: every control step's controller inputs are appended here (reserved up front).
+  std::vector<ControllerInput>* controller_inputs = nullptr;
 };
 
 // Builds plant, valves and controller from the configuration (throws InputError on invalid
