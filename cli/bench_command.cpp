@@ -30,6 +30,7 @@
 #include "core/config.h"
 #include "core/gnuplot.h"
 #include "core/staging_dir.h"
+#include "mbdc/closed_phase.h"
 #include "mbdc/computation_delay.h"
 #include "mbdc/controller_config.h"
 #include "sim/closed_loop.h"
@@ -201,9 +202,10 @@ struct Row {
   bool config_bank = false;
   int total_valves = 0;
   double median_ns = 0.0, p99_ns = 0.0, p999_ns = 0.0, max_ns = 0.0;
-  double spread = 0.0;   // (max - min) / median of the repeated medians
-  double codes = 0.0;    // codes searched per step (mean)
-  long allocations = 0;  // inside Step(), over every timed replay
+  double spread = 0.0;        // (max - min) / median of the repeated medians
+  double codes = 0.0;         // codes evaluated per searching step (mean)
+  double search_share = 0.0;  // share of the steps that ran the search
+  long allocations = 0;       // inside Step(), over every timed replay
   double allocations_per_step = 0.0;
 };
 
@@ -220,7 +222,16 @@ void Replay(Controller& c, const std::vector<ControllerInput>& inputs, int repea
             const StepClock& clock, Row* row) {
   const MbdcController* mbdc = nullptr;
   Controller* inner = &c;
-  if (auto* d = dynamic_cast<ComputationDelayController*>(inner)) inner = &d->inner();
+  // The searching controller sits inside the closed-phase and computation-delay wrappers.
+  for (;;) {
+    if (auto* d = dynamic_cast<ComputationDelayController*>(inner)) {
+      inner = &d->inner();
+    } else if (auto* cp = dynamic_cast<ClosedPhaseController*>(inner)) {
+      inner = &cp->inner();
+    } else {
+      break;
+    }
+  }
   mbdc = dynamic_cast<const MbdcController*>(inner);
   const auto* mbc = dynamic_cast<const MbcController*>(inner);
   ValveCommand out;
@@ -229,7 +240,7 @@ void Replay(Controller& c, const std::vector<ControllerInput>& inputs, int repea
 
   const std::size_t n = inputs.size();
   std::vector<std::uint64_t> ticks(n * static_cast<std::size_t>(repeat));
-  long codes = 0;
+  long codes = 0, searched = 0;  // searched: steps in which the MBDC ran its search
   for (int r = 0; r < repeat; ++r) {
     c.Reset();
     std::uint64_t* t = ticks.data() + static_cast<std::size_t>(r) * n;
@@ -239,7 +250,10 @@ void Replay(Controller& c, const std::vector<ControllerInput>& inputs, int repea
       const std::uint64_t t0 = clock.Now();
       c.Step(in.measurements, in.reference, &out);
       t[k] = clock.Now() - t0;
-      if (mbdc != nullptr) codes += mbdc->last_evaluated_codes();
+      if (mbdc != nullptr && mbdc->last_evaluated_codes() > 0) {
+        codes += mbdc->last_evaluated_codes();
+        ++searched;
+      }
     }
     row->allocations += window.Stop();
   }
@@ -258,7 +272,12 @@ void Replay(Controller& c, const std::vector<ControllerInput>& inputs, int repea
   row->spread = row->median_ns > 0.0 ? (*hi - *lo) / row->median_ns : 0.0;
   const double steps = static_cast<double>(ticks.size());
   row->allocations_per_step = static_cast<double>(row->allocations) / steps;
-  if (mbdc != nullptr) row->codes = static_cast<double>(codes) / steps;
+  // Per searching step: in the closed phase the wrapper sends its vent/pre-fill command and the
+  // MBDC follows it without a search.
+  if (mbdc != nullptr && searched > 0) {
+    row->codes = static_cast<double>(codes) / static_cast<double>(searched);
+    row->search_share = static_cast<double>(searched) / steps;
+  }
   if (mbc != nullptr) row->codes = mbc->params().states;
 }
 
@@ -285,6 +304,7 @@ json RowJson(const Row& r, double period_s) {
           {"share_of_period_p99_9", r.p999_ns * 1e-9 / period_s},
           {"share_of_period_max", r.max_ns * 1e-9 / period_s},
           {"codes_per_step", r.codes},
+          {"search_share", r.search_share},
           {"allocations", r.allocations},
           {"allocations_per_step", r.allocations_per_step},
           {"median_spread", r.spread}};
@@ -293,12 +313,13 @@ json RowJson(const Row& r, double period_s) {
 std::string CsvText(const std::vector<Row>& rows, double period_s) {
   std::string s =
       "banks,search,config_bank,median_ns,p99_ns,p99_9_ns,max_ns,period_s,share_median,"
-      "share_p99_9,share_max,codes_per_step,allocations_per_step,median_spread\n";
+      "share_p99_9,share_max,codes_per_step,search_share,allocations_per_step,median_spread\n";
   for (const Row& r : rows) {
-    s += fmt::format("{},{},{},{:.1f},{:.1f},{:.1f},{:.1f},{:g},{:.6g},{:.6g},{:.6g},{:g},{:.4f}\n",
-                     r.banks, r.search, r.config_bank ? 1 : 0, r.median_ns, r.p99_ns, r.p999_ns,
-                     r.max_ns, period_s, r.median_ns * 1e-9 / period_s, r.max_ns * 1e-9 / period_s,
-                     r.codes, r.allocations_per_step, r.spread);
+    s += fmt::format(
+        "{},{},{},{:.1f},{:.1f},{:.1f},{:.1f},{:g},{:.6g},{:.6g},{:.6g},{:g},{:.4f},{:g},{:.4f}\n",
+        r.banks, r.search, r.config_bank ? 1 : 0, r.median_ns, r.p99_ns, r.p999_ns, r.max_ns,
+        period_s, r.median_ns * 1e-9 / period_s, r.p999_ns * 1e-9 / period_s,
+        r.max_ns * 1e-9 / period_s, r.codes, r.search_share, r.allocations_per_step, r.spread);
   }
   return s;
 }

@@ -3,6 +3,7 @@
 
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -169,7 +170,16 @@ TEST_F(CliTest, BenchOnTheDefaultConfigAllocatesNothingAndOrdersItsPercentiles) 
   EXPECT_EQ(j["rows"][4]["banks"], "3+3");
   EXPECT_TRUE(j["rows"][4]["config_bank"].get<bool>());
   EXPECT_EQ(j["rows"][4]["codes_per_step"].get<double>(), 64.0);  // exhaustive 3+3
-  EXPECT_TRUE(fs::exists(out / "bench.csv"));
+  // The closed-phase mode vents and pre-fills without a search; it tracks the rest of the time.
+  EXPECT_GT(j["rows"][4]["search_share"].get<double>(), 0.5);
+  EXPECT_LT(j["rows"][4]["search_share"].get<double>(), 1.0);
+  ASSERT_TRUE(fs::exists(out / "bench.csv"));
+  std::ifstream csv(out / "bench.csv");
+  std::string header, first;
+  std::getline(csv, header);
+  std::getline(csv, first);
+  EXPECT_EQ(std::count(header.begin(), header.end(), ','),
+            std::count(first.begin(), first.end(), ','));
   EXPECT_TRUE(fs::exists(out / "bench.json"));
 }
 
