@@ -19,6 +19,9 @@ constexpr int kD = RosenbrockIntegrator::kDynamicSize;
 // bands were tried: [0.5, 2] saved 37 % of the factorizations but cost 29 % more rejections).
 constexpr double kRefactorAbove = 1.25;
 constexpr double kRefactorBelow = 0.8;
+// Implicit indices: the positions y_a, y_v and the reduced (velocity, pressure) rows.
+constexpr int kPositionRows[2] = {0, 2};
+constexpr int kReducedRows[5] = {1, 3, 4, 5, 6};
 
 }  // namespace
 
@@ -194,12 +197,73 @@ void RosenbrockIntegrator::EvaluateJacobian(double t, const StateVector& x, cons
   for (int r = 0; r < kN; ++r) {
     for (int k = 0; k < kN; ++k) jacobian_[r][k] = dj[kImplicitStates[r]].v[k];
   }
+  // y' = v: each position row is a unit row at a velocity column (v_a, or v_v; the lumped model
+  // has y_v' = v_a).
+  reduced_ = true;
+  for (int k = 0; k < 2; ++k) {
+    const int pr = kPositionRows[k];
+    int unit = -1;
+    for (int c = 0; c < kN; ++c) {
+      const double v = jacobian_[pr][c];
+      if (v == 1.0 && unit < 0 && (c == 1 || c == 3)) {
+        unit = c;
+      } else if (v != 0.0) {
+        reduced_ = false;
+      }
+    }
+    if (unit < 0) reduced_ = false;
+    position_velocity_[k] = unit;
+  }
   jacobian_valid_ = true;
   jacobian_age_ = 0;
   jacobian_active_set_ = active_set;
   factorized_h_ = -1.0;
   ++stats_.jacobians;
 }
+
+namespace {
+
+// inv <- a^-1 for an n x n matrix (row stride kStride), LU with partial pivoting then column by
+// column. a is overwritten.
+template <int kStride>
+void InvertInPlace(int n, double (*a)[kStride], double (*inv)[kStride]) {
+  int pivot[kStride];
+  for (int k = 0; k < n; ++k) {
+    int p = k;
+    double best = std::abs(a[k][k]);
+    for (int r = k + 1; r < n; ++r) {
+      if (std::abs(a[r][k]) > best) {
+        best = std::abs(a[r][k]);
+        p = r;
+      }
+    }
+    pivot[k] = p;
+    if (p != k) {
+      for (int c = 0; c < n; ++c) std::swap(a[k][c], a[p][c]);
+    }
+    const double d = 1.0 / a[k][k];
+    for (int r = k + 1; r < n; ++r) {
+      const double f = a[r][k] * d;
+      a[r][k] = f;
+      for (int c = k + 1; c < n; ++c) a[r][c] -= f * a[k][c];
+    }
+  }
+  for (int col = 0; col < n; ++col) {
+    double b[kStride];
+    for (int k = 0; k < n; ++k) b[k] = k == col ? 1.0 : 0.0;
+    for (int k = 0; k < n; ++k) std::swap(b[k], b[pivot[k]]);
+    for (int r = 1; r < n; ++r) {
+      for (int c = 0; c < r; ++c) b[r] -= a[r][c] * b[c];
+    }
+    for (int r = n - 1; r >= 0; --r) {
+      for (int c = r + 1; c < n; ++c) b[r] -= a[r][c] * b[c];
+      b[r] /= a[r][r];
+    }
+    for (int r = 0; r < n; ++r) inv[r][col] = b[r];
+  }
+}
+
+}  // namespace
 
 void RosenbrockIntegrator::Factorize(double h) {
   // Reuse the factorization of I - gamma h_f J while h stays within 20 % of h_f: the step then
@@ -208,51 +272,58 @@ void RosenbrockIntegrator::Factorize(double h) {
       h >= kRefactorBelow * factorized_h_)
     return;
   const double gh = tableau_.gamma * h;
+  double w[kN][kN];
   for (int r = 0; r < kN; ++r) {
-    for (int k = 0; k < kN; ++k) lu_[r][k] = (r == k ? 1.0 : 0.0) - gh * jacobian_[r][k];
+    for (int k = 0; k < kN; ++k) w[r][k] = (r == k ? 1.0 : 0.0) - gh * jacobian_[r][k];
   }
-  // LU with partial pivoting (Doolittle, in place).
-  for (int k = 0; k < kN; ++k) {
-    int p = k;
-    double best = std::abs(lu_[k][k]);
-    for (int r = k + 1; r < kN; ++r) {
-      if (std::abs(lu_[r][k]) > best) {
-        best = std::abs(lu_[r][k]);
-        p = r;
+  if (reduced_) {
+    // W u = b with u_p = b_p + gh u_v(p) on the position rows p: the other rows give
+    // (W_qq + gh W_qp at the columns v(p)) u_q = b_q - W_qp b_p.
+    double m[kReducedSize][kReducedSize];
+    for (int i = 0; i < kReducedSize; ++i) {
+      const int q = kReducedRows[i];
+      for (int j = 0; j < kReducedSize; ++j) m[i][j] = w[q][kReducedRows[j]];
+      for (int k = 0; k < 2; ++k) {
+        const int pr = kPositionRows[k];
+        coupling_[i][k] = w[q][pr];
+        const int v = position_velocity_[k];
+        for (int j = 0; j < kReducedSize; ++j) {
+          if (kReducedRows[j] == v) m[i][j] += gh * w[q][pr];
+        }
       }
     }
-    pivot_[k] = p;
-    if (p != k) {
-      for (int c = 0; c < kN; ++c) std::swap(lu_[k][c], lu_[p][c]);
+    double inv[kReducedSize][kReducedSize];
+    InvertInPlace<kReducedSize>(kReducedSize, m, inv);
+    for (int i = 0; i < kReducedSize; ++i) {
+      for (int j = 0; j < kReducedSize; ++j) inverse_[i][j] = inv[i][j];
     }
-    const double inv = 1.0 / lu_[k][k];
-    for (int r = k + 1; r < kN; ++r) {
-      const double f = lu_[r][k] * inv;
-      lu_[r][k] = f;
-      for (int c = k + 1; c < kN; ++c) lu_[r][c] -= f * lu_[k][c];
-    }
-  }
-  // Explicit inverse from the LU factors, column by column.
-  for (int col = 0; col < kN; ++col) {
-    double b[kN];
-    for (int k = 0; k < kN; ++k) b[k] = k == col ? 1.0 : 0.0;
-    for (int k = 0; k < kN; ++k) std::swap(b[k], b[pivot_[k]]);
-    for (int r = 1; r < kN; ++r) {
-      for (int c = 0; c < r; ++c) b[r] -= lu_[r][c] * b[c];
-    }
-    for (int r = kN - 1; r >= 0; --r) {
-      for (int c = r + 1; c < kN; ++c) b[r] -= lu_[r][c] * b[c];
-      b[r] /= lu_[r][r];
-    }
-    for (int r = 0; r < kN; ++r) inverse_[r][col] = b[r];
+  } else {
+    InvertInPlace<kN>(kN, w, inverse_);
   }
   factorized_h_ = h;
+  factorized_gh_ = gh;
   ++stats_.factorizations;
 }
 
 void RosenbrockIntegrator::Solve(double* b) const {
-  // b <- W^-1 b with the explicit inverse: a dense 7x7 product vectorizes and has no
-  // dependency chain, unlike the two triangular sweeps.
+  // b <- W^-1 b with the explicit inverse: a dense product vectorizes and has no dependency
+  // chain, unlike the two triangular sweeps.
+  if (reduced_) {
+    double rhs[kReducedSize], out[kReducedSize];
+    const double b0 = b[kPositionRows[0]], b1 = b[kPositionRows[1]];
+    for (int i = 0; i < kReducedSize; ++i) {
+      rhs[i] = b[kReducedRows[i]] - coupling_[i][0] * b0 - coupling_[i][1] * b1;
+    }
+    for (int r = 0; r < kReducedSize; ++r) {
+      double s = 0.0;
+      for (int c = 0; c < kReducedSize; ++c) s += inverse_[r][c] * rhs[c];
+      out[r] = s;
+    }
+    for (int i = 0; i < kReducedSize; ++i) b[kReducedRows[i]] = out[i];
+    b[kPositionRows[0]] = b0 + factorized_gh_ * b[position_velocity_[0]];
+    b[kPositionRows[1]] = b1 + factorized_gh_ * b[position_velocity_[1]];
+    return;
+  }
   double out[kN];
   for (int r = 0; r < kN; ++r) {
     double s = 0.0;

@@ -155,9 +155,15 @@ class RosenbrockIntegrator final : public PlantIntegrator {
   int jacobian_age_ = 0;
   std::uint32_t jacobian_active_set_ = 0;
   double factorized_h_ = -1.0;
-  double lu_[kImplicitSize][kImplicitSize] = {};
-  int pivot_[kImplicitSize] = {};
-  double inverse_[kImplicitSize][kImplicitSize] = {};  // (I - gamma h J)^-1
+  // The position rows of J are unit rows (y' = v): those two unknowns are eliminated and only
+  // the 5x5 Schur complement on velocities and pressures is inverted (reduced_ set), else the
+  // full 7x7 matrix.
+  static constexpr int kReducedSize = kImplicitSize - 2;
+  bool reduced_ = false;
+  int position_velocity_[2] = {};  // implicit index of the velocity each position row holds
+  double factorized_gh_ = 0.0;
+  double coupling_[kReducedSize][2] = {};              // W[q][position p], q the reduced rows
+  double inverse_[kImplicitSize][kImplicitSize] = {};  // (I - gamma h J)^-1 or the 5x5 one
   StateVector stage_u_[kMaxStages];                    // u_i (all states)
   PlantEvaluation<double> last_stage_eval_;
   IntegratorStats stats_;

@@ -118,6 +118,12 @@ json SummaryJson(const RunResult& r, const std::string& config_echo, int settled
   j["simulated_time_s"] = r.simulated_time_s;
   j["wall_time_s"] = r.wall_time_s;
   j["real_time_factor"] = r.wall_time_s > 0 ? r.simulated_time_s / r.wall_time_s : 0.0;
+  j["integrator"] = {{"method", r.integrator},
+                     {"steps", r.integrator_steps},
+                     {"rejected_steps", r.integrator_rejected_steps},
+                     {"derivative_calls", r.integrator_derivatives},
+                     {"jacobians", r.integrator_jacobians},
+                     {"factorizations", r.integrator_factorizations}};
   json per = json::array();
   for (const auto& c : r.cycles) per.push_back(CycleMetricsJson(c));
   j["per_cycle"] = per;
