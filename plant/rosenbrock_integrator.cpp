@@ -19,6 +19,7 @@ constexpr int kD = RosenbrockIntegrator::kDynamicSize;
 // bands were tried: [0.5, 2] saved 37 % of the factorizations but cost 29 % more rejections).
 constexpr double kRefactorAbove = 1.25;
 constexpr double kRefactorBelow = 0.8;
+constexpr double kStretch = 1.05;
 // Implicit indices: the positions y_a, y_v and the reduced (velocity, pressure) rows.
 constexpr int kPositionRows[2] = {0, 2};
 constexpr int kReducedRows[5] = {1, 3, 4, 5, 6};
@@ -125,6 +126,8 @@ RosenbrockIntegrator::RosenbrockIntegrator(const ActuatorPlant& plant,
 
 void RosenbrockIntegrator::Reset() {
   h_next_ = options_.initial_step_s;
+  last_error_limited_h_ = 0.0;
+  last_error_limited_norm_ = 1.0;
   jacobian_valid_ = false;
   jacobian_age_ = 0;
   factorized_h_ = -1.0;
@@ -393,8 +396,17 @@ double RosenbrockIntegrator::ErrorNorm(const StateVector& y0, const StateVector&
   // between the stick and breakaway branches of the friction law (a sliding mode of the model)
   // without consequence, so only the positions are controlled.
   const bool seated = !ValveOffSeat(y0) && !ValveOffSeat(y1);
+  // Likewise a body inside its friction stick band at both ends of the step: its velocity is
+  // the stick law's restoring transient (tau = stick_restoring_time_s) around zero; the position
+  // it leaves behind is controlled.
+  const PlantParams& p = plant_.params();
+  const double band_a = p.bodies.actuator_friction.stick_velocity_m_s;
+  const double band_v = p.bodies.valve_train_friction.stick_velocity_m_s;
+  const bool stuck_a = std::abs(y0[kVa]) < band_a && std::abs(y1[kVa]) < band_a;
+  const bool stuck_v = std::abs(y0[kVv]) < band_v && std::abs(y1[kVv]) < band_v;
   for (int i = 0; i < kD; ++i) {
     if (seated && (i == kVv || i == kVa)) continue;
+    if ((i == kVa && stuck_a) || (i == kVv && stuck_v)) continue;
     const double scale = scale_abs_[i] + rel * std::max(std::abs(y0[i]), std::abs(y1[i]));
     worst = std::max(worst, std::abs(err[i]) / scale);
   }
@@ -407,16 +419,20 @@ bool RosenbrockIntegrator::ValveOffSeat(const StateVector& x) const {
   return y_v > -options_.seat_hold_penetration_m;
 }
 
-bool RosenbrockIntegrator::StickApproach(const StateVector& x) const {
+bool RosenbrockIntegrator::StickApproach(const StateVector& x, const StateVector& f,
+                                         double h) const {
   if (!ValveOffSeat(x)) return false;
   const PlantParams& p = plant_.params();
   const bool lumped = p.mode == PlantMode::kLumped;
   const double k = options_.stick_approach_band_factor;
-  const double band_a = p.bodies.actuator_friction.stick_velocity_m_s;
-  const double band_v = p.bodies.valve_train_friction.stick_velocity_m_s;
-  const double va = std::abs(x[kVa]);
-  const double vv = std::abs(lumped ? x[kVa] : x[kVv]);
-  return (va >= band_a && va < k * band_a) || (vv >= band_v && vv < k * band_v);
+  // Approaching: slowing down, and at this deceleration inside the band within two steps.
+  auto approaching = [&](double v, double a, double band) {
+    const double speed = std::abs(v);
+    return speed >= band && speed < k * band && v * a < 0.0 && speed - band < 2.0 * h * std::abs(a);
+  };
+  return approaching(x[kVa], f[kVa], p.bodies.actuator_friction.stick_velocity_m_s) ||
+         approaching(lumped ? x[kVa] : x[kVv], lumped ? f[kVa] : f[kVv],
+                     p.bodies.valve_train_friction.stick_velocity_m_s);
 }
 
 double RosenbrockIntegrator::StickSwitchFraction(const StateVector& a,
@@ -504,20 +520,21 @@ IntegrationReport RosenbrockIntegrator::Advance(double t, double t_end, const Pl
     const double h_proposed = std::min(h_next_, options_.max_step_s);
     double h = h_proposed;
     const double left = t_end - tc;
-    // Land exactly on t_end; avoid a sliver step after this one.
+    // Land exactly on t_end in equal steps, each at most kStretch times the proposal (halving
+    // the rest after a full step took three steps for 2.03 proposals).
     if (h >= left * (1.0 - 1e-12)) {
       h = left;
-    } else if (h > 0.5 * left) {
-      h = 0.5 * left;
+    } else {
+      h = left / std::ceil(left / (kStretch * h_proposed));
     }
     const bool cut_to_end = h < h_proposed;
     // A free body slowing into its stick band stops where its velocity says: resolve the last
     // part of the approach finely (where it sticks sets the dwell's force balance).
-    if (h > options_.stick_approach_step_s && StickApproach(*x)) {
-      h = options_.stick_approach_step_s;
-    }
     plant_.Derivative(tc, *x, u, &f0, &eval0);
     ++stats_.derivative_calls;
+    if (h > options_.stick_approach_step_s && StickApproach(*x, f0, h)) {
+      h = options_.stick_approach_step_s;
+    }
     const std::uint32_t active = ActiveSet(tc, *x, u, eval0);
     if (!jacobian_valid_ || jacobian_age_ >= options_.jacobian_max_age_steps ||
         active != jacobian_active_set_) {
@@ -558,8 +575,20 @@ IntegrationReport RosenbrockIntegrator::Advance(double t, double t_end, const Pl
         }
         const double grow = norm > 0.0 ? 0.9 * std::pow(norm, exponent) : 2.0;
         if (!shortened) {
-          h_next_ =
-              std::clamp(h * std::clamp(grow, 0.2, 2.0), options_.min_step_s, options_.max_step_s);
+          double factor = std::clamp(grow, 0.2, 2.0);
+          // Gustafsson's predictive controller (Hairer & Wanner IV.8, as in RADAU5) between two
+          // error-limited steps: a growing error shrinks the next step before it is rejected.
+          if (!cut_to_end && last_error_limited_h_ > 0.0) {
+            const double e = std::max(norm, 1e-10);
+            const double predicted = 0.9 * (h / last_error_limited_h_) *
+                                     std::pow(e * e / last_error_limited_norm_, exponent);
+            factor = std::min(factor, std::clamp(predicted, 0.2, 2.0));
+          }
+          if (!cut_to_end) {
+            last_error_limited_h_ = h;
+            last_error_limited_norm_ = std::max(norm, 1e-2);
+          }
+          h_next_ = std::clamp(h * factor, options_.min_step_s, options_.max_step_s);
           // A step cut short to land on t_end keeps the proposal it was cut from.
           if (cut_to_end && grow >= 1.0) h_next_ = std::max(h_next_, h_proposed);
         }
@@ -567,6 +596,7 @@ IntegrationReport RosenbrockIntegrator::Advance(double t, double t_end, const Pl
       }
       ++stats_.rejected_steps;
       shortened = true;
+      last_error_limited_h_ = 0.0;
       // A stale Jacobian is the usual cause of a failed stiff step: refresh it once.
       if (jacobian_age_ > 0 && !fresh_after_reject) {
         EvaluateJacobian(tc, *x, u, active);

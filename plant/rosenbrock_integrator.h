@@ -131,7 +131,8 @@ class RosenbrockIntegrator final : public PlantIntegrator {
   // that changes sign in it is half its tolerance past zero; 1 if none switches.
   double SwitchFraction(const StateVector& a, const StateVector& b, double h) const;
   bool ValveOffSeat(const StateVector& x) const;
-  bool StickApproach(const StateVector& x) const;
+  // A free body slowing into its friction stick band within about two steps of h (f = x').
+  bool StickApproach(const StateVector& x, const StateVector& f, double h) const;
   // The same for the stick / breakaway switch of the friction law (applied force against the
   // stiction), from the evaluations at the step start and at the last stage.
   double StickSwitchFraction(const StateVector& a, const PlantEvaluation<double>& ea,
@@ -150,6 +151,9 @@ class RosenbrockIntegrator final : public PlantIntegrator {
 
   // Step history, Jacobian and factorization: the integrator's own state between calls.
   double h_next_ = 0.0;
+  // The last accepted error-limited step and its error norm (predictive step control); 0: none.
+  double last_error_limited_h_ = 0.0;
+  double last_error_limited_norm_ = 1.0;
   double jacobian_[kImplicitSize][kImplicitSize] = {};
   bool jacobian_valid_ = false;
   int jacobian_age_ = 0;
