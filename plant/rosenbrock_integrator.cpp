@@ -106,6 +106,7 @@ RosenbrockIntegrator::RosenbrockIntegrator(const ActuatorPlant& plant,
     : plant_(plant),
       options_(options),
       tableau_(MakeTableau(options.method)),
+      quiet_tableau_(MakeTableau(RosenbrockMethod::kRos2)),
       max_pressure_pa_(2.0 * plant.HighestSupplyPressurePa()) {
   std::string why;
   if (!options.IsValid(&why)) throw InputError(why);
@@ -130,7 +131,7 @@ void RosenbrockIntegrator::Reset() {
   last_error_limited_norm_ = 1.0;
   jacobian_valid_ = false;
   jacobian_age_ = 0;
-  factorized_h_ = -1.0;
+  w_.h = w_quiet_.h = -1.0;
   stats_ = {};
 }
 
@@ -220,7 +221,7 @@ void RosenbrockIntegrator::EvaluateJacobian(double t, const StateVector& x, cons
   jacobian_valid_ = true;
   jacobian_age_ = 0;
   jacobian_active_set_ = active_set;
-  factorized_h_ = -1.0;
+  w_.h = w_quiet_.h = -1.0;
   ++stats_.jacobians;
 }
 
@@ -268,13 +269,11 @@ void InvertInPlace(int n, double (*a)[kStride], double (*inv)[kStride]) {
 
 }  // namespace
 
-void RosenbrockIntegrator::Factorize(double h) {
+void RosenbrockIntegrator::Factorize(const Tableau& tb, double h, WMatrix* wm) {
   // Reuse the factorization of I - gamma h_f J while h stays within 20 % of h_f: the step then
   // uses the W-matrix of (h_f/h) J, which a W-method allows.
-  if (factorized_h_ > 0.0 && h <= kRefactorAbove * factorized_h_ &&
-      h >= kRefactorBelow * factorized_h_)
-    return;
-  const double gh = tableau_.gamma * h;
+  if (wm->h > 0.0 && h <= kRefactorAbove * wm->h && h >= kRefactorBelow * wm->h) return;
+  const double gh = tb.gamma * h;
   double w[kN][kN];
   for (int r = 0; r < kN; ++r) {
     for (int k = 0; k < kN; ++k) w[r][k] = (r == k ? 1.0 : 0.0) - gh * jacobian_[r][k];
@@ -288,7 +287,7 @@ void RosenbrockIntegrator::Factorize(double h) {
       for (int j = 0; j < kReducedSize; ++j) m[i][j] = w[q][kReducedRows[j]];
       for (int k = 0; k < 2; ++k) {
         const int pr = kPositionRows[k];
-        coupling_[i][k] = w[q][pr];
+        wm->coupling[i][k] = w[q][pr];
         const int v = position_velocity_[k];
         for (int j = 0; j < kReducedSize; ++j) {
           if (kReducedRows[j] == v) m[i][j] += gh * w[q][pr];
@@ -298,39 +297,39 @@ void RosenbrockIntegrator::Factorize(double h) {
     double inv[kReducedSize][kReducedSize];
     InvertInPlace<kReducedSize>(kReducedSize, m, inv);
     for (int i = 0; i < kReducedSize; ++i) {
-      for (int j = 0; j < kReducedSize; ++j) inverse_[i][j] = inv[i][j];
+      for (int j = 0; j < kReducedSize; ++j) wm->inverse[i][j] = inv[i][j];
     }
   } else {
-    InvertInPlace<kN>(kN, w, inverse_);
+    InvertInPlace<kN>(kN, w, wm->inverse);
   }
-  factorized_h_ = h;
-  factorized_gh_ = gh;
+  wm->h = h;
+  wm->gh = gh;
   ++stats_.factorizations;
 }
 
-void RosenbrockIntegrator::Solve(double* b) const {
+void RosenbrockIntegrator::Solve(const WMatrix& w, double* b) const {
   // b <- W^-1 b with the explicit inverse: a dense product vectorizes and has no dependency
   // chain, unlike the two triangular sweeps.
   if (reduced_) {
     double rhs[kReducedSize], out[kReducedSize];
     const double b0 = b[kPositionRows[0]], b1 = b[kPositionRows[1]];
     for (int i = 0; i < kReducedSize; ++i) {
-      rhs[i] = b[kReducedRows[i]] - coupling_[i][0] * b0 - coupling_[i][1] * b1;
+      rhs[i] = b[kReducedRows[i]] - w.coupling[i][0] * b0 - w.coupling[i][1] * b1;
     }
     for (int r = 0; r < kReducedSize; ++r) {
       double s = 0.0;
-      for (int c = 0; c < kReducedSize; ++c) s += inverse_[r][c] * rhs[c];
+      for (int c = 0; c < kReducedSize; ++c) s += w.inverse[r][c] * rhs[c];
       out[r] = s;
     }
     for (int i = 0; i < kReducedSize; ++i) b[kReducedRows[i]] = out[i];
-    b[kPositionRows[0]] = b0 + factorized_gh_ * b[position_velocity_[0]];
-    b[kPositionRows[1]] = b1 + factorized_gh_ * b[position_velocity_[1]];
+    b[kPositionRows[0]] = b0 + w.gh * b[position_velocity_[0]];
+    b[kPositionRows[1]] = b1 + w.gh * b[position_velocity_[1]];
     return;
   }
   double out[kN];
   for (int r = 0; r < kN; ++r) {
     double s = 0.0;
-    for (int c = 0; c < kN; ++c) s += inverse_[r][c] * b[c];
+    for (int c = 0; c < kN; ++c) s += w.inverse[r][c] * b[c];
     out[r] = s;
   }
   for (int r = 0; r < kN; ++r) b[r] = out[r];
@@ -475,9 +474,9 @@ double RosenbrockIntegrator::StickSwitchFraction(const StateVector& a,
   return fraction;
 }
 
-void RosenbrockIntegrator::TryStep(double t, double h, const PlantInput& u, const StateVector& x,
+void RosenbrockIntegrator::TryStep(const Tableau& tb, const WMatrix& w, double t, double h,
+                                   const PlantInput& u, const StateVector& x,
                                    const StateVector& f0, StateVector* next, StateVector* err) {
-  const Tableau& tb = tableau_;
   const double gh = tb.gamma * h;
   StateVector y, r;
   for (int i = 0; i < tb.stages; ++i) {
@@ -496,7 +495,7 @@ void RosenbrockIntegrator::TryStep(double t, double h, const PlantInput& u, cons
     ui = gh * r;
     double b[kN];
     for (int k = 0; k < kN; ++k) b[k] = ui[kImplicitStates[k]];
-    Solve(b);
+    Solve(w, b);
     for (int k = 0; k < kN; ++k) ui[kImplicitStates[k]] = b[k];
   }
   *next = x;
@@ -507,12 +506,29 @@ void RosenbrockIntegrator::TryStep(double t, double h, const PlantInput& u, cons
   }
 }
 
+double RosenbrockIntegrator::Attempt(const Tableau& tb, WMatrix* w, double t, double h,
+                                     const PlantInput& u, const StateVector& x,
+                                     const StateVector& f0, StateVector* next) {
+  Factorize(tb, h, w);
+  StateVector err;
+  TryStep(tb, *w, t, h, u, x, f0, next, &err);
+  // Filter the estimate through (I - gamma h J)^-1 (Shampine): the raw difference of the two
+  // solutions carries the stiff, strongly damped components at full size and would hold the
+  // step where nothing inaccurate happens.
+  double b[kN];
+  for (int k = 0; k < kN; ++k) b[k] = err[kImplicitStates[k]];
+  Solve(*w, b);
+  for (int k = 0; k < kN; ++k) err[kImplicitStates[k]] = b[k];
+  const double norm = ErrorNorm(x, *next, err);
+  return std::isfinite(norm) ? norm : 1e10;
+}
+
 IntegrationReport RosenbrockIntegrator::Advance(double t, double t_end, const PlantInput& u,
                                                 StateVector* x, StepObserver* observer) {
   IntegrationReport report;
   report.t_s = t;
   if (!(t_end > t)) return report;
-  StateVector f0, next, err;
+  StateVector f0, next;
   PlantEvaluation<double> eval0;
   const double exponent = -1.0 / (tableau_.embedded_order + 1.0);
   double tc = t;
@@ -543,19 +559,7 @@ IntegrationReport RosenbrockIntegrator::Advance(double t, double t_end, const Pl
     bool fresh_after_reject = false;
     bool shortened = false;
     for (;;) {
-      Factorize(h);
-      TryStep(tc, h, u, *x, f0, &next, &err);
-      // Filter the estimate through (I - gamma h J)^-1 (Shampine): the raw difference of the
-      // two solutions carries the stiff, strongly damped components at full size and would
-      // hold the step where nothing inaccurate happens.
-      {
-        double b[kN];
-        for (int k = 0; k < kN; ++k) b[k] = err[kImplicitStates[k]];
-        Solve(b);
-        for (int k = 0; k < kN; ++k) err[kImplicitStates[k]] = b[k];
-      }
-      double norm = ErrorNorm(*x, next, err);
-      if (!std::isfinite(norm)) norm = 1e10;
+      const double norm = Attempt(tableau_, &w_, tc, h, u, *x, f0, &next);
       if (norm <= 1.0) {
         // A branch of the model switches inside the step (contact onset or release, stick
         // band, spool crossing zero or reaching a stop): end the step just past the switch, so

@@ -118,14 +118,28 @@ class RosenbrockIntegrator final : public PlantIntegrator {
   };
   static Tableau MakeTableau(RosenbrockMethod method);
 
+  // The position rows of J are unit rows (y' = v): those two unknowns are eliminated and only
+  // the 5x5 Schur complement on velocities and pressures is inverted (reduced_ set), else the
+  // full 7x7 matrix.
+  static constexpr int kReducedSize = kImplicitSize - 2;
+  bool reduced_ = false;
+  int position_velocity_[2] = {};  // implicit index of the velocity each position row holds
+  // The factorized iteration matrix I - gamma h J of one method.
+  struct WMatrix {
+    double h = -1.0;  // the step it was factorized for; <= 0: none
+    double gh = 0.0;
+    double coupling[kReducedSize][2] = {};              // W[q][position p], q the reduced rows
+    double inverse[kImplicitSize][kImplicitSize] = {};  // W^-1, or that of the 5x5 complement
+  };
+
   // Bit set of the branches the derivative takes at x: contacts engaged, friction stick / slip,
   // edges open, floors active. A change invalidates the Jacobian.
   std::uint32_t ActiveSet(double t, const StateVector& x, const PlantInput& u,
                           const PlantEvaluation<double>& e) const;
   void EvaluateJacobian(double t, const StateVector& x, const PlantInput& u,
                         std::uint32_t active_set);
-  void Factorize(double h);
-  void Solve(double* b) const;  // in place, with the current factorization
+  void Factorize(const Tableau& tb, double h, WMatrix* w);
+  void Solve(const WMatrix& w, double* b) const;  // b <- W^-1 b in place
   void SwitchingFunctions(const StateVector& x, double* g) const;
   // Fraction of the step (straight line from a to b) at which the first switching function
   // that changes sign in it is half its tolerance past zero; 1 if none switches.
@@ -139,12 +153,16 @@ class RosenbrockIntegrator final : public PlantIntegrator {
                              const StateVector& b, const PlantEvaluation<double>& eb) const;
   double ErrorNorm(const StateVector& y0, const StateVector& y1, const StateVector& err) const;
   // One attempted step of size h from (t, x, f0): the new state and the error estimate.
-  void TryStep(double t, double h, const PlantInput& u, const StateVector& x, const StateVector& f0,
-               StateVector* next, StateVector* err);
+  void TryStep(const Tableau& tb, const WMatrix& w, double t, double h, const PlantInput& u,
+               const StateVector& x, const StateVector& f0, StateVector* next, StateVector* err);
+  // Factorize, step and the filtered error norm of one attempt.
+  double Attempt(const Tableau& tb, WMatrix* w, double t, double h, const PlantInput& u,
+                 const StateVector& x, const StateVector& f0, StateVector* next);
 
   const ActuatorPlant& plant_;
   RosenbrockOptions options_;
   Tableau tableau_;
+  Tableau quiet_tableau_;  // ROS2, for quiet_steps
   double max_pressure_pa_;
   double scale_abs_[kDynamicSize];  // absolute tolerance per error-controlled state
   double switch_tolerance_[kSwitchCount];
@@ -158,16 +176,8 @@ class RosenbrockIntegrator final : public PlantIntegrator {
   bool jacobian_valid_ = false;
   int jacobian_age_ = 0;
   std::uint32_t jacobian_active_set_ = 0;
-  double factorized_h_ = -1.0;
-  // The position rows of J are unit rows (y' = v): those two unknowns are eliminated and only
-  // the 5x5 Schur complement on velocities and pressures is inverted (reduced_ set), else the
-  // full 7x7 matrix.
-  static constexpr int kReducedSize = kImplicitSize - 2;
-  bool reduced_ = false;
-  int position_velocity_[2] = {};  // implicit index of the velocity each position row holds
-  double factorized_gh_ = 0.0;
-  double coupling_[kReducedSize][2] = {};              // W[q][position p], q the reduced rows
-  double inverse_[kImplicitSize][kImplicitSize] = {};  // (I - gamma h J)^-1 or the 5x5 one
+  WMatrix w_;        // of tableau_
+  WMatrix w_quiet_;  // of quiet_tableau_ (ROS2)
   StateVector stage_u_[kMaxStages];                    // u_i (all states)
   PlantEvaluation<double> last_stage_eval_;
   IntegratorStats stats_;
