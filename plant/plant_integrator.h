@@ -45,6 +45,7 @@ struct IntegratorStats {
   std::uint64_t jacobians = 0;         // Jacobian evaluations (Jets)
   std::uint64_t factorizations = 0;    // LU factorizations of the iteration matrix
   std::uint64_t event_steps = 0;       // steps shortened to end at a contact onset
+  std::uint64_t quiet_steps = 0;       // accepted with the low-order method (fast integrator)
 };
 
 class PlantIntegrator {

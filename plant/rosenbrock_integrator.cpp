@@ -475,8 +475,8 @@ double RosenbrockIntegrator::StickSwitchFraction(const StateVector& a,
 }
 
 void RosenbrockIntegrator::TryStep(const Tableau& tb, const WMatrix& w, double t, double h,
-                                   const PlantInput& u, const StateVector& x,
-                                   const StateVector& f0, StateVector* next, StateVector* err) {
+                                   const PlantInput& u, const StateVector& x, const StateVector& f0,
+                                   StateVector* next, StateVector* err) {
   const double gh = tb.gamma * h;
   StateVector y, r;
   for (int i = 0; i < tb.stages; ++i) {
@@ -558,7 +558,16 @@ IntegrationReport RosenbrockIntegrator::Advance(double t, double t_end, const Pl
     }
     bool fresh_after_reject = false;
     bool shortened = false;
-    for (;;) {
+    // A quiet step: the valve held on its seat and the step set by the segment end, not by the
+    // error. ROS2 (two stages) is tried first; its own error test and the switch check decide,
+    // else the step is redone with the full method.
+    bool quiet = false;
+    if (options_.quiet_steps && h == left && h_proposed >= left && !ValveOffSeat(*x)) {
+      const double norm = Attempt(quiet_tableau_, &w_quiet_, tc, h, u, *x, f0, &next);
+      quiet = norm <= 1.0 && SwitchFraction(*x, next, h) >= 1.0;
+      if (quiet) ++stats_.quiet_steps;
+    }
+    while (!quiet) {
       const double norm = Attempt(tableau_, &w_, tc, h, u, *x, f0, &next);
       if (norm <= 1.0) {
         // A branch of the model switches inside the step (contact onset or release, stick

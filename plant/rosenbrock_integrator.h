@@ -34,9 +34,13 @@
 // it ends just past it; metrics then see a seat impact at its instant.
 //
 // Step control: the error, scaled per state by abs + rel * |y|, is kept below 1 in the max
-// norm; h_new = h * clamp(0.9 err^(-1/(q+1)), 0.2, 2) with q the embedded order, at most
-// max_step_s. Advance() lands exactly on t_end; the runner puts t_end at every control instant
-// and every kink of the valve ramps, so each call integrates a smooth input.
+// norm (velocities of bodies held on the seat or stuck inside their friction band excepted);
+// h_new = h * clamp(0.9 err^(-1/(q+1)), 0.2, 2) with q the embedded order, and Gustafsson's
+// predictive factor between error-limited steps, at most max_step_s. Advance() lands exactly
+// on t_end in equal steps; the runner puts t_end at every control instant and every kink of the
+// valve ramps, so each call integrates a smooth input. A step that the segment end limits while
+// the valve is held on its seat (two thirds of the cycle) tries ROS2 first: 2 stages instead of
+// 4, kept when its own error test passes.
 //
 // Allocation-free: fixed-size arrays only.
 
@@ -66,6 +70,8 @@ struct RosenbrockOptions {
   double pressure_tolerance_pa = 200.0;
   double spool_tolerance = 1e-7;  // spool position (its velocity is not controlled)
   int jacobian_max_age_steps = 50;
+  // Segment-limited steps with the valve held on its seat try ROS2 first (half the stages).
+  bool quiet_steps = true;
   // Switch location tolerances: how far past a switch a step may end.
   double event_penetration_m = 0.5e-6;    // contacts
   double event_velocity_m_s = 1e-4;       // friction stick band
@@ -176,9 +182,9 @@ class RosenbrockIntegrator final : public PlantIntegrator {
   bool jacobian_valid_ = false;
   int jacobian_age_ = 0;
   std::uint32_t jacobian_active_set_ = 0;
-  WMatrix w_;        // of tableau_
-  WMatrix w_quiet_;  // of quiet_tableau_ (ROS2)
-  StateVector stage_u_[kMaxStages];                    // u_i (all states)
+  WMatrix w_;                        // of tableau_
+  WMatrix w_quiet_;                  // of quiet_tableau_ (ROS2)
+  StateVector stage_u_[kMaxStages];  // u_i (all states)
   PlantEvaluation<double> last_stage_eval_;
   IntegratorStats stats_;
 };

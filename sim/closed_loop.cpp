@@ -194,6 +194,7 @@ class Runner final : public StepObserver {
     r.integrator_jacobians = integrator_->stats().jacobians;
     r.integrator_factorizations = integrator_->stats().factorizations;
     r.integrator_derivatives = integrator_->stats().derivative_calls;
+    r.integrator_quiet_steps = integrator_->stats().quiet_steps;
     r.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
     return r;
   }

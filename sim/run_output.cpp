@@ -10,9 +10,9 @@
 #include "core/config.h"
 #include "core/csv.h"
 #include "core/gnuplot.h"
+#include "core/number_format.h"
 #include "core/version.h"
 #include "sim/requirements.h"
-#include "core/number_format.h"
 
 namespace digihyd {
 
@@ -120,6 +120,7 @@ json SummaryJson(const RunResult& r, const std::string& config_echo, int settled
   j["real_time_factor"] = r.wall_time_s > 0 ? r.simulated_time_s / r.wall_time_s : 0.0;
   j["integrator"] = {{"method", r.integrator},
                      {"steps", r.integrator_steps},
+                     {"quiet_steps", r.integrator_quiet_steps},
                      {"rejected_steps", r.integrator_rejected_steps},
                      {"derivative_calls", r.integrator_derivatives},
                      {"jacobians", r.integrator_jacobians},

@@ -62,6 +62,7 @@ struct RunResult {
   std::uint64_t integrator_jacobians = 0;
   std::uint64_t integrator_factorizations = 0;
   std::uint64_t integrator_derivatives = 0;
+  std::uint64_t integrator_quiet_steps = 0;  // of integrator_steps, by the low-order method
 };
 
 }  // namespace digihyd
