@@ -38,6 +38,37 @@ void ActuatorPlant::FloorRate(const T& p_state, const T& cap, T* rate, T* q_vapo
 }
 
 template <typename T>
+void ActuatorPlant::ChamberAGeometry(const T& y_a, T* area, T* volume) const {
+  const double a = params_.geometry.area_a_m2;
+  const double v0 = params_.geometry.dead_volume_a_m3;
+  const TwoStageParams& ts = params_.circuit.two_stage;
+  if (!ts.enabled) {
+    *area = T(a);
+    *volume = ChamberVolume(T(v0), T(a), y_a);
+    return;
+  }
+  // A(y) = A_A (1 - (1 - r) ramp(u)), u = (y - lash - s)/w; V = V_A0 + A_A y - A_A (1 - r) R,
+  // R = integral of the ramp: w u^2/2 on the blend, w (u - 1/2) beyond.
+  const double w = ts.blend_m;
+  const T u = (y_a - params_.geometry.lash_m - ts.switch_lift_m) / w;
+  const double uv = internal::Value(u);
+  T ramp, integral;
+  if (uv <= 0.0) {
+    ramp = T(0.0);
+    integral = T(0.0);
+  } else if (uv < 1.0) {
+    ramp = u;
+    integral = 0.5 * w * u * u;
+  } else {
+    ramp = T(1.0);
+    integral = w * (u - 0.5);
+  }
+  const double drop = a * (1.0 - ts.area_ratio);
+  *area = a - drop * ramp;
+  *volume = v0 + a * y_a - drop * integral;
+}
+
+template <typename T>
 void ActuatorPlant::Evaluate(double t, const StateVectorT<T>& x, const PlantInput& u,
                              PlantEvaluation<T>* e) const {
   using internal::Value;
@@ -48,8 +79,8 @@ void ActuatorPlant::Evaluate(double t, const StateVectorT<T>& x, const PlantInpu
   const bool lumped = p.mode == PlantMode::kLumped;
   const bool dynamic_b = p.chamber_b.mode == ChamberBMode::kDynamic;
   const double lash = p.geometry.lash_m;
-  const double area_a = p.geometry.area_a_m2;
   const double area_b = p.geometry.area_b_m2;
+  const bool four_way = p.circuit.kind == CircuitKind::k4Way;
 
   auto floored = [p_min](const T& v) { return Value(v) < p_min ? T(p_min) : v; };
   e->p_a = floored(x[kPa]);
@@ -71,6 +102,9 @@ void ActuatorPlant::Evaluate(double t, const StateVectorT<T>& x, const PlantInpu
     const double xe = Value(x_eff);
     e->k_supply = xe >= 0.0 ? T(k_edge_ * internal::Clamp(x_eff, 0.0, 1.0)) : T(0.0);
     e->k_tank = xe < 0.0 ? T(k_edge_ * internal::Clamp(T(-x_eff), 0.0, 1.0)) : T(0.0);
+    // 4-way: the B edges open with the opposite A edge (x > 0: B->T, x < 0: P->B).
+    e->k_tank_b = four_way ? e->k_supply : T(0.0);
+    e->k_supply_b = four_way ? e->k_tank : T(0.0);
     e->q_supply_leak = T(0.0);
     e->q_tank_leak = T(0.0);
   } else {
@@ -79,6 +113,8 @@ void ActuatorPlant::Evaluate(double t, const StateVectorT<T>& x, const PlantInpu
     e->spool_x = T(0.0);
     e->k_supply = T(std::max(0.0, u.k_supply_edge + u.dk_supply_edge_dt * dt));
     e->k_tank = T(std::max(0.0, u.k_tank_edge + u.dk_tank_edge_dt * dt));
+    e->k_supply_b = T(0.0);
+    e->k_tank_b = T(0.0);
     e->q_supply_leak = u.leak_supply_edge * (e->p_rail - e->p_a);
     e->q_tank_leak = u.leak_tank_edge * (e->p_a - e->p_tank);
   }
@@ -86,6 +122,13 @@ void ActuatorPlant::Evaluate(double t, const StateVectorT<T>& x, const PlantInpu
   e->tank = SolveSeriesOrificePipe(e->k_tank, T(e->p_a - e->p_tank), dp_t, actuator_line_);
   e->q_in = e->supply.q + e->q_supply_leak;
   e->q_out = e->tank.q + e->q_tank_leak;
+  if (four_way) {
+    e->supply_b = SolveSeriesOrificePipe(e->k_supply_b, T(e->p_rail - e->p_b), dp_t, b_line_);
+    e->tank_b = SolveSeriesOrificePipe(e->k_tank_b, T(e->p_b - e->p_tank), dp_t, b_line_);
+  } else {
+    e->supply_b = SeriesFlow<T>{T(0.0), T(0.0), T(0.0)};
+    e->tank_b = SeriesFlow<T>{T(0.0), T(0.0), T(0.0)};
+  }
 
   // --- Supply: compensated pump, pump line, relief; tank return line --------------------
   const double band = p.supply.compensator_band_pa;
@@ -96,14 +139,16 @@ void ActuatorPlant::Evaluate(double t, const StateVectorT<T>& x, const PlantInpu
   e->p_pump = e->p_rail + e->dp_pump_line;
   e->q_relief = relief_gain_ * internal::MaxZero(T(e->p_rail - p.supply.ReliefCrackPressurePa()));
   e->q_return = PipeFlowFromDrop(tank_line_, T(e->p_tank - p.supply.reservoir_pressure_pa));
-  e->q_b_line = dynamic_b ? PipeFlowFromDrop(b_line_, T(e->p_rail - e->p_b)) : T(0.0);
+  // 3-way dynamic: chamber B fed from the rail through its line; 4-way: through the B edges.
+  e->q_b_line = dynamic_b && !four_way ? PipeFlowFromDrop(b_line_, T(e->p_rail - e->p_b)) : T(0.0);
 
   // --- Loads --------------------------------------------------------------------------
   e->theta_deg = CrankAngleDeg(t, u);
   e->p_cyl_pa = cylinder_pressure_.PressurePa(e->theta_deg);
   e->f_gas_n = (e->p_cyl_pa - cylinder_pressure_.PortPressurePa()) * gas_area_m2_;  // GasForceN
   const T f_spring = p.springs.stiffness_n_per_m * y_v + p.springs.preload_n;
-  const T f_hydraulic = e->p_a * area_a - e->p_b * area_b;
+  ChamberAGeometry(y_a, &e->area_a, &e->volume_a);
+  const T f_hydraulic = e->p_a * e->area_a - e->p_b * area_b;
 
   // --- Contacts -----------------------------------------------------------------------
   const ContactParams& c = p.contact;
@@ -137,18 +182,18 @@ void ActuatorPlant::Evaluate(double t, const StateVectorT<T>& x, const PlantInpu
   }
 
   // --- Node pressure rates --------------------------------------------------------------
-  e->cap_a = ChamberVolume(T(p.geometry.dead_volume_a_m3), T(area_a), y_a) / bulk;
-  e->dp_a = ChamberPressureRate(T(bulk), T(p.geometry.dead_volume_a_m3), T(area_a), y_a, v_a,
-                                T(e->q_in - e->q_out));
+  e->cap_a = e->volume_a / bulk;
+  e->dp_a = (e->q_in - e->q_out - e->area_a * v_a) / e->cap_a;  // plant/chamber.h with A(y)
   FloorRate(x[kPa], e->cap_a, &e->dp_a, &e->q_vapour_a);
 
   e->cap_rail = RailCapacitance(e->p_rail);
   T q_rail = e->q_pump - e->q_relief - e->q_in;
   if (dynamic_b) {
-    q_rail = q_rail - e->q_b_line;
+    const T q_b_in = e->q_b_line + e->supply_b.q - e->tank_b.q;
+    q_rail = q_rail - e->q_b_line - e->supply_b.q;
     const T volume_b = p.chamber_b.dead_volume_m3 + area_b * (p.geometry.stroke_max_m - y_a);
     e->cap_b = volume_b / bulk;
-    e->dp_b = (e->q_b_line + area_b * v_a) / e->cap_b;
+    e->dp_b = (q_b_in + area_b * v_a) / e->cap_b;
     FloorRate(x[kPb], e->cap_b, &e->dp_b, &e->q_vapour_b);
   } else {
     q_rail = q_rail + area_b * v_a;  // chamber B is part of the rail node
@@ -160,7 +205,7 @@ void ActuatorPlant::Evaluate(double t, const StateVectorT<T>& x, const PlantInpu
   if (!dynamic_b) e->dp_b = e->dp_rail;
 
   e->cap_tank = T(tank_capacitance_);
-  e->dp_tank = (e->q_out + e->q_relief - e->q_return) / e->cap_tank;
+  e->dp_tank = (e->q_out + e->tank_b.q + e->q_relief - e->q_return) / e->cap_tank;
   FloorRate(x[kPtank], e->cap_tank, &e->dp_tank, &e->q_vapour_tank);
 
   // --- Spool: x'' = w^2 (u - x) - 2 d w x', mechanical saturation at +-1 without windup ---
@@ -221,9 +266,18 @@ void ActuatorPlant::Derivative(double t, const StateVectorT<T>& x, const PlantIn
   d[kEOutA] = e.p_a * e.q_out;
   d[kELossSupplyEdge] = e.supply.dp_orifice * e.supply.q + (e.p_rail - e.p_a) * e.q_supply_leak;
   d[kELossTankEdge] = e.tank.dp_orifice * e.tank.q + (e.p_a - e.p_tank) * e.q_tank_leak;
-  d[kELossPipes] = e.supply.dp_pipe * e.supply.q + e.tank.dp_pipe * e.tank.q +
-                   e.dp_pump_line * e.q_pump + (e.p_tank - p_res) * e.q_return +
-                   (e.p_rail - e.p_b) * e.q_b_line;
+  d[kELossActuatorLine] = e.supply.dp_pipe * e.supply.q + e.tank.dp_pipe * e.tank.q;
+  d[kELossPumpLine] = e.dp_pump_line * e.q_pump;
+  d[kELossTankLine] = (e.p_tank - p_res) * e.q_return;
+  d[kELossBLine] = (e.p_rail - e.p_b) * e.q_b_line + e.supply_b.dp_pipe * e.supply_b.q +
+                   e.tank_b.dp_pipe * e.tank_b.q;
+  d[kELossSupplyEdgeB] = e.supply_b.dp_orifice * e.supply_b.q;
+  d[kELossTankEdgeB] = e.tank_b.dp_orifice * e.tank_b.q;
+  d[kELossPipes] = d[kELossActuatorLine] + d[kELossPumpLine] + d[kELossTankLine] + d[kELossBLine];
+  // Into chamber B: the line flow (dynamic), or the rail oil displaced by the annulus (rail).
+  d[kEInB] = e.p_b * (params_.chamber_b.mode == ChamberBMode::kDynamic
+                          ? T(e.q_b_line + e.supply_b.q - e.tank_b.q)
+                          : T(-params_.geometry.area_b_m2 * v_a));
   d[kELossRelief] = (e.p_rail - e.p_tank) * e.q_relief;
   d[kEReservoir] = p_res * e.q_return;
   d[kEFriction] = e.f_friction_a * v_a + e.f_friction_v * (lumped ? T(0.0) : v_v);

@@ -117,6 +117,9 @@ void ActuatorPlant::Outputs(double t, const StateVector& x, const PlantInput& u,
   out->q_supply_edge_m3s = e.q_in;
   out->q_tank_edge_m3s = e.q_out;
   out->q_pump_m3s = e.q_pump;
+  out->q_supply_edge_b_m3s = e.supply_b.q;
+  out->q_tank_edge_b_m3s = e.tank_b.q;
+  out->area_a_m2 = e.area_a;
   out->q_relief_m3s = e.q_relief;
   out->q_return_m3s = e.q_return;
   out->p_pump_pa = e.p_pump;
@@ -165,7 +168,7 @@ StateVector ActuatorPlant::EquilibriumState(const EquilibriumOptions& options) c
   double y_v = 0.0;
   if (p.mode == PlantMode::kLumped) {
     // One body, y_v = y - lash: R(y) = f_a - k_s y_v - F0 + seat + inner - outer = 0.
-    double y = lash;
+    double y = lash - 1e-9;  // on the seat
     for (int it = 0; it < 60; ++it) {
       const double yv = y - lash;
       double r = f_a - ks * yv - f0;
@@ -173,6 +176,11 @@ StateVector ActuatorPlant::EquilibriumState(const EquilibriumOptions& options) c
       if (-yv > 0.0) r += k_seat * -yv, dr -= k_seat;
       if (-lash - y > 0.0) r += k * (-lash - y), dr -= k;
       if (y - s_max > 0.0) r -= k * (y - s_max), dr -= k;
+      if (dr == 0.0) {
+        // No spring and no contact (4-way without return spring): lean where the force pushes.
+        y = r > 0.0 ? s_max + 1e-9 : lash - 1e-9;
+        continue;
+      }
       const double step = -r / dr;
       y += step;
       if (std::abs(step) < 1e-16) break;
@@ -231,7 +239,8 @@ EnergyBalance ComputeEnergyBalance(const ActuatorPlant& plant, const StateVector
       plant.MechanicalStoredEnergyJ(end) - plant.MechanicalStoredEnergyJ(start);
   b.compression_change_j = delta(kECompression);
   b.stored_change_j = b.mechanical_stored_change_j + b.compression_change_j;
-  b.edge_losses_j = delta(kELossSupplyEdge) + delta(kELossTankEdge);
+  b.edge_losses_j = delta(kELossSupplyEdge) + delta(kELossTankEdge) + delta(kELossSupplyEdgeB) +
+                    delta(kELossTankEdgeB);
   b.pipe_losses_j = delta(kELossPipes);
   b.relief_loss_j = delta(kELossRelief);
   b.friction_loss_j = delta(kEFriction);

@@ -5,6 +5,10 @@
 // rail with accumulator and relief valve, tank node with a return line, gas and spring loads,
 // proportional-valve spool dynamics, and energy accumulators.
 //
+// Circuit variants (plant_params.h CircuitParams): 3-way or 4-way (chamber B fed by the edges
+// P->B and B->T of the same spool, through the chamber-B line), with or without return spring,
+// single- or two-stage piston (A_A(y)); all evaluated here, not in copies of the plant.
+//
 // Two-body equations of motion (§2):
 //   m_a a_a = p_A A_A - p_B A_B - F_fric_a - F_contact + F_inner_stop - F_outer_stop
 //   m_v a_v = F_contact - (k_s y_v + F_pre) - F_gas(theta) - F_fric_v + F_seat
@@ -43,12 +47,16 @@ namespace digihyd {
 // Intermediate quantities of one derivative evaluation (shared by Derivative and Outputs).
 template <typename T>
 struct PlantEvaluation {
-  T p_a, p_b, p_rail, p_tank;    // pressures used for flows and forces (>= p_min)
-  T spool_x;                     // clamped to [-1, 1]
-  T k_supply, k_tank;            // orifice conductances K*x of the two edges
-  SeriesFlow<T> supply, tank;    // edge + actuator line, in series
-  T q_supply_leak, q_tank_leak;  // laminar leakage (banks)
-  T q_in, q_out;                 // into / out of chamber A (totals)
+  T p_a, p_b, p_rail, p_tank;      // pressures used for flows and forces (>= p_min)
+  T spool_x;                       // clamped to [-1, 1]
+  T k_supply, k_tank;              // orifice conductances K*x of the two edges
+  SeriesFlow<T> supply, tank;      // edge + actuator line, in series
+  T q_supply_leak, q_tank_leak;    // laminar leakage (banks)
+  T q_in, q_out;                   // into / out of chamber A (totals)
+  T k_supply_b, k_tank_b;          // 4-way: P->B and B->T conductances (0 for 3-way)
+  SeriesFlow<T> supply_b, tank_b;  // 4-way edges + chamber-B line, in series
+  T area_a;                        // effective chamber-A area (two-stage piston)
+  T volume_a;                      // chamber-A volume V_A0 + integral of A(y) dy
   T q_pump, p_pump, dp_pump_line;
   T q_relief, q_return, q_b_line;
   ContactForce<T> yoke, seat, inner_stop, outer_stop;
@@ -106,6 +114,12 @@ class ActuatorPlant {
     return u.theta0_deg + u.crank_rate_deg_s * (t - u.t0_s);
   }
   double GasForceN(double theta_deg) const;  // closing direction positive
+  // Effective chamber-A area at actuator position y_a (A_A, or the two-stage A(y)).
+  double ChamberAAreaM2(double y_a) const {
+    double area = 0.0, volume = 0.0;
+    ChamberAGeometry(y_a, &area, &volume);
+    return area;
+  }
   // Kinetic + spring (k y^2/2 + F_pre y) + contact elastic energy.
   double MechanicalStoredEnergyJ(const StateVector& x) const;
   // The highest supply pressure of the circuit (the set pressure); the integrator reports
@@ -130,6 +144,9 @@ class ActuatorPlant {
   T RailCapacitance(const T& p) const;
   template <typename T>
   void FloorRate(const T& p_state, const T& cap, T* rate, T* q_vapour) const;
+  // Effective chamber-A area at actuator position y_a and the chamber volume (TwoStageParams).
+  template <typename T>
+  void ChamberAGeometry(const T& y_a, T* area, T* volume) const;
 
   PlantParams params_;
   CylinderPressureTable cylinder_pressure_;

@@ -187,6 +187,20 @@ const char* StateName(int index) {
       return "e_compression_j";
     case kECavitation:
       return "e_cavitation_j";
+    case kEInB:
+      return "e_in_b_j";
+    case kELossActuatorLine:
+      return "e_loss_actuator_line_j";
+    case kELossPumpLine:
+      return "e_loss_pump_line_j";
+    case kELossTankLine:
+      return "e_loss_tank_line_j";
+    case kELossBLine:
+      return "e_loss_b_line_j";
+    case kELossSupplyEdgeB:
+      return "e_loss_supply_edge_b_j";
+    case kELossTankEdgeB:
+      return "e_loss_tank_edge_b_j";
     default:
       return "unknown";
   }

@@ -1,5 +1,6 @@
 #include "plant/plant_config.h"
 
+#include <optional>
 #include <string>
 
 #include "core/config.h"
@@ -79,6 +80,27 @@ PlantParams LoadPlantParams(const ConfigNode& root) {
       1e3 *
       s.Number("spring_stiffness_n_per_mm", 1e-3 * p.springs.stiffness_n_per_m, Between(0.0, 1e5));
   p.springs.preload_n = s.Number("spring_preload_n", p.springs.preload_n, Between(0.0, 1e6));
+
+  // Circuit variants (plant_params.h CircuitParams).
+  CircuitParams& cp = p.circuit;
+  cp.kind = s.Choice("circuit", "3way", {"3way", "4way"}) == "4way" ? CircuitKind::k4Way
+                                                                    : CircuitKind::k3Way;
+  cp.return_spring = s.Boolean("return_spring", true);
+  if (!cp.return_spring) {
+    for (const char* key : {"spring_stiffness_n_per_mm", "spring_preload_n"}) {
+      if (s.Has(key)) s.Fail(key, "no value: plant.return_spring is false (no spring)");
+    }
+    p.springs.stiffness_n_per_m = 0.0;
+    p.springs.preload_n = 0.0;
+  }
+  if (const std::optional<ConfigNode> ts = s.OptionalSection("two_stage")) {
+    TwoStageParams& t = cp.two_stage;
+    t.enabled = true;
+    t.switch_lift_m =
+        units::Mm(ts->Number("switch_lift_mm", units::ToMm(t.switch_lift_m), Above(0.0, 200.0)));
+    t.area_ratio = ts->Number("area_ratio", t.area_ratio, Range{0.0, 1.0, true});
+    t.blend_m = units::Mm(ts->Number("blend_mm", units::ToMm(t.blend_m), Above(0.0, 10.0)));
+  }
   p.gas.poppet_diameter_m = units::Mm(
       s.Number("poppet_diameter_mm", units::ToMm(p.gas.poppet_diameter_m), Above(0.0, 1000.0)));
   p.gas.valve_count = s.Integer("valve_count", p.gas.valve_count, 1, 8);
@@ -94,9 +116,12 @@ PlantParams LoadPlantParams(const ConfigNode& root) {
   o.orifice_transition_pa = units::MPa(
       s.Number("orifice_transition_mpa", units::ToMPa(o.orifice_transition_pa), Above(0.0, 10.0)));
 
-  p.chamber_b.mode = s.Choice("chamber_b", "rail", {"rail", "dynamic"}) == "dynamic"
-                         ? ChamberBMode::kDynamic
-                         : ChamberBMode::kRail;
+  // The 4-way circuit feeds chamber B through its own edges: a node of its own by default.
+  const bool four_way = cp.kind == CircuitKind::k4Way;
+  p.chamber_b.mode =
+      s.Choice("chamber_b", four_way ? "dynamic" : "rail", {"rail", "dynamic"}) == "dynamic"
+          ? ChamberBMode::kDynamic
+          : ChamberBMode::kRail;
   p.chamber_b.dead_volume_m3 =
       kM3PerL *
       s.Number("chamber_b_dead_volume_l", p.chamber_b.dead_volume_m3 / kM3PerL, Above(0.0, 100.0));

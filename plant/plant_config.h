@@ -7,6 +7,10 @@
 //
 //   plant:
 //     mode: two_body            # two_body | lumped
+//     circuit: 3way             # 3way | 4way (plant_params.h CircuitParams; 4way: chamber_b
+//                               #   dynamic by default, proportional valve only)
+//     return_spring: true       # false: no spring keys, mode lumped
+//     two_stage: {switch_lift_mm: 5, area_ratio: 0.5, blend_mm: 0.2}   # absent: single stage
 //     actuator_mass_kg: 0.5
 //     valve_train_mass_kg: 2.2
 //     actuator_stiction_n: 500

@@ -119,6 +119,26 @@ bool PlantParams::Validate(std::string* why) const {
     c.Positive(chamber_b.dead_volume_m3, "chamber_b dead_volume_m3");
     c.Pipe(chamber_b.line, "chamber_b line");
   }
+  if (circuit.kind == CircuitKind::k4Way) {
+    c.That(chamber_b.mode == ChamberBMode::kDynamic,
+           "the 4-way circuit needs chamber B as a node of its own (chamber_b dynamic)");
+    c.That(valve_kind == ValveKind::kProportional,
+           "the 4-way circuit needs the proportional valve (a bank per edge is not implemented)");
+  }
+  if (!circuit.return_spring) {
+    c.That(mode == PlantMode::kLumped,
+           "without a return spring nothing holds the valve train on the actuator: plant mode "
+           "must be lumped");
+    c.That(springs.stiffness_n_per_m == 0.0 && springs.preload_n == 0.0,
+           "without a return spring the spring stiffness and preload must be 0");
+  }
+  if (circuit.two_stage.enabled) {
+    const TwoStageParams& t = circuit.two_stage;
+    c.InRange(t.area_ratio, 1e-3, 1.0, "two_stage area_ratio", "must be in (0, 1]");
+    c.Positive(t.blend_m, "two_stage blend_m");
+    c.That(t.switch_lift_m > 0.0 && t.switch_lift_m + t.blend_m < geometry.stroke_max_m,
+           "two_stage switch_lift_m must be > 0 and (with the blend) inside the stroke");
+  }
   c.Positive(proportional_valve.rating_flow_m3s, "proportional rating_flow_m3s");
   c.Positive(proportional_valve.rating_dp_pa, "proportional rating_dp_pa");
   c.Positive(proportional_valve.natural_frequency_hz, "proportional natural_frequency_hz");

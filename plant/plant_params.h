@@ -166,8 +166,38 @@ struct ProportionalValveParams {
   double FlowCoefficient() const;  // K = Q_N / sqrt(dp_N)
 };
 
+// The hydraulic circuit the one plant evaluates (ehva-model.md; metrics.md energy per edge):
+// the chambers, the control edges and what feeds each.
+//   3way: P->A (spool x > 0) and A->T (x < 0), both through the actuator line; chamber B is
+//         part of the rail (chamber_b rail) or fed from it through its line (dynamic).
+//   4way: also P->B (x < 0) and B->T (x > 0), both through the chamber-B line; chamber B is a
+//         node of its own (dynamic) and closes the valve. One spool: x > 0 opens P->A and
+//         B->T, x < 0 opens A->T and P->B. Proportional valve only (a bank per edge is not
+//         implemented).
+enum class CircuitKind { k3Way, k4Way };
+
+// Stepped (two-stage) actuator piston: the effective area of chamber A is A_A up to the switch
+// lift (valve lift y_a - lash) and area_ratio A_A beyond, blended linearly over blend_m so the
+// force stays continuous. V_A = V_A0 + integral of A(y) dy, so p_A dV_A = F dy and the energy
+// balance closes. Chamber B is unchanged.
+struct TwoStageParams {
+  bool enabled = false;
+  double switch_lift_m = 5e-3;
+  double area_ratio = 0.5;
+  double blend_m = 0.2e-3;  // (assumed)
+};
+
+struct CircuitParams {
+  CircuitKind kind = CircuitKind::k3Way;
+  // Without a return spring nothing holds the valve train on the actuator: the two are one
+  // body (plant mode lumped), closed by chamber B.
+  bool return_spring = true;
+  TwoStageParams two_stage;
+};
+
 struct PlantParams {
   PlantMode mode = PlantMode::kTwoBody;
+  CircuitParams circuit;
   ValveKind valve_kind = ValveKind::kProportional;
   BodyParams bodies;
   ContactParams contact;

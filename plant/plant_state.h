@@ -33,6 +33,15 @@ enum StateIndex : int {
   kEGasWork,         // work done against the gas force
   kECompression,     // integral of p * C * dp/dt over all hydraulic nodes (stored)
   kECavitation,      // work on vapour at the cavitation floor
+  // Per-event accounting (metrics.md Eq. 15, line losses per pipe, 4-way edges). kELossPipes
+  // is the sum of the four line terms; the B edges count in the balance's edge losses.
+  kEInB,               // p_B * Q_B,in (hydraulic energy into chamber B)
+  kELossActuatorLine,  // control valve <-> chamber A line (both edges' flows)
+  kELossPumpLine,      // pump -> rail
+  kELossTankLine,      // tank node -> reservoir
+  kELossBLine,         // chamber-B line (dynamic chamber B, 4-way edges P->B and B->T)
+  kELossSupplyEdgeB,   // dp * Q across the P->B edge (4-way)
+  kELossTankEdgeB,     // dp * Q across the B->T edge (4-way)
   kStateSize
 };
 
@@ -61,8 +70,11 @@ struct PlantInput {
 
 // Derived quantities at one state, for traces, metrics and events.
 struct PlantOutputs {
-  double q_supply_edge_m3s = 0.0;  // P->A flow, positive into A
-  double q_tank_edge_m3s = 0.0;    // A->T flow, positive out of A
+  double q_supply_edge_m3s = 0.0;    // P->A flow, positive into A
+  double q_tank_edge_m3s = 0.0;      // A->T flow, positive out of A
+  double q_supply_edge_b_m3s = 0.0;  // 4-way P->B flow, positive into B
+  double q_tank_edge_b_m3s = 0.0;    // 4-way B->T flow, positive out of B
+  double area_a_m2 = 0.0;            // effective chamber-A area (two-stage: after the switch)
   double q_pump_m3s = 0.0;
   double q_relief_m3s = 0.0;
   double q_return_m3s = 0.0;  // tank node -> reservoir

@@ -176,8 +176,16 @@ std::uint32_t RosenbrockIntegrator::ActiveSet(double t, const StateVector& x, co
     set(u.k_supply_edge + u.dk_supply_edge_dt * dt > 0.0);
     set(u.k_tank_edge + u.dk_tank_edge_dt * dt > 0.0);
   }
+  // Two-stage piston: the area blend (a kink of dA/dy at each end).
+  const TwoStageParams& ts = p.circuit.two_stage;
+  if (ts.enabled) {
+    const double lift = x[kYa] - lash - ts.switch_lift_m;
+    set(lift > 0.0);
+    set(lift > ts.blend_m);
+  }
   // Nodes at the vapour floor.
   const double floor = plant_.FloorPressurePa();
+  set(x[kPb] <= floor && p.chamber_b.mode == ChamberBMode::kDynamic);
   set(x[kPa] <= floor);
   set(x[kPrail] <= floor);
   set(x[kPtank] <= floor);

@@ -20,6 +20,29 @@ constexpr double kCycleS = 720.0 / kCrankRate;
 
 CylinderPressureTable NoLoad() { return CylinderPressureTable::NoLoad(0.3e6); }
 
+// The variants of configs/w20-exhaust-4way-p.yaml: 4-way circuit, no return spring (lumped).
+PlantParams FourWayParams() {
+  PlantParams p;
+  p.mode = PlantMode::kLumped;
+  p.circuit.kind = CircuitKind::k4Way;
+  p.circuit.return_spring = false;
+  p.springs.stiffness_n_per_m = 0.0;
+  p.springs.preload_n = 0.0;
+  p.chamber_b.mode = ChamberBMode::kDynamic;
+  p.geometry.area_b_m2 = 2.5e-4;
+  p.chamber_b.line = PipeParams{0.010, 0.2, 1e-5};
+  return p;
+}
+
+// Two-stage piston: half the area after 5 mm of valve lift.
+PlantParams TwoStageParamsSet() {
+  PlantParams p;
+  p.circuit.two_stage.enabled = true;
+  p.circuit.two_stage.switch_lift_m = 5e-3;
+  p.circuit.two_stage.area_ratio = 0.5;
+  return p;
+}
+
 struct Trace {
   std::vector<double> t, y_a, y_v, p_a;
   double min_p_a = 1e300;
@@ -232,6 +255,8 @@ TEST(ActuatorPlantTest, EnergyBalanceClosesWithinOnePercentPerCycle) {
   PlantParams lumped;
   lumped.mode = PlantMode::kLumped;
   ExpectBalanceCloses(ActuatorPlant(lumped, NoLoad()), "lumped");
+  ExpectBalanceCloses(ActuatorPlant(FourWayParams(), NoLoad()), "4-way, no spring");
+  ExpectBalanceCloses(ActuatorPlant(TwoStageParamsSet(), NoLoad()), "two-stage");
 }
 
 TEST(ActuatorPlantTest, InstantaneousPowerBalanceIsAnIdentity) {
@@ -263,6 +288,46 @@ TEST(ActuatorPlantTest, InstantaneousPowerBalanceIsAnIdentity) {
   EXPECT_NEAR(d[kEPump], rhs, 1e-5 * std::abs(d[kEPump]) + 1e-3);
 }
 
+// Flow through the fully open P->A edge in series with the actuator line: the edge loss is
+// dp_orifice Q with Q = K g(dp_orifice) (core/orifice.h), the line loss is the pipe's own drop
+// times Q, and the two add up to (p_rail - p_A) Q. Chamber B at the rail receives A_B |v_a| while
+// the actuator moves down (Eq. 15), and the pipe total is the sum of the four lines.
+TEST(ActuatorPlantTest, EdgeAndLineLossRatesOfAKnownOrificeFlow) {
+  const ActuatorPlant plant(PlantParams{}, NoLoad());
+  StateVector x = plant.EquilibriumState();
+  x[kYa] = 0.008;
+  x[kYv] = 0.0079995;
+  x[kVa] = -1.5;
+  x[kVv] = -1.5;
+  x[kPa] = 15e6;
+  x[kPrail] = 25e6;
+  x[kPtank] = 0.2e6;
+  x[kSpoolX] = 1.0;
+  PlantInput u;
+  u.spool_demand = 1.0;
+  StateVector d;
+  plant.Derivative(0.0, x, u, &d);
+  PlantOutputs o;
+  plant.Outputs(0.0, x, u, &o);
+  const double q = o.q_supply_edge_m3s;
+  ASSERT_GT(q, 1e-4);
+  const double dp_orifice = d[kELossSupplyEdge] / q;
+  const double k = plant.EdgeFlowCoefficient();
+  EXPECT_NEAR(q, k * OrificeG(dp_orifice, plant.params().oil.orifice_transition_pa), 1e-9 * q);
+  double slope = 0.0;
+  const double dp_pipe = PipePressureDrop(plant.actuator_line(), q, &slope);
+  EXPECT_NEAR(d[kELossActuatorLine], dp_pipe * q, 1e-6 * dp_pipe * q);
+  EXPECT_NEAR(d[kELossSupplyEdge] + d[kELossActuatorLine], (25e6 - 15e6) * q, 1e-6 * 10e6 * q);
+  EXPECT_DOUBLE_EQ(d[kEInA], 15e6 * q);
+  EXPECT_DOUBLE_EQ(d[kEInB], 25e6 * plant.params().geometry.area_b_m2 * 1.5);
+  EXPECT_DOUBLE_EQ(d[kELossTankLine],
+                   (0.2e6 - plant.params().supply.reservoir_pressure_pa) * o.q_return_m3s);
+  EXPECT_DOUBLE_EQ(d[kELossPumpLine], (o.p_pump_pa - 25e6) * o.q_pump_m3s);
+  EXPECT_DOUBLE_EQ(d[kELossBLine], 0.0);
+  EXPECT_DOUBLE_EQ(d[kELossPipes],
+                   d[kELossActuatorLine] + d[kELossPumpLine] + d[kELossTankLine] + d[kELossBLine]);
+}
+
 double MaxLiftDifference(const Trace& a, const Trace& b) {
   double m = 0.0;
   for (std::size_t i = 0; i < std::min(a.y_v.size(), b.y_v.size()); ++i) {
@@ -270,6 +335,147 @@ double MaxLiftDifference(const Trace& a, const Trace& b) {
     m = std::max(m, std::abs(a.y_v[i] - b.y_v[i]));
   }
   return m;
+}
+
+// The power identity of the derivative for the 4-way circuit (B edges, B line, chamber B node)
+// and the two-stage piston inside its area blend (p_A dV_A = p_A A(y) dy).
+TEST(ActuatorPlantTest, InstantaneousPowerBalanceHoldsForFourWayAndTwoStage) {
+  struct Case {
+    const char* label;
+    PlantParams params;
+    double y_a, spool;
+  };
+  for (const Case& c : {Case{"4-way opening", FourWayParams(), 0.006, 0.6},
+                        Case{"4-way closing", FourWayParams(), 0.009, -0.7},
+                        Case{"two-stage blend", TwoStageParamsSet(), 0.0051, 0.5}}) {
+    SCOPED_TRACE(c.label);
+    const ActuatorPlant plant(c.params, CylinderPressureTable::Generate({}, EngineGeometry{}));
+    StateVector x = plant.EquilibriumState();
+    const bool lumped = c.params.mode == PlantMode::kLumped;
+    x[kYa] = c.y_a;
+    x[kYv] = lumped ? c.y_a : c.y_a - 0.5e-6;
+    x[kVa] = c.spool > 0 ? 2.0 : -2.0;
+    x[kVv] = x[kVa];
+    x[kPa] = 12e6;
+    x[kPb] = 8e6;
+    x[kPrail] = 24.6e6;
+    x[kPtank] = 0.3e6;
+    x[kSpoolX] = c.spool;
+    PlantInput u;
+    u.theta0_deg = 200.0;
+    StateVector d;
+    plant.Derivative(0.0, x, u, &d);
+    const double eps = 1e-9;
+    const StateVector xp = x + eps * d, xm = x - eps * d;
+    const double dmech =
+        (plant.MechanicalStoredEnergyJ(xp) - plant.MechanicalStoredEnergyJ(xm)) / (2.0 * eps);
+    const double rhs = dmech + d[kECompression] + d[kELossSupplyEdge] + d[kELossTankEdge] +
+                       d[kELossSupplyEdgeB] + d[kELossTankEdgeB] + d[kELossPipes] +
+                       d[kELossRelief] + d[kEFriction] + d[kEContactDamping] + d[kEGasWork] +
+                       d[kEReservoir] + d[kECavitation];
+    EXPECT_NEAR(d[kEPump], rhs, 1e-5 * std::abs(d[kEPump]) + 1e-3);
+    if (c.params.circuit.kind == CircuitKind::k4Way) {
+      // The spool opens the B edge opposite to the A edge.
+      PlantOutputs o;
+      plant.Outputs(0.0, x, u, &o);
+      if (c.spool > 0) {
+        EXPECT_GT(o.q_supply_edge_m3s, 0.0);
+        EXPECT_GT(o.q_tank_edge_b_m3s, 0.0);
+        EXPECT_EQ(o.q_supply_edge_b_m3s, 0.0);
+        EXPECT_GT(d[kELossTankEdgeB], 0.0);
+      } else {
+        EXPECT_GT(o.q_tank_edge_m3s, 0.0);
+        EXPECT_GT(o.q_supply_edge_b_m3s, 0.0);
+        EXPECT_EQ(o.q_tank_edge_b_m3s, 0.0);
+        EXPECT_GT(d[kELossSupplyEdgeB], 0.0);
+      }
+    }
+  }
+}
+
+TEST(ActuatorPlantTest, TwoStageAreaSwitchesAfterTheLiftWithAContinuousVolume) {
+  const ActuatorPlant plant(TwoStageParamsSet(), NoLoad());
+  const double a = 7.07e-4;
+  EXPECT_DOUBLE_EQ(plant.ChamberAAreaM2(0.004), a);
+  EXPECT_DOUBLE_EQ(plant.ChamberAAreaM2(0.0051), a * (1.0 - 0.5 * 0.5));  // half-way the blend
+  EXPECT_DOUBLE_EQ(plant.ChamberAAreaM2(0.012), 0.5 * a);
+  // dV/dy = A(y): the volume a flow meter sees, by central differences across the blend.
+  StateVector x = plant.EquilibriumState();
+  PlantInput u;
+  for (double y : {0.0049, 0.00505, 0.0052, 0.008}) {
+    x[kYa] = y;
+    x[kYv] = y - 1e-6;
+    x[kVa] = 1.0;
+    x[kSpoolX] = 0.0;
+    x[kPa] = 10e6;
+    StateVector d;
+    plant.Derivative(0.0, x, u, &d);
+    // Chamber A blocked (spool 0): dp_A/dt = -B A(y) v / V(y).
+    PlantOutputs o;
+    plant.Outputs(0.0, x, u, &o);
+    EXPECT_NEAR(o.area_a_m2, plant.ChamberAAreaM2(y), 1e-15);
+    EXPECT_LT(d[kPa], 0.0);
+  }
+}
+
+// Force balance at rest: the 4-way valve is held on its seat by p_B A_B (no spring), the
+// two-stage one as the single-stage; both stay put with the spool centred.
+TEST(ActuatorPlantTest, FourWayAndTwoStageRestStatesStayPut) {
+  for (const PlantParams& params : {FourWayParams(), TwoStageParamsSet()}) {
+    const ActuatorPlant plant(params, NoLoad());
+    const StateVector x0 = plant.EquilibriumState();
+    EXPECT_LT(x0[kYa], 0.0);
+    StateVector xdot;
+    plant.Derivative(0.0, x0, PlantInput{}, &xdot);
+    for (int i : {kYa, kVa, kPa, kPb, kPrail, kPtank}) {
+      EXPECT_NEAR(xdot[i], 0.0, 1e-6) << StateName(i);
+    }
+    const StateVector x1 = RunOpenLoop(
+        plant, 10e-6, 30e-3, [](double) { return 0.0; }, nullptr, x0);
+    EXPECT_NEAR(x1[kYa], x0[kYa], 1e-9);
+    EXPECT_NEAR(x1[kPb], x0[kPb], 10.0);
+    EXPECT_NEAR(x1[kPrail], x0[kPrail], 10.0);
+  }
+  // 4-way: the seat carries p_B A_B minus p_A A_A.
+  const ActuatorPlant four(FourWayParams(), NoLoad());
+  const StateVector x = four.EquilibriumState();
+  PlantOutputs o;
+  four.Outputs(0.0, x, PlantInput{}, &o);
+  EXPECT_NEAR(o.f_seat_n, 25e6 * 2.5e-4 - x[kPa] * 7.07e-4, 0.01 * 25e6 * 2.5e-4 + 500.0);
+}
+
+TEST(ActuatorPlantTest, FourWayAndTwoStageConvergeWhenTheStepIsHalved) {
+  for (const PlantParams& params : {FourWayParams(), TwoStageParamsSet()}) {
+    const ActuatorPlant plant(params, NoLoad());
+    Trace h10, h5;
+    RunOpenLoop(plant, 10e-6, 40e-3, OpenCloseDemand, &h10, plant.EquilibriumState());
+    RunOpenLoop(plant, 5e-6, 40e-3, OpenCloseDemand, &h5, plant.EquilibriumState());
+    double peak = 0.0;
+    for (double y : h10.y_a) peak = std::max(peak, y);
+    EXPECT_GT(peak, 0.006);  // through the two-stage switch at 5 mm
+    const double diff = MaxLiftDifference(h10, h5);
+    std::printf("[ measured ] %s: step halving 10 -> 5 us: max lift difference %.3f um\n",
+                params.circuit.kind == CircuitKind::k4Way ? "4-way" : "two-stage", diff * 1e6);
+    EXPECT_LT(diff, 10e-6);
+  }
+}
+
+TEST(ActuatorPlantTest, CircuitVariantsAreValidated) {
+  std::string why;
+  PlantParams p = FourWayParams();
+  p.chamber_b.mode = ChamberBMode::kRail;
+  EXPECT_FALSE(p.Validate(&why));
+  EXPECT_NE(why.find("chamber_b dynamic"), std::string::npos) << why;
+  p = FourWayParams();
+  p.valve_kind = ValveKind::kBanks;
+  EXPECT_FALSE(p.Validate(&why));
+  p = FourWayParams();
+  p.mode = PlantMode::kTwoBody;
+  EXPECT_FALSE(p.Validate(&why));
+  EXPECT_NE(why.find("lumped"), std::string::npos) << why;
+  p = TwoStageParamsSet();
+  p.circuit.two_stage.area_ratio = 1.5;
+  EXPECT_FALSE(p.Validate(&why));
 }
 
 TEST(ActuatorPlantTest, HalvingTheStepChangesTheLiftByLessThanTenMicrometres) {

@@ -14,6 +14,8 @@ namespace {
 constexpr const char* kAllKeys = R"(
 plant:
   mode: two_body
+  circuit: 3way
+  return_spring: true
   actuator_mass_kg: 0.5
   valve_train_mass_kg: 2.2
   actuator_stiction_n: 500
@@ -189,6 +191,30 @@ TEST(PlantConfigTest, InconsistentSetIsRejected) {
   ExpectConfigError("plant:\n  lash_mm: 4\n", "plant", "stroke_max_m");
   // Coulomb friction above stiction.
   ExpectConfigError("plant:\n  actuator_coulomb_n: 800\n", "plant", "stiction");
+}
+
+TEST(PlantConfigTest, CircuitVariants) {
+  const ConfigNode four = ConfigNode::FromString(
+      "plant:\n  mode: lumped\n  circuit: 4way\n  return_spring: false\n", "4way.yaml");
+  const PlantParams p = LoadPlantParams(four);
+  EXPECT_EQ(p.circuit.kind, CircuitKind::k4Way);
+  EXPECT_FALSE(p.circuit.return_spring);
+  EXPECT_EQ(p.chamber_b.mode, ChamberBMode::kDynamic);  // the 4-way default
+  EXPECT_EQ(p.springs.stiffness_n_per_m, 0.0);
+  EXPECT_EQ(p.springs.preload_n, 0.0);
+  const ConfigNode two = ConfigNode::FromString(
+      "plant:\n  two_stage: {switch_lift_mm: 6, area_ratio: 0.7}\n", "two.yaml");
+  const PlantParams q = LoadPlantParams(two);
+  EXPECT_TRUE(q.circuit.two_stage.enabled);
+  EXPECT_DOUBLE_EQ(q.circuit.two_stage.switch_lift_m, 6e-3);
+  EXPECT_DOUBLE_EQ(q.circuit.two_stage.area_ratio, 0.7);
+  EXPECT_FALSE(PlantParams{}.circuit.two_stage.enabled);
+  ExpectConfigError("plant:\n  circuit: 5way\n", "circuit", "4way");
+  ExpectConfigError("plant:\n  mode: lumped\n  return_spring: false\n  spring_preload_n: 100\n",
+                    "spring_preload_n", "return_spring");
+  ExpectConfigError("plant:\n  return_spring: false\n", "plant", "lumped");
+  ExpectConfigError("plant:\n  circuit: 4way\n  chamber_b: rail\n", "plant", "chamber_b dynamic");
+  ExpectConfigError("plant:\n  two_stage: {area_ratio: 0}\n", "area_ratio", "area_ratio");
 }
 
 TEST(PlantConfigTest, MisspeltKeyIsReportedByFinish) {

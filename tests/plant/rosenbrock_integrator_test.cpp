@@ -6,11 +6,11 @@
 #include <cstdio>
 #include <vector>
 
+#include "core/allocation_counter.h"
 #include "core/config.h"
 #include "core/cylinder_pressure.h"
 #include "core/units.h"
 #include "plant/integrator.h"
-#include "core/allocation_counter.h"
 
 namespace digihyd {
 namespace {
@@ -181,6 +181,46 @@ TEST(RosenbrockIntegratorTest, MatchesTheReferenceOnAnOpenLoopCycle) {
   const EnergyBalance b = ComputeEnergyBalance(plant, plant.EquilibriumState(), fast.x.back());
   EXPECT_LT(std::abs(b.relative_residual), 0.01);
   EXPECT_LT(ros.stats().steps, 13334u / 3);  // the point of the method
+}
+
+// The circuit variants through the same stiff Jacobian (4-way: p_B is a stiff state fed by the
+// B edges; two-stage: the area blend at 5 mm): the fast method against the 10 us reference.
+TEST(RosenbrockIntegratorTest, MatchesTheReferenceForTheFourWayAndTwoStageVariants) {
+  PlantParams four;
+  four.mode = PlantMode::kLumped;
+  four.circuit.kind = CircuitKind::k4Way;
+  four.circuit.return_spring = false;
+  four.springs = SpringParams{0.0, 0.0};
+  four.chamber_b.mode = ChamberBMode::kDynamic;
+  four.geometry.area_b_m2 = 2.5e-4;
+  four.chamber_b.line = PipeParams{0.010, 0.2, 1e-5};
+  PlantParams two;
+  two.circuit.two_stage.enabled = true;
+  for (const PlantParams& params : {four, two}) {
+    const ActuatorPlant plant(params, CylinderPressureTable::Generate({}, EngineGeometry{}));
+    auto demand = [](double t, const StateVector&) {
+      return t < 20e-3 ? -0.1 : t < 24e-3 ? 0.8 : t < 50e-3 ? 0.0 : t < 55e-3 ? -0.7 : -0.1;
+    };
+    Recorder fast, ref;
+    RosenbrockIntegrator ros(plant);
+    Rk4Integrator rk(plant, 10e-6);
+    RunOpenLoop(plant, &ros, 80e-3, demand, &fast);
+    RunOpenLoop(plant, &rk, 80e-3, demand, &ref);
+    const Comparison c = Compare(fast, ref);
+    double peak = 0.0;
+    for (const StateVector& x : ref.x) peak = std::max(peak, x[kYa]);
+    std::printf(
+        "[ measured ] %s: fast vs RK4 10 us: lift %.2f um (peak %.2f mm), pump %+.4f %%, "
+        "%llu steps\n",
+        params.circuit.kind == CircuitKind::k4Way ? "4-way" : "two-stage", c.max_lift_error_m * 1e6,
+        peak * 1e3, c.pump_relative_error * 100,
+        static_cast<unsigned long long>(ros.stats().steps));
+    EXPECT_GT(peak, 0.006);
+    EXPECT_LT(c.max_lift_error_m, 10e-6);
+    EXPECT_LT(std::abs(c.pump_relative_error), 0.005);
+    const EnergyBalance b = ComputeEnergyBalance(plant, plant.EquilibriumState(), fast.x.back());
+    EXPECT_LT(std::abs(b.relative_residual), 0.01);
+  }
 }
 
 // A hard stop at full speed: the yoke lifts off the actuator and lands again.
