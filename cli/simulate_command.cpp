@@ -65,6 +65,22 @@ int RunSimulate(const SimulateOptions& o) {
                Ms(m.contact_loss_duration_s));
     fmt::print("  pump energy           {:.1f} J   (balance residual {:.3f} %)\n",
                c.energy.balance.pump_j, 100.0 * c.energy.balance.relative_residual);
+    for (const EventEnergy* e : {&c.events.opening, &c.events.closing}) {
+      const bool open = e == &c.events.opening;
+      const std::string b_edges =
+          cfg.plant.circuit.kind == CircuitKind::k4Way
+              ? fmt::format(" P->B {:.0f} % B->T {:.0f} %", 100.0 * e->share_supply_edge_b,
+                            100.0 * e->share_tank_edge_b)
+              : "";
+      fmt::print(
+          "  {}  pump {:.1f} J, into {} {:.1f} J (eta {:.0f} %), edges P->A {:.0f} % A->T "
+          "{:.0f} %{}, relief {:.1f} J, lines {:.2f} J, E_acc {:.1f} J, E_rec {:.1f} J\n",
+          open ? "opening event" : "closing event", e->balance.pump_j, open ? "A" : "B",
+          e->hydraulic_j, 100.0 * e->efficiency, 100.0 * e->share_supply_edge,
+          100.0 * e->share_tank_edge, b_edges, e->balance.relief_loss_j,
+          e->line_loss_actuator_j + e->line_loss_pump_j + e->line_loss_tank_j + e->line_loss_b_j,
+          e->mechanical_accel_j, e->recoverable_decel_j);
+    }
     fmt::print("  advances open/close   {} / {}\n", Ms(c.advance_open_s), Ms(c.advance_close_s));
     const CycleVerdict verdict = JudgeCycle(m);
     fmt::print("  requirements          {}\n",

@@ -48,7 +48,9 @@ class Runner final : public StepObserver {
         delay_comp_(cfg.controller.advance),
         lag_meter_(cfg.profile.MaxLiftM(), cfg.controller.advance.lift_fraction),
         clock_{cfg.engine.rpm, 0.0},
-        rng_(cfg.simulation.seed) {
+        rng_(cfg.simulation.seed),
+        event_meter_(plant_),
+        split_deg_(EventSplitAngleDeg(cfg.profile.OpenEndDeg(), cfg.profile.CloseStartDeg())) {
     banks_ = cfg.plant.valve_kind == ValveKind::kBanks;
     ControllerContext ctx;
     ctx.area_a_m2 = cfg.plant.geometry.area_a_m2;
@@ -93,9 +95,9 @@ class Runner final : public StepObserver {
     }
 
     if (opt_.controller_inputs != nullptr) {
-      opt_.controller_inputs->reserve(opt_.controller_inputs->size() +
-                                      static_cast<std::size_t>(cycles * cycle_s_ /
-                                                               cfg_.controller.period_s) + 2);
+      opt_.controller_inputs->reserve(
+          opt_.controller_inputs->size() +
+          static_cast<std::size_t>(cycles * cycle_s_ / cfg_.controller.period_s) + 2);
     }
     EquilibriumOptions eq;
     eq.theta_deg = 0.0;
@@ -122,6 +124,7 @@ class Runner final : public StepObserver {
       const double t_end = (cycle + 1) * cycle_s_;
       const StateVector x_start = x;
       step_.recoverable = 0.0;
+      event_meter_.Start(t_start, t_start + split_deg_ / rate, x);
       step_.was_separated = false;
       lag_meter_.Restart(cfg_.profile.MaxLiftM());
       CycleReport rep;
@@ -161,6 +164,7 @@ class Runner final : public StepObserver {
       rep.metrics.lag_open_s = lags.opening_valid ? lags.opening_lag_s : CycleMetrics::kNaN;
       rep.metrics.lag_close_s = lags.closing_valid ? lags.closing_lag_s : CycleMetrics::kNaN;
       FillEnergy(x_start, x, step_.recoverable, &rep.energy);
+      event_meter_.Finish(t, x, &rep.events);
       if (banks_) {
         for (int i = 0; i < r.supply_valves; ++i) {
           const auto n = supply_state_.valves[i].switch_count;
@@ -204,6 +208,7 @@ class Runner final : public StepObserver {
   void OnStep(double t, const StateVector& x) override {
     const double ke = KineticEnergy(x);
     if (ke < step_.ke_prev) step_.recoverable += step_.ke_prev - ke;
+    event_meter_.Add(t, x);
     step_.ke_prev = ke;
     ReferenceSample ref;
     refgen_.SampleAtTime(t, clock_, &ref);
@@ -216,7 +221,9 @@ class Runner final : public StepObserver {
     s.valve_velocity_m_s = x[kVv];
     s.piston_curve_m = PistonCurveM(cfg_.engine.geometry, s.theta_deg);
     s.valve_seated = x[kYv] <= 0.0;
-    s.yoke_contact = x[kYa] - x[kYv] - cfg_.plant.geometry.lash_m > 0.0;
+    // Lumped: one rigid body, never separated.
+    s.yoke_contact =
+        cfg_.plant.mode == PlantMode::kLumped || x[kYa] - x[kYv] - cfg_.plant.geometry.lash_m > 0.0;
     s.flow_limited = flow_limited_;
     metrics_->Add(s);
     lag_meter_.Add(t, ref.target_m, x[kYa]);
@@ -438,6 +445,8 @@ class Runner final : public StepObserver {
   int contact_losses_logged_ = 0;
   std::mt19937_64 rng_;
   std::normal_distribution<double> normal_{0.0, 1.0};
+  EventEnergyMeter event_meter_;
+  double split_deg_ = 0.0;  // crank angle splitting the cycle into opening and closing events
 };
 
 }  // namespace

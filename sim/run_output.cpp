@@ -10,9 +10,9 @@
 #include "core/config.h"
 #include "core/csv.h"
 #include "core/gnuplot.h"
+#include "core/number_format.h"
 #include "core/version.h"
 #include "sim/requirements.h"
-#include "core/number_format.h"
 
 namespace digihyd {
 
@@ -23,6 +23,36 @@ namespace {
 
 // JSON has no NaN: report "not reached" as null.
 json Num(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
+
+// One event's energy (sim/event_energy.h), J and fractions of the event's pump energy.
+json EventEnergyJson(const EventEnergy& e, const char* hydraulic_key) {
+  const EnergyBalance& b = e.balance;
+  return {{"start_time_s", e.start_time_s},
+          {"end_time_s", e.end_time_s},
+          {"pump_j", b.pump_j},
+          {hydraulic_key, e.hydraulic_j},
+          {"efficiency", Num(e.efficiency)},
+          {"loss_relief_j", b.relief_loss_j},
+          {"loss_supply_edge_j", e.loss_supply_edge_j},
+          {"loss_tank_edge_j", e.loss_tank_edge_j},
+          {"share_supply_edge", Num(e.share_supply_edge)},
+          {"share_tank_edge", Num(e.share_tank_edge)},
+          {"share_relief", Num(e.share_relief)},
+          {"loss_supply_edge_b_j", e.loss_supply_edge_b_j},
+          {"loss_tank_edge_b_j", e.loss_tank_edge_b_j},
+          {"share_supply_edge_b", Num(e.share_supply_edge_b)},
+          {"share_tank_edge_b", Num(e.share_tank_edge_b)},
+          {"line_loss_j",
+           {{"actuator_line", e.line_loss_actuator_j},
+            {"pump_line", e.line_loss_pump_j},
+            {"tank_line", e.line_loss_tank_j},
+            {"chamber_b_line", e.line_loss_b_j}}},
+          {"mechanical_accel_j", e.mechanical_accel_j},
+          {"recoverable_decel_j", e.recoverable_decel_j},
+          {"stored_change_j", b.stored_change_j},
+          {"balance_residual_j", b.residual_j},
+          {"balance_relative", b.relative_residual}};
+}
 
 }  // namespace
 
@@ -99,6 +129,10 @@ json CycleMetricsJson(const CycleReport& c) {
                  {"recoverable_j", e.recoverable_j},
                  {"balance_residual_j", eb.residual_j},
                  {"balance_relative", eb.relative_residual}};
+  j["energy_per_event"] = {{"split_time_s", c.events.split_time_s},
+                           {"efficiency", Num(c.events.efficiency)},
+                           {"opening", EventEnergyJson(c.events.opening, "hydraulic_in_a_j")},
+                           {"closing", EventEnergyJson(c.events.closing, "hydraulic_in_b_j")}};
   if (!c.switches_supply.empty() || !c.switches_tank.empty()) {
     std::uint64_t total = 0;
     for (auto s : c.switches_supply) total += s;
@@ -156,6 +190,15 @@ json SummaryJson(const RunResult& r, const std::string& config_echo, int settled
     s["seating_velocity_m_s"] =
         stat([](const CycleReport& c) { return c.metrics.seating_velocity_m_s; }, true);
     s["pump_energy_j"] = stat([](const CycleReport& c) { return c.energy.balance.pump_j; }, true);
+    s["pump_energy_opening_j"] =
+        stat([](const CycleReport& c) { return c.events.opening.balance.pump_j; }, true);
+    s["pump_energy_closing_j"] =
+        stat([](const CycleReport& c) { return c.events.closing.balance.pump_j; }, true);
+    s["hydraulic_in_a_opening_j"] =
+        stat([](const CycleReport& c) { return c.events.opening.hydraulic_j; }, true);
+    s["hydraulic_in_b_closing_j"] =
+        stat([](const CycleReport& c) { return c.events.closing.hydraulic_j; }, true);
+    s["system_efficiency"] = stat([](const CycleReport& c) { return c.events.efficiency; }, false);
     s["closed_phase_unseated_fraction"] =
         stat([](const CycleReport& c) { return c.metrics.closed_phase.unseated_fraction; }, true);
     s["closed_phase_max_valve_lift_m"] =

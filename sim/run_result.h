@@ -7,6 +7,7 @@
 
 #include "plant/actuator_plant.h"
 #include "sim/cycle_metrics.h"
+#include "sim/event_energy.h"
 
 namespace digihyd {
 
@@ -32,6 +33,7 @@ struct CycleEnergy {
 struct CycleReport {
   CycleMetrics metrics;
   CycleEnergy energy;
+  CycleEventEnergy events;  // the energy split into the opening and closing events
   std::vector<std::uint64_t> switches_supply;  // per valve, this cycle
   std::vector<std::uint64_t> switches_tank;
   double advance_open_s = 0.0;  // advances used during this cycle

@@ -47,6 +47,65 @@ TEST(ClosedLoopTest, ProportionalValveOpensToFullLiftAndEnergyBalanceCloses) {
   EXPECT_NEAR(static_cast<double>(r.trace.rows()), 2 * 0.1333333 / 1e-4, 3.0);
 }
 
+TEST(ClosedLoopTest, EnergyPerEventSumsToTheCycleAndEachEventBalances) {
+  const RunResult r = RunP(2);
+  for (const CycleReport& c : r.cycles) {
+    const CycleEventEnergy& ev = c.events;
+    EXPECT_NEAR(ev.opening.balance.pump_j + ev.closing.balance.pump_j, c.energy.balance.pump_j,
+                1e-9 * c.energy.balance.pump_j);
+    for (const EventEnergy* e : {&ev.opening, &ev.closing}) {
+      EXPECT_LT(std::abs(e->balance.relative_residual), 0.01);
+      EXPECT_GT(e->balance.pump_j, 0.0);
+      EXPECT_GE(e->share_supply_edge + e->share_tank_edge, 0.0);
+      EXPECT_LT(e->share_supply_edge + e->share_tank_edge, 1.0);  // of the cycle's pump energy
+    }
+    // The opening fills chamber A from the rail: most of its pump energy goes into A.
+    EXPECT_GT(ev.opening.hydraulic_j, 0.3 * ev.opening.balance.pump_j);
+    EXPECT_GT(ev.efficiency, 0.0);
+    EXPECT_LT(ev.efficiency, 1.0);
+    // Closing (3-way, chamber B at the rail): the rail refills the annulus, A_B |v_a|.
+    EXPECT_GT(ev.closing.hydraulic_j, 0.0);
+    // The opening accelerates the mass with the actuator force.
+    EXPECT_GT(ev.opening.mechanical_accel_j, 0.0);
+    // Closing (3-way): the spring accelerates the valve, the actuator brakes it (E_acc < 0).
+    EXPECT_LT(ev.closing.mechanical_accel_j, 0.0);
+    EXPECT_GT(ev.split_time_s, c.metrics.start_time_s);
+  }
+}
+
+// The shipped 4-way configuration (no return spring, chamber B closes the valve) runs closed
+// loop with the P controller: tracks, seats, balances, and its B edges carry flow.
+TEST(ClosedLoopTest, FourWayCircuitWithoutSpringTracksWithThePController) {
+  const RunConfig cfg = LoadRunConfig(Configs() + "w20-exhaust-4way-p.yaml");
+  ASSERT_EQ(cfg.plant.circuit.kind, CircuitKind::k4Way);
+  RunOptions o;
+  o.cycles = 3;
+  o.record_trace = false;
+  const RunResult r = RunClosedLoop(cfg, o);
+  for (const CycleReport& c : r.cycles) {
+    EXPECT_GT(c.metrics.max_lift_m, 0.0165);
+    EXPECT_LT(std::abs(c.energy.balance.relative_residual), 0.01);
+    EXPECT_GT(c.events.opening.loss_tank_edge_b_j, 0.0);    // B drained while opening
+    EXPECT_GT(c.events.closing.loss_supply_edge_b_j, 0.0);  // B filled while closing
+    EXPECT_EQ(c.metrics.contact_loss_count, 0);             // one rigid body
+  }
+  EXPECT_LT(r.cycles.back().metrics.max_abs_tracking_error_m, 0.5e-3);
+  EXPECT_TRUE(r.cycles[1].metrics.closed_phase.seated());
+}
+
+// The two-stage piston displaces less oil above the switch lift: less pump energy per cycle
+// than the single-stage actuator under the same controller, and the balance still closes.
+TEST(ClosedLoopTest, TwoStagePistonNeedsLessPumpEnergy) {
+  const std::string two_stage = "plant:\n  two_stage: {switch_lift_mm: 5, area_ratio: 0.8}\n";
+  const RunResult single = RunP(2), two = RunP(2, two_stage);
+  const double e1 = single.cycles.back().energy.balance.pump_j;
+  const double e2 = two.cycles.back().energy.balance.pump_j;
+  EXPECT_LT(e2, e1);
+  EXPECT_GT(e2, 0.7 * e1);
+  EXPECT_LT(std::abs(two.cycles.back().energy.balance.relative_residual), 0.01);
+  EXPECT_GT(two.cycles.back().metrics.max_lift_m, 0.0165);
+}
+
 TEST(ClosedLoopTest, SameSeedSameNumbersWithNoise) {
   const std::string noise =
       "simulation:\n  position_noise_um: 5\n  pressure_noise_kpa: 50\n  seed: 7\n";
