@@ -12,13 +12,14 @@
 
 #include <CLI/CLI.hpp>
 
+#include "cli/bench_command.h"
 #include "cli/completion.h"
 #include "cli/envelope_command.h"
-#include "cli/bench_command.h"
 #include "cli/fit_command.h"
 #include "cli/linearize_command.h"
 #include "cli/rig_log_command.h"
 #include "cli/simulate_command.h"
+#include "cli/sweep_command.h"
 #include "core/config.h"
 #include "core/data_dir.h"
 #include "core/version.h"
@@ -143,6 +144,29 @@ int main(int argc, char** argv) {
       "--no-progress", [&](std::int64_t) { env.progress = false; }, "No progress line on stderr");
   envelope->add_option("--out", env.out_dir, "Output folder")->required();
   env.command_line = CommandLine(argc, argv);
+  digihyd::SweepOptions swp;
+  auto* sweep = app.add_subcommand(
+      "sweep", "Vary configuration keys one at a time or in full factorial, metrics per run");
+  sweep->add_option("--config", swp.config_path, "YAML run configuration")->required();
+  sweep->add_option("--vary", swp.vary, "KEY=v1,v2,... (dotted configuration key, repeatable)")
+      ->required();
+  sweep->add_flag("--full-factorial", swp.full_factorial,
+                  "Every combination of the values (default: one key at a time)");
+  sweep->add_option("--cycles", swp.cycles, "Engine cycles per run")
+      ->check(CLI::Range(1, 100000))
+      ->capture_default_str();
+  sweep->add_option("--settled", swp.settled_cycles, "Metrics are means of the last K cycles")
+      ->check(CLI::Range(1, 100000))
+      ->capture_default_str();
+  sweep->add_option("--jobs", swp.jobs, "Worker threads (0: every core)")
+      ->check(CLI::Range(0, 4096))
+      ->capture_default_str();
+  sweep->add_flag("--resume", swp.resume, "Continue an interrupted run from DIR.partial/");
+  sweep->add_option("--plot", swp.plot, "Metrics to plot against the varied keys, comma separated");
+  sweep->add_flag_function(
+      "--no-progress", [&](std::int64_t) { swp.progress = false; }, "No progress line on stderr");
+  sweep->add_option("--out", swp.out_dir, "Output folder")->required();
+  swp.command_line = CommandLine(argc, argv);
   digihyd::BenchOptions bench;
   bench.config_path = digihyd::ShippedConfigPath("w20-exhaust-3p3.yaml");
   auto* bench_cmd = app.add_subcommand(
@@ -183,6 +207,7 @@ int main(int argc, char** argv) {
     if (*fit_cmd) return digihyd::RunFit(fit);
     if (*rig_cmd) return digihyd::RunRigLog(rig);
     if (*envelope) return digihyd::RunEnvelope(env);
+    if (*sweep) return digihyd::RunSweep(swp);
     if (*bench_cmd) return digihyd::RunBench(bench);
     if (*completion) {
       std::fputs(digihyd::BashCompletion(app).c_str(), stdout);

@@ -11,6 +11,7 @@ digihyd_add_library(study
     result_store.cpp
     simulation_job.cpp
     study_job.cpp
+    sweep.cpp
     study_runner.cpp
   DEPS
     digihyd::sim Threads::Threads fmt::fmt nlohmann_json::nlohmann_json)
