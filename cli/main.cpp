@@ -150,6 +150,7 @@ int main(int argc, char** argv) {
   sweep->add_option("--config", swp.config_path, "YAML run configuration")->required();
   sweep->add_option("--vary", swp.vary, "KEY=v1,v2,... (dotted configuration key, repeatable)")
       ->required();
+  sweep->add_option("--set", swp.overrides, "KEY=VALUE override of every run (repeatable)");
   sweep->add_flag("--full-factorial", swp.full_factorial,
                   "Every combination of the values (default: one key at a time)");
   sweep->add_option("--cycles", swp.cycles, "Engine cycles per run")

@@ -91,12 +91,22 @@ int RunSweep(const SweepOptions& o) {
   auto base = std::make_shared<const ConfigSource>(ConfigSource::FromFile(o.config_path));
   ParseRunConfig(base->yaml_text, base->name);  // errors of the file itself, with their lines
 
+  std::vector<ConfigOverride> fixed;
+  for (const std::string& text : o.overrides) {
+    fixed.push_back(ParseConfigOverride(text));
+    for (const SweepAxis& a : axes) {
+      if (OverrideConcernsKey(fixed.back(), a.key)) {
+        throw ConfigOverrideError(fixed.back(), fmt::format("{} is varied by --vary", a.key));
+      }
+    }
+  }
   std::vector<StudyJob> jobs;
   for (const SweepCase& c : cases) {
     StudyJob job;
     job.id = c.id;
     job.base = base;
-    job.overrides = c.overrides;
+    job.overrides = fixed;
+    job.overrides.insert(job.overrides.end(), c.overrides.begin(), c.overrides.end());
     job.cycles = o.cycles;
     job.origin = c.id;
     BuildJobConfig(job);  // a bad key or value: InputError naming the override, nothing run
@@ -113,8 +123,9 @@ int RunSweep(const SweepOptions& o) {
                     partial));
   }
 
-  nlohmann::json vary_json = nlohmann::json::array();
+  nlohmann::json vary_json = nlohmann::json::array(), set_json = nlohmann::json::array();
   for (const std::string& v : o.vary) vary_json.push_back(v);
+  for (const ConfigOverride& c : fixed) set_json.push_back(c.Text());
   StudyOptions so;
   so.threads = o.jobs;
   so.resume = o.resume;
@@ -123,6 +134,7 @@ int RunSweep(const SweepOptions& o) {
                {"config", base->name},
                {"config_fingerprint", TextFingerprint(base->yaml_text)},
                {"vary", vary_json},
+               {"set", set_json},
                {"full_factorial", o.full_factorial},
                {"cycles", o.cycles},
                {"settled_cycles", o.settled_cycles}};

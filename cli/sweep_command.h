@@ -1,7 +1,7 @@
 #pragma once
 // `digihyd sweep --config FILE --vary KEY=v1,v2,... [--vary KEY2=...] [--full-factorial]
-//                [--cycles 8] [--settled 3] [--jobs N] [--resume] [--plot m1,m2] [--no-progress]
-//                --out DIR`
+//                [--set KEY=VALUE ...] [--cycles 8] [--settled 3] [--jobs N] [--resume]
+//                [--plot m1,m2] [--no-progress] --out DIR`
 //
 // One closed-loop run per case (study/sweep.h: one key at a time, or every combination with
 // --full-factorial) on the study engine, every core. Each finished run is appended at once to
@@ -18,7 +18,8 @@ namespace digihyd {
 
 struct SweepOptions {
   std::string config_path;
-  std::vector<std::string> vary;  // KEY=v1,v2,...
+  std::vector<std::string> vary;       // KEY=v1,v2,...
+  std::vector<std::string> overrides;  // --set KEY=VALUE, applied to every run first
   bool full_factorial = false;
   int cycles = 8;
   int settled_cycles = 3;

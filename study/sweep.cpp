@@ -307,7 +307,7 @@ std::string SweepPlotScript(const std::vector<SweepAxis>& axes, bool full_factor
     const int panels = full_factorial ? 1 : static_cast<int>(axes.size());
     s += "reset\n";
     s += fmt::format("set terminal pngcairo noenhanced size {},450 font ',10'\n",
-                     200 + 450 * panels);
+                     full_factorial ? 900 : 200 + 450 * panels);
     s += fmt::format("set output {}\n", GnuplotQuote(dir + "/sweep_" + metric + ".png"));
     s += "set grid\nset datafile missing 'NaN'\n";
     if (!full_factorial) {

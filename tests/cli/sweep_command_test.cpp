@@ -40,6 +40,7 @@ TEST_F(SweepCommandTest, WritesOneRowPerRunAndThePlots) {
   const fs::path out = dir_ / "sw";
   const Result r = Run("--config " + Config() +
                        " --vary supply.supply_pressure_mpa=22,25 --vary plant.spring_preload_n=1500"
+                       " --set plant.area_a_m2=7.5e-4"
                        " --cycles 2 --settled 1 --jobs 2 --plot pump_energy_j,system_efficiency"
                        " --out " +
                        out.string());
@@ -71,6 +72,8 @@ TEST_F(SweepCommandTest, BadKeysAndValuesExitTwoNamingTheKeyAndWriteNothing) {
            Case{cfg + " --vary supply.supply_pressure_mpa", "supply.supply_pressure_mpa"},
            Case{cfg + " --vary engine.rpm=900 --vary engine.rpm=800", "engine.rpm"},
            Case{cfg + " --vary engine.rpm=900 --plot no_such_metric", "no_such_metric"},
+           Case{cfg + " --vary engine.rpm=900 --set engine.rpm=800", "engine.rpm"},
+           Case{cfg + " --vary engine.rpm=900 --set plant.area_a_m2=-1", "plant.area_a_m2"},
        }) {
     SCOPED_TRACE(c.args);
     const fs::path out = dir_ / "out";
