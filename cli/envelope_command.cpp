@@ -7,6 +7,7 @@
 
 #include <fmt/format.h>
 
+#include "cli/study_command.h"
 #include "core/config.h"
 #include "core/gnuplot.h"
 #include "core/staging_dir.h"
@@ -22,29 +23,6 @@
 namespace digihyd {
 
 namespace fs = std::filesystem;
-
-namespace {
-
-void WriteText(const std::string& path, const std::string& text) {
-  std::ofstream f(path);
-  f << text;
-  f.close();
-  if (!f) throw InputError("cannot write " + path);
-}
-
-// The finished output folder's sibling that holds the results while the study runs.
-std::string PartialDir(const std::string& out_dir) {
-  fs::path p = fs::absolute(fs::path(out_dir)).lexically_normal();
-  if (!p.has_filename()) p = p.parent_path();
-  return p.string() + ".partial";
-}
-
-std::string ResumeHint(const std::string& command_line) {
-  if (command_line.find(" --resume") != std::string::npos) return command_line;
-  return command_line + " --resume";
-}
-
-}  // namespace
 
 int RunEnvelope(const EnvelopeOptions& o) {
   if (o.settled_cycles > o.cycles) {
@@ -93,13 +71,7 @@ int RunEnvelope(const EnvelopeOptions& o) {
 
   { StagingDir probe(o.out_dir); }  // the output folder can be written (checked, not kept)
   const std::string partial = PartialDir(o.out_dir);
-  std::error_code ec;
-  if (!o.resume && fs::exists(partial, ec)) {
-    throw InputError(
-        fmt::format("{} holds the results of an interrupted envelope run: add "
-                    "--resume to continue it, or remove that folder",
-                    partial));
-  }
+  CheckNoLeftoverResults(partial, o.resume, "envelope run");
 
   nlohmann::json overrides_json = nlohmann::json::array();
   for (const ConfigOverride& c : overrides) overrides_json.push_back(c.Text());
@@ -131,11 +103,8 @@ int RunEnvelope(const EnvelopeOptions& o) {
   }
   if (outcome.interrupted || !outcome.Complete()) {
     if (lead) {
-      std::fprintf(stderr,
-                   "digihyd: envelope interrupted: %d of %zu points done, kept in %s/\n"
-                   "digihyd: resume with: %s\n",
-                   outcome.Finished(), jobs.size(), partial.c_str(),
-                   ResumeHint(o.command_line).c_str());
+      ReportInterrupted("envelope", outcome.Finished(), jobs.size(), "points", partial,
+                        o.command_line);
     }
     return 130;
   }
@@ -153,10 +122,10 @@ int RunEnvelope(const EnvelopeOptions& o) {
 
   StagingDir stage(o.out_dir);
   WriteEnvelopeCsv(report, stage.File("envelope.csv"));
-  WriteText(stage.File("envelope.json"), EnvelopeJson(report).dump(2) + "\n");
+  WriteTextFile(stage.File("envelope.json"), EnvelopeJson(report).dump(2) + "\n");
   std::string lines;
   for (const auto& r : outcome.records) lines += r->line.dump() + "\n";
-  WriteText(stage.File("results.jsonl"), lines);
+  WriteTextFile(stage.File("results.jsonl"), lines);
   std::string plot_note;
   if (!GnuplotAvailable()) {
     plot_note = "gnuplot not found: envelope.png skipped";
@@ -180,6 +149,7 @@ int RunEnvelope(const EnvelopeOptions& o) {
     }
   }
   stage.Commit();
+  std::error_code ec;
   fs::remove_all(partial, ec);
 
   fmt::print("digihyd envelope: {} on grid {} ({} points), {} cycles, settled {}\n", base->name,

@@ -10,6 +10,7 @@
 
 #include <fmt/format.h>
 
+#include "cli/study_command.h"
 #include "core/config.h"
 #include "core/gnuplot.h"
 #include "core/staging_dir.h"
@@ -25,19 +26,6 @@ namespace digihyd {
 namespace fs = std::filesystem;
 
 namespace {
-
-void WriteText(const std::string& path, const std::string& text) {
-  std::ofstream f(path);
-  f << text;
-  f.close();
-  if (!f) throw InputError("cannot write " + path);
-}
-
-std::string PartialDir(const std::string& out_dir) {
-  fs::path p = fs::absolute(fs::path(out_dir)).lexically_normal();
-  if (!p.has_filename()) p = p.parent_path();
-  return p.string() + ".partial";
-}
 
 std::vector<std::string> SplitList(const std::string& text) {
   std::vector<std::string> out;
@@ -115,13 +103,7 @@ int RunSweep(const SweepOptions& o) {
 
   { StagingDir probe(o.out_dir); }  // the output folder can be written (checked, not kept)
   const std::string partial = PartialDir(o.out_dir);
-  std::error_code ec;
-  if (!o.resume && fs::exists(partial, ec)) {
-    throw InputError(
-        fmt::format("{} holds the results of an interrupted sweep: add --resume to "
-                    "continue it, or remove that folder",
-                    partial));
-  }
+  CheckNoLeftoverResults(partial, o.resume, "sweep");
 
   nlohmann::json vary_json = nlohmann::json::array(), set_json = nlohmann::json::array();
   for (const std::string& v : o.vary) vary_json.push_back(v);
@@ -149,7 +131,11 @@ int RunSweep(const SweepOptions& o) {
   sim.recorded_cycles = o.settled_cycles;
   sim.metrics = SweepCycleMetrics();
   const JobFunction run = SimulationJobFunction(sim);
-  StreamedCsv streamed(partial + "/sweep.csv", SweepCsvHeader(axes));
+  // One file per mpirun rank (ranks do not share a lock).
+  StreamedCsv streamed(
+      partial + (ranks->size() > 1 ? fmt::format("/sweep.rank{}.csv", ranks->rank())
+                                   : std::string("/sweep.csv")),
+      SweepCsvHeader(axes));
   std::map<std::string, const SweepCase*> by_id;
   for (const SweepCase& c : cases) by_id[c.id] = &c;
   auto run_and_stream = [&](const StudyJob& job, const JobContext& context) {
@@ -177,13 +163,7 @@ int RunSweep(const SweepOptions& o) {
   }
   if (outcome.interrupted || !outcome.Complete()) {
     if (lead) {
-      const std::string hint = o.command_line.find(" --resume") != std::string::npos
-                                   ? o.command_line
-                                   : o.command_line + " --resume";
-      std::fprintf(stderr,
-                   "digihyd: sweep interrupted: %d of %zu runs done, kept in %s/\n"
-                   "digihyd: resume with: %s\n",
-                   outcome.Finished(), jobs.size(), partial.c_str(), hint.c_str());
+      ReportInterrupted("sweep", outcome.Finished(), jobs.size(), "runs", partial, o.command_line);
     }
     return 130;
   }
@@ -199,8 +179,8 @@ int RunSweep(const SweepOptions& o) {
     lines += r.line.dump() + "\n";
     records.push_back(&r);
   }
-  WriteText(stage.File("sweep.csv"), csv);
-  WriteText(stage.File("results.jsonl"), lines);
+  WriteTextFile(stage.File("sweep.csv"), csv);
+  WriteTextFile(stage.File("results.jsonl"), lines);
   std::string plot_note;
   std::vector<std::string> written = {"sweep.csv", "results.jsonl"};
   if (!plots.empty()) {
@@ -216,6 +196,7 @@ int RunSweep(const SweepOptions& o) {
     }
   }
   stage.Commit();
+  std::error_code ec;
   fs::remove_all(partial, ec);
 
   fmt::print("digihyd sweep: {} ({} runs{}), {} cycles, means of the last {}\n", base->name,

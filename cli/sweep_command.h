@@ -6,10 +6,11 @@
 // One closed-loop run per case (study/sweep.h: one key at a time, or every combination with
 // --full-factorial) on the study engine, every core. Each finished run is appended at once to
 // DIR.partial/results.jsonl and, as a CSV row, to DIR.partial/sweep.csv (in the order the runs
-// finish); DIR is written at the end (core/staging_dir.h) with sweep.csv in case order,
-// results.jsonl and sweep_<metric>.png for each --plot metric (skipped without gnuplot). After
-// Ctrl-C or a kill, --resume continues from DIR.partial. Every case's configuration is checked
-// before anything runs: a bad key or value exits 2 naming it, with nothing written.
+// finish; sweep.rank<R>.csv per rank under mpirun); DIR is written at the end (core/staging_dir.h)
+// with sweep.csv in case order, results.jsonl and sweep_<metric>.png for each --plot metric
+// (skipped without gnuplot). After Ctrl-C or a kill, --resume continues from DIR.partial. Every
+// case's configuration is checked before anything runs: a bad key or value exits 2 naming it, with
+// nothing written.
 
 #include <string>
 #include <vector>

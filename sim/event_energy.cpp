@@ -57,6 +57,12 @@ double EventEnergyMeter::SpringForceN(const StateVector& x) const {
   return p.springs.stiffness_n_per_m * y_v + p.springs.preload_n;
 }
 
+void EventEnergyMeter::Powers(const StateVector& x, double* p_act, double* p_net) const {
+  const double f = ActuatorForceN(x);
+  *p_act = f * x[kVa];
+  *p_net = (f - SpringForceN(x)) * x[kVa];
+}
+
 void EventEnergyMeter::Start(double t_start, double t_split, const StateVector& x_start) {
   t_start_ = t_start;
   t_split_ = t_split;
@@ -65,19 +71,15 @@ void EventEnergyMeter::Start(double t_start, double t_split, const StateVector& 
   x_start_ = x_start;
   x_split_ = x_start;
   t_split_seen_ = t_split;
-  const double v = x_start[kVa];
-  const double f = ActuatorForceN(x_start);
-  v_prev_ = v;
-  p_act_prev_ = f * v;
-  p_net_prev_ = (f - SpringForceN(x_start)) * v;
+  v_prev_ = x_start[kVa];
+  Powers(x_start, &p_act_prev_, &p_net_prev_);
   accel_j_[0] = accel_j_[1] = decel_j_[0] = decel_j_[1] = 0.0;
 }
 
 void EventEnergyMeter::Add(double t, const StateVector& x) {
   const double v = x[kVa];
-  const double f = ActuatorForceN(x);
-  const double p_act = f * v;
-  const double p_net = (f - SpringForceN(x)) * v;
+  double p_act = 0.0, p_net = 0.0;
+  Powers(x, &p_act, &p_net);
   const double dt = t - t_prev_;
   const int phase = split_seen_ ? 1 : 0;
   if (dt > 0.0) {

@@ -78,6 +78,8 @@ class EventEnergyMeter {
   void Finish(double t_end, const StateVector& x_end, CycleEventEnergy* out) const;
 
  private:
+  // F_act v_a and (F_act - F_spring) v_a at x.
+  void Powers(const StateVector& x, double* p_act, double* p_net) const;
   const ActuatorPlant* plant_;
   double t_start_ = 0.0, t_split_ = 0.0, t_prev_ = 0.0;
   bool split_seen_ = false;

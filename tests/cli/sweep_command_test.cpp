@@ -22,10 +22,8 @@ namespace {
 
 using digihyd::test_support::Slurp;
 using Result = digihyd::test_support::ProcessResult;
-
-int CountLines(const std::string& s) {
-  return static_cast<int>(std::count(s.begin(), s.end(), '\n'));
-}
+using digihyd::test_support::CountLines;
+using digihyd::test_support::RunUntilRecordsThenSignal;
 
 class SweepCommandTest : public digihyd::test_support::DigihydProcessTest {
  protected:
@@ -95,20 +93,8 @@ TEST_F(SweepCommandTest, InterruptedThenResumedSweepWritesTheSameRows) {
 
   // Ctrl-C once the first run is stored.
   const fs::path results = dir_ / "sw.partial" / "results.jsonl";
-  const pid_t pid = fork();
-  ASSERT_GE(pid, 0);
-  if (pid == 0) {
-    execl("/bin/sh", "sh", "-c", ("exec " + Command(args + (dir_ / "sw").string())).c_str(),
-          static_cast<char*>(nullptr));
-    _exit(127);
-  }
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
-  while (CountLines(Slurp(results)) < 2 && std::chrono::steady_clock::now() < deadline) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(1));
-  }
-  kill(pid, SIGINT);
-  int raw = 0;
-  waitpid(pid, &raw, 0);
+  const int raw =
+      RunUntilRecordsThenSignal(Command(args + (dir_ / "sw").string()), results, 1, SIGINT);
   const Result stopped = Collect(raw);
   ASSERT_EQ(stopped.status, 130) << stopped.err;
   EXPECT_FALSE(fs::exists(dir_ / "sw"));

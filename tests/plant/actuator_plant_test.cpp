@@ -259,6 +259,18 @@ TEST(ActuatorPlantTest, EnergyBalanceClosesWithinOnePercentPerCycle) {
   ExpectBalanceCloses(ActuatorPlant(TwoStageParamsSet(), NoLoad()), "two-stage");
 }
 
+// The right-hand side of the power identity at x with derivative d: d/dt of the mechanical
+// stored energy (a central difference along the motion) + every loss, work and stored rate.
+double PowerIdentityRhs(const ActuatorPlant& plant, const StateVector& x, const StateVector& d) {
+  const double eps = 1e-9;
+  const StateVector xp = x + eps * d, xm = x - eps * d;
+  const double dmech =
+      (plant.MechanicalStoredEnergyJ(xp) - plant.MechanicalStoredEnergyJ(xm)) / (2.0 * eps);
+  return dmech + d[kECompression] + d[kELossSupplyEdge] + d[kELossTankEdge] + d[kELossSupplyEdgeB] +
+         d[kELossTankEdgeB] + d[kELossPipes] + d[kELossRelief] + d[kEFriction] +
+         d[kEContactDamping] + d[kEGasWork] + d[kEReservoir] + d[kECavitation];
+}
+
 TEST(ActuatorPlantTest, InstantaneousPowerBalanceIsAnIdentity) {
   // The energy identity holds for the derivative itself (integration error aside): at any
   // state, pump power = d/dt(stored) + losses + gas + reservoir + cavitation.
@@ -277,15 +289,7 @@ TEST(ActuatorPlantTest, InstantaneousPowerBalanceIsAnIdentity) {
   u.theta0_deg = 120.0;
   StateVector d;
   plant.Derivative(0.0, x, u, &d);
-  // d/dt of the mechanical stored energy, by a central difference along the motion.
-  const double eps = 1e-9;
-  StateVector xp = x + eps * d, xm = x - eps * d;
-  const double dmech =
-      (plant.MechanicalStoredEnergyJ(xp) - plant.MechanicalStoredEnergyJ(xm)) / (2.0 * eps);
-  const double rhs = dmech + d[kECompression] + d[kELossSupplyEdge] + d[kELossTankEdge] +
-                     d[kELossPipes] + d[kELossRelief] + d[kEFriction] + d[kEContactDamping] +
-                     d[kEGasWork] + d[kEReservoir] + d[kECavitation];
-  EXPECT_NEAR(d[kEPump], rhs, 1e-5 * std::abs(d[kEPump]) + 1e-3);
+  EXPECT_NEAR(d[kEPump], PowerIdentityRhs(plant, x, d), 1e-5 * std::abs(d[kEPump]) + 1e-3);
 }
 
 // Flow through the fully open P->A edge in series with the actuator line: the edge loss is
@@ -365,15 +369,7 @@ TEST(ActuatorPlantTest, InstantaneousPowerBalanceHoldsForFourWayAndTwoStage) {
     u.theta0_deg = 200.0;
     StateVector d;
     plant.Derivative(0.0, x, u, &d);
-    const double eps = 1e-9;
-    const StateVector xp = x + eps * d, xm = x - eps * d;
-    const double dmech =
-        (plant.MechanicalStoredEnergyJ(xp) - plant.MechanicalStoredEnergyJ(xm)) / (2.0 * eps);
-    const double rhs = dmech + d[kECompression] + d[kELossSupplyEdge] + d[kELossTankEdge] +
-                       d[kELossSupplyEdgeB] + d[kELossTankEdgeB] + d[kELossPipes] +
-                       d[kELossRelief] + d[kEFriction] + d[kEContactDamping] + d[kEGasWork] +
-                       d[kEReservoir] + d[kECavitation];
-    EXPECT_NEAR(d[kEPump], rhs, 1e-5 * std::abs(d[kEPump]) + 1e-3);
+    EXPECT_NEAR(d[kEPump], PowerIdentityRhs(plant, x, d), 1e-5 * std::abs(d[kEPump]) + 1e-3);
     if (c.params.circuit.kind == CircuitKind::k4Way) {
       // The spool opens the B edge opposite to the A edge.
       PlantOutputs o;
