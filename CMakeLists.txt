@@ -43,11 +43,13 @@ find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(Ceres 2.1 REQUIRED)
 find_package(Threads REQUIRED)
+find_package(NLopt REQUIRED)  # libnlopt-cxx-dev: the sizing optimizer (size/)
 if(DIGIHYD_WITH_MPI)
   find_package(MPI REQUIRED COMPONENTS CXX)
 endif()
 
-# Dependencies point one way: core <- plant, valvebank <- mbdc <- sim <- calibration, study, cli.
+# Dependencies point one way: core <- plant, valvebank <- mbdc <- sim <- calibration, study
+# <- size, cli.
 add_subdirectory(core)
 add_subdirectory(plant)
 add_subdirectory(valvebank)
@@ -55,6 +57,7 @@ add_subdirectory(mbdc)
 add_subdirectory(sim)
 add_subdirectory(calibration)
 add_subdirectory(study)
+add_subdirectory(size)
 add_subdirectory(cli)
 if(DIGIHYD_BUILD_PYTHON)
   add_subdirectory(python)

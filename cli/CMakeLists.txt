@@ -7,9 +7,10 @@ add_executable(digihyd
   fit_command.cpp
   rig_log_command.cpp
   envelope_command.cpp
+  size_command.cpp
   bench_command.cpp)
 target_include_directories(digihyd PRIVATE ${PROJECT_SOURCE_DIR})
-target_link_libraries(digihyd PRIVATE digihyd::sim digihyd::plant digihyd::calibration digihyd::study
+target_link_libraries(digihyd PRIVATE digihyd::sim digihyd::plant digihyd::calibration digihyd::study digihyd::size
                                       CLI11::CLI11 fmt::fmt
                                       nlohmann_json::nlohmann_json)
 digihyd_target_settings(digihyd)

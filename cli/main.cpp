@@ -12,13 +12,14 @@
 
 #include <CLI/CLI.hpp>
 
+#include "cli/bench_command.h"
 #include "cli/completion.h"
 #include "cli/envelope_command.h"
-#include "cli/bench_command.h"
 #include "cli/fit_command.h"
 #include "cli/linearize_command.h"
 #include "cli/rig_log_command.h"
 #include "cli/simulate_command.h"
+#include "cli/size_command.h"
 #include "core/config.h"
 #include "core/data_dir.h"
 #include "core/version.h"
@@ -143,6 +144,47 @@ int main(int argc, char** argv) {
       "--no-progress", [&](std::int64_t) { env.progress = false; }, "No progress line on stderr");
   envelope->add_option("--out", env.out_dir, "Output folder")->required();
   env.command_line = CommandLine(argc, argv);
+  digihyd::SizeOptions size;
+  auto* size_cmd = app.add_subcommand(
+      "size", "Size the nP+nT valve banks over an operating grid and valve faults");
+  size_cmd->add_option("--config", size.config_path, "YAML run configuration (banks, MBDC)")
+      ->required();
+  size_cmd->add_option("--bank", size.bank, "Bank shape nP+nT")->capture_default_str();
+  size_cmd->add_option("--coding", size.coding, "binary, fibonacci, equal or free ratings")
+      ->check(CLI::IsMember({"binary", "fibonacci", "equal", "free"}))
+      ->capture_default_str();
+  size_cmd->add_option("--catalogue", size.catalogue,
+                       "File of available ratings, L/min one per line (default: R20 1-40)");
+  size_cmd->add_option("--evaluate", size.evaluate,
+                       "Judge one bank without search: \"P=2.5,5,10;T=4.5,9,18\"");
+  size_cmd->add_option("--grid", size.grid, "Operating points: default (81), small (4) or a CSV")
+      ->capture_default_str();
+  size_cmd->add_option("--faults", size.faults, "none, stuck-closed or all (also stuck open)")
+      ->check(CLI::IsMember({"none", "stuck-closed", "all"}))
+      ->capture_default_str();
+  size_cmd->add_option("--search", size.search, "optimizer (NLopt Subplex) or exhaustive")
+      ->check(CLI::IsMember({"optimizer", "exhaustive"}))
+      ->capture_default_str();
+  size_cmd->add_option("--budget", size.budget, "Most candidates evaluated")
+      ->check(CLI::Range(1, 100000))
+      ->capture_default_str();
+  size_cmd->add_option("--cycles", size.cycles, "Engine cycles per candidate-point")
+      ->check(CLI::Range(1, 100000))
+      ->capture_default_str();
+  size_cmd->add_option("--settled", size.settled_cycles, "Judge the last K cycles")
+      ->check(CLI::Range(1, 100000))
+      ->capture_default_str();
+  size_cmd->add_option("--gains", size.gains, "rule (from the bank) or config (the file's)")
+      ->check(CLI::IsMember({"rule", "config"}))
+      ->capture_default_str();
+  size_cmd->add_option("--jobs", size.jobs, "Worker threads (0: every core)")
+      ->check(CLI::Range(0, 4096))
+      ->capture_default_str();
+  size_cmd->add_flag("--resume", size.resume, "Continue an interrupted study from DIR.partial/");
+  size_cmd->add_flag_function(
+      "--no-progress", [&](std::int64_t) { size.progress = false; }, "No progress on stderr");
+  size_cmd->add_option("--out", size.out_dir, "Output folder")->required();
+  size.command_line = CommandLine(argc, argv);
   digihyd::BenchOptions bench;
   bench.config_path = digihyd::ShippedConfigPath("w20-exhaust-3p3.yaml");
   auto* bench_cmd = app.add_subcommand(
@@ -183,6 +225,7 @@ int main(int argc, char** argv) {
     if (*fit_cmd) return digihyd::RunFit(fit);
     if (*rig_cmd) return digihyd::RunRigLog(rig);
     if (*envelope) return digihyd::RunEnvelope(env);
+    if (*size_cmd) return digihyd::RunSize(size);
     if (*bench_cmd) return digihyd::RunBench(bench);
     if (*completion) {
       std::fputs(digihyd::BashCompletion(app).c_str(), stdout);

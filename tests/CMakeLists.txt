@@ -1,5 +1,5 @@
 # tests/ mirrors the source folders: one GoogleTest file per source file.
-foreach(folder core plant valvebank mbdc sim calibration study cli)
+foreach(folder core plant valvebank mbdc sim calibration study size cli)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${folder}/CMakeLists.txt)
     add_subdirectory(${folder})
   endif()
