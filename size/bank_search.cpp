@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <exception>
 #include <numeric>
 #include <set>
 
@@ -249,6 +250,7 @@ SearchResult RunOptimizerSearch(const BankShape& shape, const SearchBox& box,
     const BankShape* shape = nullptr;
     SizingEvaluator* evaluator = nullptr;
     int calls = 0;
+    std::exception_ptr error;  // what the study threw (NLopt would turn it into its own)
     BankCandidate best;
     double best_f = INFINITY;
   } ctx;
@@ -260,7 +262,13 @@ SearchResult RunOptimizerSearch(const BankShape& shape, const SearchBox& box,
     for (double v : y) q.push_back(RoundToMilli(std::exp(v)));
     const BankCandidate cand = CandidateFromVariables(*c->shape, q);
     ++c->calls;
-    const CandidateScore s = c->evaluator->Evaluate({cand}, "optimizer").front();
+    CandidateScore s;
+    try {
+      s = c->evaluator->Evaluate({cand}, "optimizer").front();
+    } catch (...) {
+      c->error = std::current_exception();
+      throw nlopt::forced_stop();
+    }
     if (c->evaluator->interrupted()) throw nlopt::forced_stop();
     // The worst-case error (mm, a failed run as 100 mm), then a small share for the points
     // that miss, so that plateaus of equal worst error still lead somewhere.
@@ -306,6 +314,7 @@ SearchResult RunOptimizerSearch(const BankShape& shape, const SearchBox& box,
   } catch (const std::runtime_error&) {
     // nlopt::roundoff_limited and the like: the best point so far stands.
   }
+  if (ctx.error) std::rethrow_exception(ctx.error);
   if (!evaluator->interrupted() && std::isfinite(ctx.best_f)) {
     // Round the best continuous candidate to the catalogue.
     std::vector<BankCandidate> rounded;

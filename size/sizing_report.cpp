@@ -81,7 +81,7 @@ std::string RankingConsoleTable(const std::vector<CandidateScore>& ranking, int 
   if (best >= 0) {
     const CandidateScore& b = ranking[static_cast<std::size_t>(best)];
     s += fmt::format(
-        "best (catalogue ratings): {}: worst-case error {} mm, {} of {} points meeting every "
+        "best: {}: worst-case error {} mm, {} of {} points meeting every "
         "requirement\n",
         b.id, Mm(b.worst_case_error_m), b.points_meeting, b.points_total);
   }

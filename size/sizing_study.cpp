@@ -256,6 +256,9 @@ std::vector<CandidateScore> SizingEvaluator::Evaluate(const std::vector<BankCand
     }
     StudyOptions o = options_;
     o.resume = first_batch_ ? options_.resume : true;
+    o.progress.label = fmt::format(
+        "{} [candidate {}{}]", options_.progress.label, scored_.size() + 1,
+        fresh.size() > 1 ? fmt::format("-{}", scored_.size() + fresh.size()) : std::string());
     first_batch_ = false;
     const StudyOutcome outcome = RunStudy(jobs, SizingJobFunction(settings_.settled_cycles), o);
     jobs_done_before_ += outcome.done_before;
