@@ -8,6 +8,7 @@ add_executable(digihyd
   rig_log_command.cpp
   envelope_command.cpp
   size_command.cpp
+  study_command_support.cpp
   bench_command.cpp)
 target_include_directories(digihyd PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(digihyd PRIVATE digihyd::sim digihyd::plant digihyd::calibration digihyd::study digihyd::size

@@ -9,6 +9,7 @@
 
 #include <fmt/format.h>
 
+#include "cli/study_command_support.h"
 #include "core/config.h"
 #include "core/gnuplot.h"
 #include "core/staging_dir.h"
@@ -27,28 +28,6 @@
 namespace digihyd {
 
 namespace fs = std::filesystem;
-
-namespace {
-
-void WriteText(const std::string& path, const std::string& text) {
-  std::ofstream f(path);
-  f << text;
-  f.close();
-  if (!f) throw InputError("cannot write " + path);
-}
-
-std::string PartialDir(const std::string& out_dir) {
-  fs::path p = fs::absolute(fs::path(out_dir)).lexically_normal();
-  if (!p.has_filename()) p = p.parent_path();
-  return p.string() + ".partial";
-}
-
-std::string ResumeHint(const std::string& command_line) {
-  if (command_line.find(" --resume") != std::string::npos) return command_line;
-  return command_line + " --resume";
-}
-
-}  // namespace
 
 int RunSize(const SizeOptions& o) {
   if (o.settled_cycles > o.cycles) {
@@ -104,7 +83,7 @@ int RunSize(const SizeOptions& o) {
   }
 
   { StagingDir probe(o.out_dir); }  // the output folder can be written
-  const std::string partial = PartialDir(o.out_dir);
+  const std::string partial = StudyPartialDir(o.out_dir);
   std::error_code ec;
   if (!o.resume && fs::exists(partial, ec)) {
     throw InputError(fmt::format(
@@ -158,7 +137,8 @@ int RunSize(const SizeOptions& o) {
       std::fprintf(stderr,
                    "digihyd: size interrupted: %zu candidate(s) complete, kept in %s/\n"
                    "digihyd: resume with: %s\n",
-                   evaluator.scored().size(), partial.c_str(), ResumeHint(o.command_line).c_str());
+                   evaluator.scored().size(), partial.c_str(),
+                   StudyResumeHint(o.command_line).c_str());
     }
     return 130;
   }
@@ -185,16 +165,16 @@ int RunSize(const SizeOptions& o) {
 
   StagingDir stage(o.out_dir);
   WriteRankingCsv(result.ranking, stage.File("ranking.csv"));
-  WriteText(stage.File("report.md"), RankingMarkdown(info, result.ranking, result.best));
+  WriteTextFile(stage.File("report.md"), RankingMarkdown(info, result.ranking, result.best));
   if (result.best >= 0) {
-    WriteText(stage.File("best.yaml"),
-              BestYaml(settings, result.ranking[static_cast<std::size_t>(result.best)]));
+    WriteTextFile(stage.File("best.yaml"),
+                  BestYaml(settings, result.ranking[static_cast<std::size_t>(result.best)]));
   }
   {
     ResultStore store(partial, so.header);
     std::string lines;
     for (const auto& [id, rec] : store.ReadAll()) lines += rec.line.dump() + "\n";
-    WriteText(stage.File("results.jsonl"), lines);
+    WriteTextFile(stage.File("results.jsonl"), lines);
   }
   std::string plot_note;
   if (!GnuplotAvailable()) {

@@ -2,7 +2,13 @@
 // Test fixture for end-to-end tests of the digihyd program: a fresh folder per test, running
 // the program with stdout and stderr captured, and the checks every command shares.
 
+#include <signal.h>
 #include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <thread>
 
 #include <cstdlib>
 #include <filesystem>
@@ -24,6 +30,31 @@ inline std::string Slurp(const std::filesystem::path& p) {
   std::stringstream ss;
   ss << f.rdbuf();
   return ss.str();
+}
+
+inline int CountLines(const std::string& s) {
+  return static_cast<int>(std::count(s.begin(), s.end(), '\n'));
+}
+
+// Starts `command` (a shell command line) and sends it `signal` once the results file `results`
+// holds `records` records after its header line; returns the raw wait status.
+inline int RunUntilRecordsThenSignal(const std::string& command,
+                                     const std::filesystem::path& results, int records,
+                                     int signal) {
+  const pid_t pid = fork();
+  if (pid < 0) return -1;
+  if (pid == 0) {
+    execl("/bin/sh", "sh", "-c", ("exec " + command).c_str(), static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
+  while (CountLines(Slurp(results)) < records + 1 && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  kill(pid, signal);
+  int raw = 0;
+  waitpid(pid, &raw, 0);
+  return raw;
 }
 
 class DigihydProcessTest : public ::testing::Test {

@@ -27,9 +27,8 @@ namespace {
 using digihyd::test_support::Slurp;
 using Result = digihyd::test_support::ProcessResult;
 
-int CountLines(const std::string& s) {
-  return static_cast<int>(std::count(s.begin(), s.end(), '\n'));
-}
+using digihyd::test_support::CountLines;
+using digihyd::test_support::RunUntilRecordsThenSignal;
 
 class SizeCommandTest : public digihyd::test_support::DigihydProcessTest {
  protected:
@@ -138,25 +137,6 @@ TEST_F(SizeCommandTest, BadInputExitsTwoWithOneLineAndWritesNothing) {
     EXPECT_FALSE(fs::exists(out));
     EXPECT_FALSE(fs::exists(dir_ / "out.partial"));
   }
-}
-
-// Starts the command and sends `signal` once `results` holds `records` records.
-int RunUntilRecordsThenSignal(const std::string& command, const fs::path& results, int records,
-                              int signal) {
-  const pid_t pid = fork();
-  if (pid < 0) return -1;
-  if (pid == 0) {
-    execl("/bin/sh", "sh", "-c", ("exec " + command).c_str(), static_cast<char*>(nullptr));
-    _exit(127);
-  }
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
-  while (CountLines(Slurp(results)) < records + 1 && std::chrono::steady_clock::now() < deadline) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(1));
-  }
-  kill(pid, signal);
-  int raw = 0;
-  waitpid(pid, &raw, 0);
-  return raw;
 }
 
 TEST_F(SizeCommandTest, KillNineThenResumeGivesTheUninterruptedRanking) {
