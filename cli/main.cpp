@@ -1,5 +1,5 @@
-// digihyd: simulate, linearize, fit, synthesize rig logs, evaluate operating envelopes and
-// benchmark the controller step for the digital-hydraulic EHVA.
+// digihyd: simulate, linearize, fit, synthesize rig logs, evaluate operating envelopes, size valve
+// banks and benchmark the controller step for the digital-hydraulic EHVA.
 //
 // Exit status: 0 success, 2 bad input (one message on stderr, no output folder left behind),
 // 3 a simulation that diverged (message names time, crank angle and state), 130 a study
