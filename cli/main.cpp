@@ -1,5 +1,5 @@
-// digihyd: simulate, linearize, fit, synthesize rig logs, evaluate operating envelopes and
-// benchmark the controller step for the digital-hydraulic EHVA.
+// digihyd: simulate, linearize, fit, synthesize rig logs, evaluate operating envelopes, size valve
+// banks and benchmark the controller step for the digital-hydraulic EHVA.
 //
 // Exit status: 0 success, 2 bad input (one message on stderr, no output folder left behind),
 // 3 a simulation that diverged (message names time, crank angle and state), 130 a study
@@ -20,6 +20,7 @@
 #include "cli/rig_log_command.h"
 #include "cli/simulate_command.h"
 #include "cli/sweep_command.h"
+#include "cli/size_command.h"
 #include "core/config.h"
 #include "core/data_dir.h"
 #include "core/version.h"
@@ -168,6 +169,47 @@ int main(int argc, char** argv) {
       "--no-progress", [&](std::int64_t) { swp.progress = false; }, "No progress line on stderr");
   sweep->add_option("--out", swp.out_dir, "Output folder")->required();
   swp.command_line = CommandLine(argc, argv);
+  digihyd::SizeOptions size;
+  auto* size_cmd = app.add_subcommand(
+      "size", "Size the nP+nT valve banks over an operating grid and valve faults");
+  size_cmd->add_option("--config", size.config_path, "YAML run configuration (banks, MBDC)")
+      ->required();
+  size_cmd->add_option("--bank", size.bank, "Bank shape nP+nT")->capture_default_str();
+  size_cmd->add_option("--coding", size.coding, "binary, fibonacci, equal or free ratings")
+      ->check(CLI::IsMember({"binary", "fibonacci", "equal", "free"}))
+      ->capture_default_str();
+  size_cmd->add_option("--catalogue", size.catalogue,
+                       "File of available ratings, L/min one per line (default: R20 1-40)");
+  size_cmd->add_option("--evaluate", size.evaluate,
+                       "Judge one bank without search: \"P=2.5,5,10;T=4.5,9,18\"");
+  size_cmd->add_option("--grid", size.grid, "Operating points: default (81), small (4) or a CSV")
+      ->capture_default_str();
+  size_cmd->add_option("--faults", size.faults, "none, stuck-closed or all (also stuck open)")
+      ->check(CLI::IsMember({"none", "stuck-closed", "all"}))
+      ->capture_default_str();
+  size_cmd->add_option("--search", size.search, "optimizer (NLopt Subplex) or exhaustive")
+      ->check(CLI::IsMember({"optimizer", "exhaustive"}))
+      ->capture_default_str();
+  size_cmd->add_option("--budget", size.budget, "Most candidates evaluated")
+      ->check(CLI::Range(1, 100000))
+      ->capture_default_str();
+  size_cmd->add_option("--cycles", size.cycles, "Engine cycles per candidate-point")
+      ->check(CLI::Range(1, 100000))
+      ->capture_default_str();
+  size_cmd->add_option("--settled", size.settled_cycles, "Judge the last K cycles")
+      ->check(CLI::Range(1, 100000))
+      ->capture_default_str();
+  size_cmd->add_option("--gains", size.gains, "rule (from the bank) or config (the file's)")
+      ->check(CLI::IsMember({"rule", "config"}))
+      ->capture_default_str();
+  size_cmd->add_option("--jobs", size.jobs, "Worker threads (0: every core)")
+      ->check(CLI::Range(0, 4096))
+      ->capture_default_str();
+  size_cmd->add_flag("--resume", size.resume, "Continue an interrupted study from DIR.partial/");
+  size_cmd->add_flag_function(
+      "--no-progress", [&](std::int64_t) { size.progress = false; }, "No progress on stderr");
+  size_cmd->add_option("--out", size.out_dir, "Output folder")->required();
+  size.command_line = CommandLine(argc, argv);
   digihyd::BenchOptions bench;
   bench.config_path = digihyd::ShippedConfigPath("w20-exhaust-3p3.yaml");
   auto* bench_cmd = app.add_subcommand(
@@ -209,6 +251,7 @@ int main(int argc, char** argv) {
     if (*rig_cmd) return digihyd::RunRigLog(rig);
     if (*envelope) return digihyd::RunEnvelope(env);
     if (*sweep) return digihyd::RunSweep(swp);
+    if (*size_cmd) return digihyd::RunSize(size);
     if (*bench_cmd) return digihyd::RunBench(bench);
     if (*completion) {
       std::fputs(digihyd::BashCompletion(app).c_str(), stdout);

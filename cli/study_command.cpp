@@ -35,12 +35,15 @@ void CheckNoLeftoverResults(const std::string& partial, bool resume, const std::
   }
 }
 
+std::string ResumeCommand(const std::string& command_line) {
+  return command_line.find(" --resume") != std::string::npos ? command_line
+                                                             : command_line + " --resume";
+}
+
 void ReportInterrupted(const std::string& what, int done, std::size_t total,
                        const std::string& unit, const std::string& partial,
                        const std::string& command_line) {
-  const std::string hint = command_line.find(" --resume") != std::string::npos
-                               ? command_line
-                               : command_line + " --resume";
+  const std::string hint = ResumeCommand(command_line);
   std::fprintf(stderr,
                "digihyd: %s interrupted: %d of %zu %s done, kept in %s/\n"
                "digihyd: resume with: %s\n",

@@ -17,6 +17,9 @@ std::string PartialDir(const std::string& out_dir);
 // run", "sweep").
 void CheckNoLeftoverResults(const std::string& partial, bool resume, const std::string& what);
 
+// The command line with --resume added (once).
+std::string ResumeCommand(const std::string& command_line);
+
 // Prints to stderr that the study `what` stopped with `done` of `total` `unit` finished,
 // where the results are and the command that resumes it.
 void ReportInterrupted(const std::string& what, int done, std::size_t total,
