@@ -4,6 +4,7 @@ digihyd_add_library(calibration
     rig_log.cpp
     signal_conditioning.cpp
     valve_fit.cpp
+    fit_uncertainty.cpp
     rig_log_synthesis.cpp
     fit_report.cpp
   DEPS digihyd::core digihyd::plant digihyd::valvebank Ceres::ceres Eigen3::Eigen

@@ -40,19 +40,40 @@ double Median(std::vector<double> v) {
 
 }  // namespace
 
+std::string ModelMismatchWarning(const FitSummary& s) {
+  if (!s.model_mismatch) return "";
+  std::ostringstream out;
+  out << "model mismatch: residual " << Number(s.residual_to_noise, "%.1f")
+      << "x the noise floor, estimates biased; see residuals.png";
+  if (!s.largest_residual_windows.empty()) {
+    out << "; largest residuals at";
+    for (std::size_t i = 0; i < s.largest_residual_windows.size(); ++i) {
+      const ResidualWindow& w = s.largest_residual_windows[i];
+      out << (i > 0 ? "," : "") << " " << Number(w.t_begin_s, "%.3f") << "-"
+          << Number(w.t_end_s, "%.3f") << " s";
+      if (s.logs.size() > 1) out << " (log " << w.log_index + 1 << ")";
+      out << " (RMS " << Number(w.rms * 1e-3, "%.0f") << " kPa)";
+    }
+  }
+  return out.str();
+}
+
 std::string FitSummaryTable(const FitSummary& s) {
   std::ostringstream out;
   char line[256];
-  std::snprintf(line, sizeof(line), "%-22s %14s %12s %12s  %s\n", "parameter", "estimate",
-                "+-1 sigma", "initial", "unit");
+  std::snprintf(line, sizeof(line), "%-22s %14s %12s %12s %12s  %s\n", "parameter", "estimate",
+                "+-1 sigma GN", "+-1 sigma CR", "initial", "unit");
   out << line;
   for (const FitParameter& p : s.parameters) {
     if (!p.fitted) continue;
-    std::snprintf(line, sizeof(line), "%-22s %14s %12s %12s  %s\n", p.name.c_str(),
+    std::snprintf(line, sizeof(line), "%-22s %14s %12s %12s %12s  %s\n", p.name.c_str(),
                   Number(p.estimate).c_str(), Number(p.sigma, "%.3g").c_str(),
-                  Number(p.initial).c_str(), p.unit.c_str());
+                  Number(p.sigma_sandwich, "%.3g").c_str(), Number(p.initial).c_str(),
+                  p.unit.c_str());
     out << line;
   }
+  out << "sigma GN: Gauss-Newton (white residuals); sigma CR: cluster-robust sandwich over "
+      << s.sandwich_clusters << " clusters (time-correlated residuals)\n";
   bool fixed_header = false;
   for (const FitParameter& p : s.parameters) {
     if (p.fitted) continue;
@@ -65,6 +86,22 @@ std::string FitSummaryTable(const FitSummary& s) {
   if (fixed_header) out << "\n";
   out << "final stage: " << s.final_stage << ", residual RMS " << Number(s.residual_rms, "%.4g")
       << " " << s.residual_unit << " (robust scale " << Number(s.robust_scale, "%.4g") << ")\n";
+  if (s.noise_floor_pa > 0.0) {
+    out << "noise floor (p_A sensor, from the log): " << Number(s.noise_floor_pa, "%.4g")
+        << " Pa; residual " << Number(s.residual_to_noise, "%.2f") << "x the noise floor\n";
+  }
+  if (s.model_mismatch) out << ModelMismatchWarning(s) << "\n";
+  if (s.logs.size() > 1) {
+    out << "per log:      samples used   residual RMS [Pa]   noise floor [Pa]   ratio\n";
+    for (std::size_t i = 0; i < s.logs.size(); ++i) {
+      const FitLogStatistics& l = s.logs[i];
+      std::snprintf(
+          line, sizeof(line), "  log %-3zu %16zu %18s %18s %7s\n", i + 1, l.samples_used,
+          Number(l.residual_rms, "%.4g").c_str(), Number(l.noise_floor_pa, "%.4g").c_str(),
+          Number(l.noise_floor_pa > 0 ? l.residual_rms / l.noise_floor_pa : NAN, "%.2f").c_str());
+      out << line;
+    }
+  }
   out << "samples: " << s.samples_total << " in the logs, " << s.samples_used << " used, "
       << s.samples_discounted << " discounted (" << s.samples_unusable << " unusable, "
       << s.input_glitches << " input glitches, " << s.residual_outliers
@@ -91,6 +128,7 @@ std::string FitSummaryJson(const FitSummary& s, int indent) {
                       {"rating_lpm", v.rating_lpm},
                       {"rating_dp_mpa", units::ToMPa(v.rating_dp_pa)},
                       {"rating_lpm_sigma", JsonNumber(v.rating_lpm_sigma)},
+                      {"rating_lpm_sigma_sandwich", JsonNumber(v.rating_lpm_sigma_sandwich)},
                       {"delay_on_s", v.delay_on_s},
                       {"transition_on_s", v.transition_on_s},
                       {"delay_off_s", v.delay_off_s},
@@ -103,6 +141,28 @@ std::string FitSummaryJson(const FitSummary& s, int indent) {
   j["valves"] = valves;
   j["bulk_modulus_pa"] = s.bulk_modulus_pa;
   j["bulk_modulus_pa_sigma"] = JsonNumber(s.bulk_modulus_pa_sigma);
+  j["bulk_modulus_pa_sigma_sandwich"] = JsonNumber(s.bulk_modulus_pa_sigma_sandwich);
+  j["sandwich_clusters"] = s.sandwich_clusters;
+  j["noise_floor_pa"] = s.noise_floor_pa;
+  j["residual_to_noise"] = s.residual_to_noise;
+  j["model_mismatch"] = s.model_mismatch;
+  if (s.model_mismatch) j["warning"] = ModelMismatchWarning(s);
+  nlohmann::json windows = nlohmann::json::array();
+  for (const ResidualWindow& w : s.largest_residual_windows) {
+    windows.push_back({{"log", w.log_index + 1},
+                       {"t_begin_s", w.t_begin_s},
+                       {"t_end_s", w.t_end_s},
+                       {"rms", w.rms}});
+  }
+  j["largest_residual_windows"] = windows;
+  nlohmann::json logs = nlohmann::json::array();
+  for (const FitLogStatistics& l : s.logs) {
+    logs.push_back({{"samples_used", l.samples_used},
+                    {"residual_rms", l.residual_rms},
+                    {"noise_floor_pa", l.noise_floor_pa},
+                    {"quiet_samples", l.quiet_samples}});
+  }
+  j["logs"] = logs;
   j["dead_volume_a_m3"] = s.dead_volume_a_m3;
   j["dead_volume_a_m3_sigma"] = JsonNumber(s.dead_volume_a_m3_sigma);
   j["transition_dp_pa"] = s.transition_dp_pa;
@@ -123,6 +183,7 @@ std::string FitSummaryJson(const FitSummary& s, int indent) {
                       {"unit", p.unit},
                       {"estimate", p.estimate},
                       {"sigma", JsonNumber(p.sigma)},
+                      {"sigma_sandwich", JsonNumber(p.sigma_sandwich)},
                       {"initial", p.initial},
                       {"fitted", p.fitted}});
   }

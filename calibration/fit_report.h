@@ -19,6 +19,9 @@
 
 namespace digihyd {
 
+// "model mismatch: residual 5.6x the noise floor, estimates biased; see residuals.png; largest
+// residuals at ..." when FitSummary::model_mismatch, else empty.
+std::string ModelMismatchWarning(const FitSummary& summary);
 std::string FitSummaryTable(const FitSummary& summary);
 std::string FitSummaryJson(const FitSummary& summary, int indent = 2);
 std::string FitYamlFragment(const FitSummary& summary, const FitModel& model);

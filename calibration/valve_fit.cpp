@@ -10,9 +10,11 @@
 #include <cmath>
 #include <cstdlib>
 #include <limits>
+#include <map>
 #include <memory>
 #include <type_traits>
 
+#include "calibration/fit_uncertainty.h"
 #include "calibration/signal_conditioning.h"
 #include "calibration/valve_response_model.h"
 #include "core/config.h"
@@ -132,6 +134,8 @@ struct PreparedLog {
   std::vector<double> y2, ps2, pt2, pa2, pa_meas;
   std::vector<std::vector<CommandEdge>> edges;  // per valve (supply then tank)
   std::vector<bool> initially_open;
+  double noise_floor_pa = 0.0;  // p_A sensor noise (RobustNoiseSigma over quiet samples)
+  std::size_t quiet_samples = 0;
 };
 
 struct ValveTrack {
@@ -401,6 +405,47 @@ PreparedLog Prepare(const RigLog& log, const FitModel& model, const FitOptions& 
     bool initial = false;
     out.edges[static_cast<std::size_t>(v)] = ExtractCommandEdges(log.time_s, cmd, &initial);
     out.initially_open[static_cast<std::size_t>(v)] = initial;
+  }
+
+  // Noise floor of p_A: at rest (|v| below 5 mm/s), every valve commanded closed and no command
+  // edge within the last 3 ms (several valve responses), p_A is flat and its second differences
+  // are the sensor's. Fallback when the log has too few quiet samples: every sample.
+  const double settle = 3e-3;
+  std::vector<double> last_edge(n, -1e300);
+  {
+    std::vector<std::size_t> next(out.edges.size(), 0);
+    double latest = -1e300;
+    for (std::size_t k = 0; k < n; ++k) {
+      for (std::size_t v = 0; v < out.edges.size(); ++v) {
+        const auto& e = out.edges[v];
+        while (next[v] < e.size() && e[next[v]].time_s <= out.t[k]) {
+          latest = std::max(latest, e[next[v]].time_s);
+          ++next[v];
+        }
+      }
+      last_edge[k] = latest;
+    }
+  }
+  std::vector<double> quiet(n, kNaN);
+  for (std::size_t k = 0; k < n; ++k) {
+    bool closed = true;
+    for (int v = 0; v < n_valves && closed; ++v) {
+      const std::vector<std::uint8_t>& cmd =
+          v < n_supply ? log.cmd_supply[static_cast<std::size_t>(v)]
+                       : log.cmd_tank[static_cast<std::size_t>(v - n_supply)];
+      closed = cmd[k] == 0;
+    }
+    const bool settled = std::isfinite(out.t[k]) && out.t[k] - last_edge[k] >= settle;
+    if (closed && settled && std::isfinite(out.v1[k]) && std::abs(out.v1[k]) < 5e-3) {
+      quiet[k] = out.pa_meas[k];
+      ++out.quiet_samples;
+    }
+  }
+  if (out.quiet_samples >= 50) {
+    out.noise_floor_pa = RobustNoiseSigma(quiet);
+  } else {
+    out.quiet_samples = 0;
+    out.noise_floor_pa = RobustNoiseSigma(out.pa_meas);
   }
   return out;
 }
@@ -1016,13 +1061,22 @@ FitSummary FitValveBanks(const FitModel& model, const std::vector<RigLog>& logs,
   }
   double sum_sq = 0.0;
   std::size_t rms_count = 0;
+  ResidualSamples rows;  // every residual row, in problem order
+  std::vector<double> log_sum_sq(prepared.size(), 0.0);
+  std::vector<std::size_t> log_count(prepared.size(), 0);
+  summary.logs.resize(prepared.size());
   {
     std::size_t idx = 0;
     for (const Segment& s : *final_segments) {
       const std::size_t first = output_error ? s.begin + 1 : s.begin;
       for (std::size_t i = first; i < s.end; ++i, ++idx) {
+        rows.log_index.push_back(s.log_index);
+        rows.time_s.push_back(s.log->t[i]);
+        rows.residual.push_back(raw[idx]);
+        rows.counted.push_back(0);
         if (!exists[idx]) continue;
         ++summary.samples_used;
+        ++summary.logs[static_cast<std::size_t>(s.log_index)].samples_used;
         const double r = raw[idx];
         std::uint8_t& d = discounted[static_cast<std::size_t>(s.log_index)][i];
         if (std::abs(r) > options.loss_scale * scale) {
@@ -1031,6 +1085,9 @@ FitSummary FitValveBanks(const FitModel& model, const std::vector<RigLog>& logs,
         } else if (!d) {
           sum_sq += r * r;
           ++rms_count;
+          rows.counted.back() = 1;
+          log_sum_sq[static_cast<std::size_t>(s.log_index)] += r * r;
+          ++log_count[static_cast<std::size_t>(s.log_index)];
         }
         if (options.keep_residual_trace) {
           const PreparedLog& log = *s.log;
@@ -1052,6 +1109,28 @@ FitSummary FitValveBanks(const FitModel& model, const std::vector<RigLog>& logs,
     for (std::uint8_t x : d) summary.samples_discounted += x;
   }
   summary.residual_rms = rms_count > 0 ? std::sqrt(sum_sq / static_cast<double>(rms_count)) : 0.0;
+
+  // ---- Noise floor, model mismatch ----
+  {
+    std::vector<double> floors;
+    for (std::size_t li = 0; li < prepared.size(); ++li) {
+      FitLogStatistics& ls = summary.logs[li];
+      ls.residual_rms =
+          log_count[li] > 0 ? std::sqrt(log_sum_sq[li] / static_cast<double>(log_count[li])) : 0.0;
+      ls.noise_floor_pa = prepared[li].noise_floor_pa;
+      ls.quiet_samples = prepared[li].quiet_samples;
+      floors.push_back(ls.noise_floor_pa);
+    }
+    std::nth_element(floors.begin(),
+                     floors.begin() + static_cast<std::ptrdiff_t>(floors.size() / 2), floors.end());
+    summary.noise_floor_pa = floors[floors.size() / 2];
+    if (output_error && summary.noise_floor_pa > 0.0) {
+      summary.residual_to_noise = summary.residual_rms / summary.noise_floor_pa;
+      summary.model_mismatch = summary.residual_to_noise > options.mismatch_ratio;
+    }
+    summary.largest_residual_windows =
+        LargestResidualWindows(rows, options.residual_window_s, options.mismatch_windows);
+  }
 
   // ---- Covariance of the fitted parameters (robust objective at the solution) ----
   struct Entry {
@@ -1089,6 +1168,7 @@ FitSummary FitValveBanks(const FitModel& model, const std::vector<RigLog>& logs,
     }
   }
   std::vector<double> sigma(entries.size(), kNaN);
+  std::vector<double> sigma_sandwich(entries.size(), kNaN);
   if (options.compute_covariance && !cov_blocks.empty() && scale > 0.0) {
     std::unique_ptr<ceres::LossFunction> loss = MakeLoss(options.loss, options.loss_scale);
     final_stage->context().scale = scale;
@@ -1147,6 +1227,45 @@ FitSummary FitValveBanks(const FitModel& model, const std::vector<RigLog>& logs,
         summary.correlations.resize(static_cast<std::size_t>(options.correlation_pairs));
       }
     }
+    // Cluster-robust sandwich over clusters of about cluster_s (same robust weighting).
+    {
+      ceres::Problem::EvaluateOptions eo;
+      eo.residual_blocks = final_stage->ids();
+      eo.parameter_blocks = cov_blocks;
+      double cost = 0.0;
+      std::vector<double> psi;
+      ceres::CRSMatrix jacobian;
+      problem.Evaluate(eo, &cost, &psi, nullptr, &jacobian);
+      std::vector<int> cluster(rows.time_s.size(), -1);
+      std::map<std::pair<int, long>, int> ids;
+      std::vector<double> log_start(prepared.size(), kNaN);
+      for (std::size_t i = 0; i < rows.time_s.size(); ++i) {
+        if (!exists[i]) continue;
+        const int li = rows.log_index[i];
+        double& t0 = log_start[static_cast<std::size_t>(li)];
+        if (std::isnan(t0)) t0 = rows.time_s[i];
+        const long c = static_cast<long>(std::floor((rows.time_s[i] - t0) / options.cluster_s));
+        cluster[i] = ids.try_emplace({li, c}, static_cast<int>(ids.size())).first->second;
+      }
+      const Eigen::MatrixXd sandwich =
+          ClusterSandwichCovariance(jacobian, psi, cluster, &summary.sandwich_clusters);
+      std::vector<int> offset(cov_blocks.size());
+      int total = 0;
+      for (std::size_t a = 0; a < cov_blocks.size(); ++a) {
+        offset[a] = total;
+        total += problem.ParameterBlockSize(cov_blocks[a]);
+      }
+      if (sandwich.rows() == total) {
+        for (std::size_t e = 0; e < entries.size(); ++e) {
+          auto it = std::find(cov_blocks.begin(), cov_blocks.end(), entries[e].block);
+          if (it == cov_blocks.end()) continue;
+          const int pos =
+              offset[static_cast<std::size_t>(it - cov_blocks.begin())] + entries[e].index;
+          const double var = sandwich(pos, pos);
+          sigma_sandwich[e] = var >= 0.0 ? std::sqrt(var) : kNaN;
+        }
+      }
+    }
     final_stage->context().loss = nullptr;
   }
 
@@ -1157,6 +1276,7 @@ FitSummary FitValveBanks(const FitModel& model, const std::vector<RigLog>& logs,
     p.unit = entries[e].unit;
     p.estimate = entries[e].block[entries[e].index];
     p.sigma = sigma[e];
+    p.sigma_sandwich = sigma_sandwich[e];
     p.initial = entries[e].initial;
     p.fitted = fitted(entries[e].block);
     summary.parameters.push_back(p);
@@ -1168,6 +1288,7 @@ FitSummary FitValveBanks(const FitModel& model, const std::vector<RigLog>& logs,
     ve.rating_lpm = store.rating[v][0];
     const std::size_t base = static_cast<std::size_t>(v) * 5;
     ve.rating_lpm_sigma = sigma[base];
+    ve.rating_lpm_sigma_sandwich = sigma_sandwich[base];
     ve.rating_dp_pa =
         v < mc.supply_count
             ? model.supply_valves[static_cast<std::size_t>(v)].rating_dp_pa
@@ -1185,6 +1306,7 @@ FitSummary FitValveBanks(const FitModel& model, const std::vector<RigLog>& logs,
   const std::size_t g = static_cast<std::size_t>(n_valves) * 5;
   summary.bulk_modulus_pa = store.bulk * kPaPerSolverBulk;
   summary.bulk_modulus_pa_sigma = sigma[g] * kPaPerSolverBulk;
+  summary.bulk_modulus_pa_sigma_sandwich = sigma_sandwich[g] * kPaPerSolverBulk;
   summary.dead_volume_a_m3 = store.dead_volume * kM3PerSolverVolume;
   summary.dead_volume_a_m3_sigma = sigma[g + 1] * kM3PerSolverVolume;
   summary.transition_dp_pa = store.dpt * kPaPerSolverDpt;

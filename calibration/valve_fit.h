@@ -113,7 +113,16 @@ struct FitOptions {
   int robust_passes = 2;               // re-estimate the residual scale and solve again
   int num_threads = 1;
   bool compute_covariance = true;
-  int correlation_pairs = 5;        // strongest |correlation| pairs reported
+  int correlation_pairs = 5;  // strongest |correlation| pairs reported
+  // Cluster-robust (sandwich) covariance beside Gauss-Newton: residuals summed over clusters
+  // of about cluster_s of consecutive samples, clusters taken as independent.
+  double cluster_s = 0.02;
+  // Model mismatch: flagged when the residual RMS exceeds mismatch_ratio x the noise floor
+  // estimated from the log itself; the windows (residual_window_s) of largest residual RMS are
+  // listed.
+  double mismatch_ratio = 2.0;
+  double residual_window_s = 0.02;
+  int mismatch_windows = 3;
   bool keep_residual_trace = true;  // FitSummary::trace for plots
   // Returns false and says why for out-of-range values.
   bool IsValid(std::string* why) const;
@@ -124,7 +133,8 @@ struct FitParameter {
   std::string name;  // e.g. "rating_p1", "delay_on_t2", "bulk_modulus"
   std::string unit;  // display unit: "L/min", "ms", "MPa", "cm^3"
   double estimate = 0.0;
-  double sigma = 0.0;  // 1 sigma, NaN when not available
+  double sigma = 0.0;           // 1 sigma (Gauss-Newton), NaN when not available
+  double sigma_sandwich = 0.0;  // 1 sigma (cluster-robust sandwich), NaN when not available
   double initial = 0.0;
   bool fitted = true;
 };
@@ -133,7 +143,8 @@ struct FitValveEstimate {
   char edge = 'P';  // 'P' (P->A) or 'T' (A->T)
   int index = 1;    // 1-based bank position
   double rating_lpm = 0.0;
-  double rating_lpm_sigma = 0.0;
+  double rating_lpm_sigma = 0.0;           // Gauss-Newton
+  double rating_lpm_sigma_sandwich = 0.0;  // cluster-robust
   double rating_dp_pa = 0.0;
   double delay_on_s = 0.0, transition_on_s = 0.0, delay_off_s = 0.0, transition_off_s = 0.0;
   double delay_on_s_sigma = 0.0, transition_on_s_sigma = 0.0;
@@ -154,9 +165,25 @@ struct FitResidualTrace {
   std::vector<int> log_index;
 };
 
+// A window of the final residual, for the mismatch report.
+struct ResidualWindow {
+  int log_index = 0;
+  double t_begin_s = 0.0, t_end_s = 0.0;
+  double rms = 0.0;
+};
+
+// Per-log statistics (several logs side by side).
+struct FitLogStatistics {
+  std::size_t samples_used = 0;
+  double residual_rms = 0.0;      // final stage, non-discounted samples
+  double noise_floor_pa = 0.0;    // p_A sensor noise estimated from the log (quiet samples)
+  std::size_t quiet_samples = 0;  // samples the noise floor was estimated on (0: all samples)
+};
+
 struct FitSummary {
   std::vector<FitValveEstimate> valves;  // P valves then T valves, bank order
   double bulk_modulus_pa = 0.0, bulk_modulus_pa_sigma = 0.0;
+  double bulk_modulus_pa_sigma_sandwich = 0.0;
   double dead_volume_a_m3 = 0.0, dead_volume_a_m3_sigma = 0.0;
   double transition_dp_pa = 0.0, transition_dp_pa_sigma = 0.0;
   std::vector<FitParameter> parameters;  // table rows
@@ -166,6 +193,15 @@ struct FitSummary {
   double residual_rms = 0.0;            // RMS of the final stage's residual, non-discounted samples
   double robust_scale = 0.0;            // 1.4826*MAD of the final residual
   double equation_error_rms_m3s = 0.0;  // stage 1 residual RMS (non-discounted)
+  // Noise floor: p_A sensor noise from the logs themselves (second differences over samples at
+  // rest with every valve closed; median over logs). Mismatch: residual_rms / noise floor
+  // above FitOptions::mismatch_ratio (output-error stage only).
+  double noise_floor_pa = 0.0;
+  double residual_to_noise = 0.0;
+  bool model_mismatch = false;
+  std::vector<ResidualWindow> largest_residual_windows;  // largest RMS first
+  std::vector<FitLogStatistics> logs;
+  std::size_t sandwich_clusters = 0;
   std::size_t samples_total = 0;
   std::size_t samples_used = 0;        // samples with a residual in the final stage
   std::size_t samples_discounted = 0;  // unusable + input glitches + beyond the threshold

@@ -1,3 +1,12 @@
 foreach(name rig_log signal_conditioning valve_response_model rig_log_synthesis valve_fit fit_report)
   digihyd_add_test(calibration_${name}_test SOURCES ${name}_test.cpp DEPS digihyd::calibration)
 endforeach()
+
+# The independent rig simulator (shares no code with plant/ or calibration/), its log writer and
+# the fit's tests on its logs.
+add_library(independent_rig STATIC independent_rig/independent_rig.cpp)
+target_include_directories(independent_rig PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/independent_rig)
+digihyd_target_settings(independent_rig)
+add_executable(independent_rig_log independent_rig/write_log_main.cpp)
+target_link_libraries(independent_rig_log PRIVATE independent_rig)
+digihyd_target_settings(independent_rig_log)
