@@ -62,7 +62,7 @@ std::string FitSummaryTable(const FitSummary& s) {
   std::ostringstream out;
   char line[256];
   std::snprintf(line, sizeof(line), "%-22s %14s %12s %12s %12s  %s\n", "parameter", "estimate",
-                "+-1 sigma GN", "+-1 sigma CR", "initial", "unit");
+                "+-1 sigma GN", "+-1 sigma HAC", "initial", "unit");
   out << line;
   for (const FitParameter& p : s.parameters) {
     if (!p.fitted) continue;
@@ -72,8 +72,8 @@ std::string FitSummaryTable(const FitSummary& s) {
                   p.unit.c_str());
     out << line;
   }
-  out << "sigma GN: Gauss-Newton (white residuals); sigma CR: cluster-robust sandwich over "
-      << s.sandwich_clusters << " clusters (time-correlated residuals)\n";
+  out << "sigma GN: Gauss-Newton (white residuals); sigma HAC: Newey-West sandwich over "
+      << s.hac_bandwidth << " lags (time-correlated residuals)\n";
   bool fixed_header = false;
   for (const FitParameter& p : s.parameters) {
     if (p.fitted) continue;
@@ -142,7 +142,7 @@ std::string FitSummaryJson(const FitSummary& s, int indent) {
   j["bulk_modulus_pa"] = s.bulk_modulus_pa;
   j["bulk_modulus_pa_sigma"] = JsonNumber(s.bulk_modulus_pa_sigma);
   j["bulk_modulus_pa_sigma_sandwich"] = JsonNumber(s.bulk_modulus_pa_sigma_sandwich);
-  j["sandwich_clusters"] = s.sandwich_clusters;
+  j["hac_bandwidth"] = s.hac_bandwidth;
   j["noise_floor_pa"] = s.noise_floor_pa;
   j["residual_to_noise"] = s.residual_to_noise;
   j["model_mismatch"] = s.model_mismatch;

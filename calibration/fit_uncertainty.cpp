@@ -7,24 +7,59 @@
 
 namespace digihyd {
 
-Eigen::MatrixXd ClusterSandwichCovariance(const ceres::CRSMatrix& jacobian,
-                                          const std::vector<double>& residuals,
-                                          const std::vector<int>& cluster, std::size_t* clusters) {
+Eigen::MatrixXd HacCovariance(const ceres::CRSMatrix& jacobian,
+                              const std::vector<double>& residuals, const std::vector<int>& series,
+                              int bandwidth, int* bandwidth_used) {
   const int p = jacobian.num_cols;
+  const int n = jacobian.num_rows;
+  auto in = [&](int i) { return static_cast<std::size_t>(i) < series.size() && series[i] >= 0; };
+  // Bandwidth from the lag-1 autocorrelation of the residual (within a log).
+  int lag = bandwidth;
+  if (lag <= 0) {
+    double s0 = 0.0, s1 = 0.0;
+    std::size_t count = 0;
+    for (int i = 0; i < n; ++i) {
+      if (!in(i)) continue;
+      const double r = residuals[static_cast<std::size_t>(i)];
+      s0 += r * r;
+      ++count;
+      if (i > 0 && in(i - 1) && series[i - 1] == series[i]) {
+        s1 += r * residuals[static_cast<std::size_t>(i - 1)];
+      }
+    }
+    const double rho = s0 > 0.0 ? std::clamp(s1 / s0, -0.97, 0.97) : 0.0;
+    const double alpha = 4.0 * rho * rho / ((1 - rho) * (1 - rho) * (1 + rho) * (1 + rho));
+    lag = static_cast<int>(std::ceil(1.1447 * std::cbrt(alpha * static_cast<double>(count))));
+    lag = std::clamp(lag, 1, std::max(1, static_cast<int>(count / 4)));
+  }
+  *bandwidth_used = lag;
+  // Dense score rows g_t (zero for rows left out).
+  Eigen::MatrixXd g = Eigen::MatrixXd::Zero(n, p);
   Eigen::MatrixXd jtj = Eigen::MatrixXd::Zero(p, p);
-  std::map<int, Eigen::VectorXd> score;  // J_c' psi_c per cluster
   Eigen::VectorXd row(p);
-  for (int i = 0; i < jacobian.num_rows; ++i) {
-    if (static_cast<std::size_t>(i) >= cluster.size() || cluster[i] < 0) continue;
+  for (int i = 0; i < n; ++i) {
+    if (!in(i)) continue;
     row.setZero();
     for (int k = jacobian.rows[i]; k < jacobian.rows[i + 1]; ++k) {
       row[jacobian.cols[k]] = jacobian.values[k];
     }
     jtj.selfadjointView<Eigen::Lower>().rankUpdate(row);
-    auto [it, inserted] = score.try_emplace(cluster[i], Eigen::VectorXd::Zero(p));
-    it->second += row * residuals[static_cast<std::size_t>(i)];
+    g.row(i) = row.transpose() * residuals[static_cast<std::size_t>(i)];
   }
   jtj = jtj.selfadjointView<Eigen::Lower>();
+  // Meat: G_0 + sum_l w_l (G_l + G_l') = G_0 + H + H', H = sum_t g_t h_t', h_t the Bartlett-
+  // weighted sum of the earlier scores of the same log.
+  Eigen::MatrixXd meat = g.transpose() * g;
+  Eigen::MatrixXd h = Eigen::MatrixXd::Zero(n, p);
+  for (int i = 0; i < n; ++i) {
+    if (!in(i)) continue;
+    for (int l = 1; l <= lag && i - l >= 0; ++l) {
+      if (series[i - l] >= 0 && series[i - l] != series[i]) break;  // another log
+      h.row(i) += (1.0 - static_cast<double>(l) / (lag + 1)) * g.row(i - l);
+    }
+  }
+  const Eigen::MatrixXd cross = g.transpose() * h;
+  meat += cross + cross.transpose();
   const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(jtj);
   const Eigen::VectorXd& lambda = eig.eigenvalues();
   const double tol = 1e-12 * (p > 0 ? lambda.maxCoeff() : 0.0);
@@ -32,13 +67,7 @@ Eigen::MatrixXd ClusterSandwichCovariance(const ceres::CRSMatrix& jacobian,
   for (int k = 0; k < p; ++k) inv[k] = lambda[k] > tol ? 1.0 / lambda[k] : 0.0;
   const Eigen::MatrixXd bread =
       eig.eigenvectors() * inv.asDiagonal() * eig.eigenvectors().transpose();
-  Eigen::MatrixXd meat = Eigen::MatrixXd::Zero(p, p);
-  for (const auto& [c, g] : score) meat.selfadjointView<Eigen::Lower>().rankUpdate(g);
-  meat = meat.selfadjointView<Eigen::Lower>();
-  const double g_count = static_cast<double>(score.size());
-  *clusters = score.size();
-  const double correction = g_count > 1.0 ? g_count / (g_count - 1.0) : 1.0;
-  return correction * bread * meat * bread;
+  return bread * meat * bread;
 }
 
 std::vector<ResidualWindow> LargestResidualWindows(const ResidualSamples& s, double window_s,

@@ -1,14 +1,18 @@
 #pragma once
 // What a fit's residuals say about its own trustworthiness (calibration/valve_fit.h):
 //
-// - Cluster-robust ("sandwich") covariance for time-correlated residuals. With the Jacobian J
-//   of the (robustly weighted) residuals psi at the solution and clusters c of consecutive
-//   samples taken as independent of each other,
-//     Cov = G/(G-1) * (J'J)^+ [ sum_c (J_c' psi_c)(J_c' psi_c)' ] (J'J)^+ ,
-//   which does not assume white residuals inside a cluster (Gauss-Newton's s^2 (J'J)^-1 does,
-//   and is too small by about the square root of the residual's correlation length in samples
-//   when the model does not match the rig). (J'J)^+ is the pseudo-inverse on the eigenvalues
-//   above 1e-12 of the largest, as Ceres' DENSE_SVD covariance.
+// - HAC (heteroskedasticity and autocorrelation consistent, Newey-West) covariance for
+//   time-correlated residuals. With the Jacobian rows J_t of the (robustly weighted) residuals
+//   psi_t at the solution, in time order, and g_t = J_t' psi_t,
+//     Cov = (J'J)^+ [ G_0 + sum_{l=1..L} w_l (G_l + G_l') ] (J'J)^+ ,
+//     G_l = sum_t g_t g_{t-l}',  w_l = 1 - l/(L+1) (Bartlett),
+//   lags not crossing from one log into the next. Gauss-Newton's s^2 (J'J)^-1 assumes white
+//   residuals and is too small when the residual is correlated over many samples (input
+//   smoothing, window starts, and above all a model that does not match the rig).
+//   Bandwidth L: Andrews' AR(1) plug-in, L = 1.1447 (alpha n)^(1/3),
+//   alpha = 4 rho^2 / ((1 - rho)^2 (1 + rho)^2), rho = lag-1 autocorrelation of psi.
+//   (J'J)^+ is the pseudo-inverse on the eigenvalues above 1e-12 of the largest, as Ceres'
+//   DENSE_SVD covariance.
 // - The windows of largest residual RMS (non-overlapping, fixed length, per log), for the
 //   "model mismatch" report.
 
@@ -22,11 +26,12 @@
 
 namespace digihyd {
 
-// `cluster[i]` (>= 0) is the cluster of residual row i, or -1 to leave the row out. Returns the
-// covariance in the Jacobian's column units; *clusters = the number of non-empty clusters.
-Eigen::MatrixXd ClusterSandwichCovariance(const ceres::CRSMatrix& jacobian,
-                                          const std::vector<double>& residuals,
-                                          const std::vector<int>& cluster, std::size_t* clusters);
+// `series[i]` (>= 0) is the log of residual row i (rows in time order within a log), or -1 to
+// leave the row out. bandwidth <= 0: automatic; *bandwidth_used gets the L used. Returns the
+// covariance in the Jacobian's column units.
+Eigen::MatrixXd HacCovariance(const ceres::CRSMatrix& jacobian,
+                              const std::vector<double>& residuals, const std::vector<int>& series,
+                              int bandwidth, int* bandwidth_used);
 
 // Residual samples of one or more logs: log index, time, residual, and whether it counts
 // (used and not discounted).

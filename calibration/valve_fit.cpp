@@ -334,6 +334,14 @@ struct OutputErrorCost {
   }
 };
 
+double MedianAbs(std::vector<double> v) {
+  if (v.empty()) return 0.0;
+  for (double& x : v) x = std::abs(x);
+  auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
+  std::nth_element(v.begin(), mid, v.end());
+  return *mid;
+}
+
 // ---------------------------------------------------------------------------------------
 // Conditioning of one log.
 PreparedLog Prepare(const RigLog& log, const FitModel& model, const FitOptions& o) {
@@ -408,9 +416,18 @@ PreparedLog Prepare(const RigLog& log, const FitModel& model, const FitOptions& 
   }
 
   // Noise floor of p_A: at rest (|v| below 5 mm/s), every valve commanded closed and no command
-  // edge within the last 3 ms (several valve responses), p_A is flat and its second differences
-  // are the sensor's. Fallback when the log has too few quiet samples: every sample.
-  const double settle = 3e-3;
+  // edge within twice the longest configured closing response (at least 1 ms), p_A is flat and
+  // its second differences are the sensor's. Fallback when the log has fewer than 20 quiet
+  // samples: fourth differences over every sample (var = 70 sigma^2; a smooth signal leaks far
+  // less into them than into second differences).
+  double longest = 0.0;
+  for (const auto* bank : {&model.supply_valves, &model.tank_valves}) {
+    for (const FitValveInitial& v : *bank) {
+      longest =
+          std::max({longest, v.delay_off_s + v.transition_off_s, v.delay_on_s + v.transition_on_s});
+    }
+  }
+  const double settle = std::max(1e-3, 2.0 * longest);
   std::vector<double> last_edge(n, -1e300);
   {
     std::vector<std::size_t> next(out.edges.size(), 0);
@@ -441,11 +458,17 @@ PreparedLog Prepare(const RigLog& log, const FitModel& model, const FitOptions& 
       ++out.quiet_samples;
     }
   }
-  if (out.quiet_samples >= 50) {
+  if (out.quiet_samples >= 20) {
     out.noise_floor_pa = RobustNoiseSigma(quiet);
   } else {
     out.quiet_samples = 0;
-    out.noise_floor_pa = RobustNoiseSigma(out.pa_meas);
+    std::vector<double> d4;
+    for (std::size_t k = 2; k + 2 < n; ++k) {
+      const double* x = &out.pa_meas[k];
+      const double v = x[-2] - 4.0 * x[-1] + 6.0 * x[0] - 4.0 * x[1] + x[2];
+      if (std::isfinite(v)) d4.push_back(v);
+    }
+    out.noise_floor_pa = kMadToSigma * MedianAbs(std::move(d4)) / std::sqrt(70.0);
   }
   return out;
 }
@@ -509,14 +532,6 @@ ModelConstants MakeConstants(const FitModel& m) {
     (v < c.supply_count ? c.leak_supply_closed : c.leak_tank_closed) += iv.leakage_m3s_per_pa;
   }
   return c;
-}
-
-double MedianAbs(std::vector<double> v) {
-  if (v.empty()) return 0.0;
-  for (double& x : v) x = std::abs(x);
-  auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
-  std::nth_element(v.begin(), mid, v.end());
-  return *mid;
 }
 
 std::string ValveName(const ModelConstants& mc, int v) {
@@ -1227,7 +1242,7 @@ FitSummary FitValveBanks(const FitModel& model, const std::vector<RigLog>& logs,
         summary.correlations.resize(static_cast<std::size_t>(options.correlation_pairs));
       }
     }
-    // Cluster-robust sandwich over clusters of about cluster_s (same robust weighting).
+    // HAC (Newey-West) sandwich with the same robust weighting.
     {
       ceres::Problem::EvaluateOptions eo;
       eo.residual_blocks = final_stage->ids();
@@ -1236,19 +1251,10 @@ FitSummary FitValveBanks(const FitModel& model, const std::vector<RigLog>& logs,
       std::vector<double> psi;
       ceres::CRSMatrix jacobian;
       problem.Evaluate(eo, &cost, &psi, nullptr, &jacobian);
-      std::vector<int> cluster(rows.time_s.size(), -1);
-      std::map<std::pair<int, long>, int> ids;
-      std::vector<double> log_start(prepared.size(), kNaN);
-      for (std::size_t i = 0; i < rows.time_s.size(); ++i) {
-        if (!exists[i]) continue;
-        const int li = rows.log_index[i];
-        double& t0 = log_start[static_cast<std::size_t>(li)];
-        if (std::isnan(t0)) t0 = rows.time_s[i];
-        const long c = static_cast<long>(std::floor((rows.time_s[i] - t0) / options.cluster_s));
-        cluster[i] = ids.try_emplace({li, c}, static_cast<int>(ids.size())).first->second;
-      }
+      // Rows without a sample have psi = 0 and a zero Jacobian row; they keep the lag spacing.
+      const std::vector<int>& series = rows.log_index;
       const Eigen::MatrixXd sandwich =
-          ClusterSandwichCovariance(jacobian, psi, cluster, &summary.sandwich_clusters);
+          HacCovariance(jacobian, psi, series, options.hac_bandwidth, &summary.hac_bandwidth);
       std::vector<int> offset(cov_blocks.size());
       int total = 0;
       for (std::size_t a = 0; a < cov_blocks.size(); ++a) {

@@ -114,9 +114,9 @@ struct FitOptions {
   int num_threads = 1;
   bool compute_covariance = true;
   int correlation_pairs = 5;  // strongest |correlation| pairs reported
-  // Cluster-robust (sandwich) covariance beside Gauss-Newton: residuals summed over clusters
-  // of about cluster_s of consecutive samples, clusters taken as independent.
-  double cluster_s = 0.02;
+  // HAC (Newey-West) sandwich covariance beside Gauss-Newton (calibration/fit_uncertainty.h):
+  // Bartlett bandwidth in samples, 0 = automatic (Andrews' AR(1) plug-in).
+  int hac_bandwidth = 0;
   // Model mismatch: flagged when the residual RMS exceeds mismatch_ratio x the noise floor
   // estimated from the log itself; the windows (residual_window_s) of largest residual RMS are
   // listed.
@@ -134,9 +134,9 @@ struct FitParameter {
   std::string unit;  // display unit: "L/min", "ms", "MPa", "cm^3"
   double estimate = 0.0;
   double sigma = 0.0;           // 1 sigma (Gauss-Newton), NaN when not available
-  double sigma_sandwich = 0.0;  // 1 sigma (cluster-robust sandwich), NaN when not available
   double initial = 0.0;
   bool fitted = true;
+  double sigma_sandwich = 0.0;  // 1 sigma (HAC sandwich), NaN when not available
 };
 
 struct FitValveEstimate {
@@ -144,7 +144,7 @@ struct FitValveEstimate {
   int index = 1;    // 1-based bank position
   double rating_lpm = 0.0;
   double rating_lpm_sigma = 0.0;           // Gauss-Newton
-  double rating_lpm_sigma_sandwich = 0.0;  // cluster-robust
+  double rating_lpm_sigma_sandwich = 0.0;  // HAC sandwich
   double rating_dp_pa = 0.0;
   double delay_on_s = 0.0, transition_on_s = 0.0, delay_off_s = 0.0, transition_off_s = 0.0;
   double delay_on_s_sigma = 0.0, transition_on_s_sigma = 0.0;
@@ -201,7 +201,7 @@ struct FitSummary {
   bool model_mismatch = false;
   std::vector<ResidualWindow> largest_residual_windows;  // largest RMS first
   std::vector<FitLogStatistics> logs;
-  std::size_t sandwich_clusters = 0;
+  int hac_bandwidth = 0;  // lags (samples) of the HAC covariance
   std::size_t samples_total = 0;
   std::size_t samples_used = 0;        // samples with a residual in the final stage
   std::size_t samples_discounted = 0;  // unusable + input glitches + beyond the threshold

@@ -1,4 +1,4 @@
-foreach(name rig_log signal_conditioning valve_response_model rig_log_synthesis valve_fit fit_report)
+foreach(name rig_log signal_conditioning valve_response_model rig_log_synthesis valve_fit fit_report fit_uncertainty)
   digihyd_add_test(calibration_${name}_test SOURCES ${name}_test.cpp DEPS digihyd::calibration)
 endforeach()
 
@@ -10,3 +10,5 @@ digihyd_target_settings(independent_rig)
 add_executable(independent_rig_log independent_rig/write_log_main.cpp)
 target_link_libraries(independent_rig_log PRIVATE independent_rig)
 digihyd_target_settings(independent_rig_log)
+digihyd_add_test(calibration_independent_rig_test SOURCES independent_rig_test.cpp
+                 DEPS digihyd::calibration independent_rig)
