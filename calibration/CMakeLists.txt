@@ -5,6 +5,7 @@ digihyd_add_library(calibration
     signal_conditioning.cpp
     valve_fit.cpp
     fit_uncertainty.cpp
+    valve_diagnosis.cpp
     rig_log_synthesis.cpp
     fit_report.cpp
   DEPS digihyd::core digihyd::plant digihyd::valvebank Ceres::ceres Eigen3::Eigen

@@ -299,6 +299,10 @@ SynthesizedRigLog SynthesizeRigLog(const PlantParams& plant_params, const ValveB
         code_s = 0;
       }
     }
+    // Faults of the configuration (valves.faults) act on the rig; the tracking controller above
+    // does not know them.
+    supply_bank.ApplyScheduledFaults(t, &supply_state);
+    tank_bank.ApplyScheduledFaults(t, &tank_state);
     supply_bank.ApplyCode(code_s, t, &supply_state);
     tank_bank.ApplyCode(code_t, t, &tank_state);
 

@@ -5,6 +5,7 @@ add_executable(digihyd
   simulate_command.cpp
   linearize_command.cpp
   fit_command.cpp
+  diagnose_command.cpp
   rig_log_command.cpp
   envelope_command.cpp
   bench_command.cpp)

@@ -12,9 +12,10 @@
 
 #include <CLI/CLI.hpp>
 
-#include "cli/completion.h"
-#include "cli/envelope_command.h"
 #include "cli/bench_command.h"
+#include "cli/completion.h"
+#include "cli/diagnose_command.h"
+#include "cli/envelope_command.h"
 #include "cli/fit_command.h"
 #include "cli/linearize_command.h"
 #include "cli/rig_log_command.h"
@@ -92,6 +93,17 @@ int main(int argc, char** argv) {
                     "Skip the output-error refinement");
   fit_cmd->add_option("--threads", fit.threads, "Solver threads (0: every core)")
       ->check(CLI::NonNegativeNumber);
+  digihyd::DiagnoseCommandOptions diagnose;
+  diagnose.config_path = digihyd::ShippedConfigPath("w20-exhaust-3p3.yaml");
+  auto* diagnose_cmd = app.add_subcommand(
+      "diagnose", "Valve health (healthy/degraded/stuck) from a log of normal operation");
+  diagnose_cmd->add_option("--config", diagnose.config_path, "YAML configuration (nominal banks)");
+  diagnose_cmd->add_option("--log", diagnose.log_path, "Log CSV (rig-log format)")->required();
+  diagnose_cmd->add_flag("--json", diagnose.json, "Print one JSON object");
+  diagnose_cmd->add_option("--out", diagnose.out_dir, "Folder for diagnosis.json and .txt");
+  diagnose_cmd->add_option("--rating-threshold", diagnose.rating_threshold,
+                           "Relative rating change that counts as degraded");
+  diagnose_cmd->add_option("--threads", diagnose.threads, "Solver threads (0: every core)");
 
   digihyd::RigLogOptions rig;
   rig.config_path = digihyd::ShippedConfigPath("w20-exhaust-3p3.yaml");
@@ -181,6 +193,7 @@ int main(int argc, char** argv) {
     if (*simulate) return digihyd::RunSimulate(sim);
     if (*linearize) return digihyd::RunLinearize(lin);
     if (*fit_cmd) return digihyd::RunFit(fit);
+    if (*diagnose_cmd) return digihyd::RunDiagnose(diagnose);
     if (*rig_cmd) return digihyd::RunRigLog(rig);
     if (*envelope) return digihyd::RunEnvelope(env);
     if (*bench_cmd) return digihyd::RunBench(bench);

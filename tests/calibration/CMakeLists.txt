@@ -12,3 +12,5 @@ target_link_libraries(independent_rig_log PRIVATE independent_rig)
 digihyd_target_settings(independent_rig_log)
 digihyd_add_test(calibration_independent_rig_test SOURCES independent_rig_test.cpp
                  DEPS digihyd::calibration independent_rig)
+digihyd_add_test(calibration_valve_diagnosis_test SOURCES valve_diagnosis_test.cpp
+                 DEPS digihyd::calibration independent_rig)
