@@ -63,7 +63,7 @@ void ExpectWithinBounds(int valves, double rate_hz, std::uint64_t seed) {
   const Outcome o = FitIndependentLog(valves, rate_hz, seed, 0.4);
   std::printf(
       "  %d+%d at %.0f kHz: worst rating error %.2f %%, bulk modulus error %+.2f %% (%.1f "
-      "sigma GN, %.1f sigma CR), residual %.1fx the noise floor %.1f kPa\n",
+      "sigma GN, %.1f sigma HAC), residual %.1fx the noise floor %.1f kPa\n",
       valves, valves, rate_hz * 1e-3, 100 * o.worst_rating,
       100 * (o.fit.bulk_modulus_pa / o.rig.bulk_modulus_pa - 1.0),
       o.bulk * o.rig.bulk_modulus_pa / o.fit.bulk_modulus_pa_sigma,
