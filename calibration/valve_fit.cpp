@@ -109,11 +109,11 @@ T EdgeFlow(const T& k_open, const T& dp, const T& dpt, const ModelConstants& mc)
     dp_o = split.dp_orifice;
     q_series = split.q;
   }
-  const double s = dp_o * dp_o + t * t;
-  const double root = std::sqrt(std::sqrt(s));  // s^(1/4)
-  const double g = dp_o / root;
-  const double g_dp = (s - 0.5 * dp_o * dp_o) / (s * root);
-  const double g_dpt = -0.5 * dp_o * t / (s * root);
+  // g and g' of the plant's orifice law (plant/hydraulic_elements.h); dg/d(dp_t) =
+  // -dp dp_t / (2 s^(5/4)) = -(dp_t / (2 s)) g with s = dp^2 + dp_t^2.
+  double g_dp = 0.0;
+  const double g = OrificeGWithDerivative(dp_o, t, &g_dp);
+  const double g_dpt = -0.5 * t * g / (dp_o * dp_o + t * t);
   const double q = series ? q_series : k * g;
   double pipe_slope = 0.0;
   if (mc.use_line && k > 0.0) PipePressureDrop(mc.line, q, &pipe_slope);
