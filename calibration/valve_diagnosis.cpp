@@ -119,14 +119,27 @@ DiagnosisReport DiagnoseValves(const FitModel& nominal, const RigLog& log,
       auto& cmd = i < n_sup ? forced.cmd_supply[static_cast<std::size_t>(i)]
                             : forced.cmd_tank[static_cast<std::size_t>(i - n_sup)];
       std::fill(cmd.begin(), cmd.end(), std::uint8_t{1});
-      FitSummary f = FitValveBanks(nominal, {forced}, o.fit);
+      // Screening fit: one robust pass, fewer iterations; the taken hypothesis is refitted in
+      // full below.
+      FitOptions screen = o.fit;
+      screen.robust_passes = 1;
+      screen.max_iterations = std::min(screen.max_iterations, 10);
+      screen.compute_covariance = false;
+      const FitSummary f = FitValveBanks(nominal, {forced}, screen);
       report.hypotheses.push_back(f.residual_to_noise);
       if (f.residual_to_noise < best) {
         best = f.residual_to_noise;
         stuck_open = i;
-        report.fit_without_hypothesis_residual_to_noise = report.fit.residual_to_noise;
-        report.fit = std::move(f);
       }
+    }
+    if (stuck_open >= 0) {
+      RigLog forced = log;
+      auto& cmd = stuck_open < n_sup
+                      ? forced.cmd_supply[static_cast<std::size_t>(stuck_open)]
+                      : forced.cmd_tank[static_cast<std::size_t>(stuck_open - n_sup)];
+      std::fill(cmd.begin(), cmd.end(), std::uint8_t{1});
+      report.fit_without_hypothesis_residual_to_noise = report.fit.residual_to_noise;
+      report.fit = FitValveBanks(nominal, {forced}, o.fit);
     }
   }
   const FitSummary& fit = report.fit;

@@ -17,9 +17,10 @@
 //
 // 4. Stuck-open hypotheses: when the fit's residual is above FitOptions::mismatch_ratio x the
 //    noise floor, the fit is repeated with the command of each valve whose fitted rating or
-//    switching time is off (the thresholds below) held at 1; the hypothesis that
+//    switching time is off (the thresholds below) held at 1 (screening fits: one robust pass,
+//    10 iterations); the hypothesis that
 //    brings the residual below half of the original is taken (its valve stuck open) and the
-//    other valves are judged from that fit.
+//    other valves are judged from its full refit.
 //
 // Verdict per valve (first that applies):
 //   stuck_open:   the taken hypothesis of 4, or   most isolated edges unanswered (>= 60 %, at least
