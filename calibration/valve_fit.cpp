@@ -10,9 +10,11 @@
 #include <cmath>
 #include <cstdlib>
 #include <limits>
+#include <map>
 #include <memory>
 #include <type_traits>
 
+#include "calibration/fit_uncertainty.h"
 #include "calibration/signal_conditioning.h"
 #include "calibration/valve_response_model.h"
 #include "core/config.h"
@@ -107,11 +109,11 @@ T EdgeFlow(const T& k_open, const T& dp, const T& dpt, const ModelConstants& mc)
     dp_o = split.dp_orifice;
     q_series = split.q;
   }
-  const double s = dp_o * dp_o + t * t;
-  const double root = std::sqrt(std::sqrt(s));  // s^(1/4)
-  const double g = dp_o / root;
-  const double g_dp = (s - 0.5 * dp_o * dp_o) / (s * root);
-  const double g_dpt = -0.5 * dp_o * t / (s * root);
+  // g and g' of the plant's orifice law (plant/hydraulic_elements.h); dg/d(dp_t) =
+  // -dp dp_t / (2 s^(5/4)) = -(dp_t / (2 s)) g with s = dp^2 + dp_t^2.
+  double g_dp = 0.0;
+  const double g = OrificeGWithDerivative(dp_o, t, &g_dp);
+  const double g_dpt = -0.5 * t * g / (dp_o * dp_o + t * t);
   const double q = series ? q_series : k * g;
   double pipe_slope = 0.0;
   if (mc.use_line && k > 0.0) PipePressureDrop(mc.line, q, &pipe_slope);
@@ -132,6 +134,8 @@ struct PreparedLog {
   std::vector<double> y2, ps2, pt2, pa2, pa_meas;
   std::vector<std::vector<CommandEdge>> edges;  // per valve (supply then tank)
   std::vector<bool> initially_open;
+  double noise_floor_pa = 0.0;  // p_A sensor noise (RobustNoiseSigma over quiet samples)
+  std::size_t quiet_samples = 0;
 };
 
 struct ValveTrack {
@@ -330,6 +334,14 @@ struct OutputErrorCost {
   }
 };
 
+double MedianAbs(std::vector<double> v) {
+  if (v.empty()) return 0.0;
+  for (double& x : v) x = std::abs(x);
+  auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
+  std::nth_element(v.begin(), mid, v.end());
+  return *mid;
+}
+
 // ---------------------------------------------------------------------------------------
 // Conditioning of one log.
 PreparedLog Prepare(const RigLog& log, const FitModel& model, const FitOptions& o) {
@@ -402,6 +414,62 @@ PreparedLog Prepare(const RigLog& log, const FitModel& model, const FitOptions& 
     out.edges[static_cast<std::size_t>(v)] = ExtractCommandEdges(log.time_s, cmd, &initial);
     out.initially_open[static_cast<std::size_t>(v)] = initial;
   }
+
+  // Noise floor of p_A: at rest (|v| below 5 mm/s), every valve commanded closed and no command
+  // edge within twice the longest configured closing response (at least 1 ms), p_A is flat and
+  // its second differences are the sensor's. Fallback when the log has fewer than 20 quiet
+  // samples: fourth differences over every sample (var = 70 sigma^2; a smooth signal leaks far
+  // less into them than into second differences).
+  double longest = 0.0;
+  for (const auto* bank : {&model.supply_valves, &model.tank_valves}) {
+    for (const FitValveInitial& v : *bank) {
+      longest =
+          std::max({longest, v.delay_off_s + v.transition_off_s, v.delay_on_s + v.transition_on_s});
+    }
+  }
+  const double settle = std::max(1e-3, 2.0 * longest);
+  std::vector<double> last_edge(n, -1e300);
+  {
+    std::vector<std::size_t> next(out.edges.size(), 0);
+    double latest = -1e300;
+    for (std::size_t k = 0; k < n; ++k) {
+      for (std::size_t v = 0; v < out.edges.size(); ++v) {
+        const auto& e = out.edges[v];
+        while (next[v] < e.size() && e[next[v]].time_s <= out.t[k]) {
+          latest = std::max(latest, e[next[v]].time_s);
+          ++next[v];
+        }
+      }
+      last_edge[k] = latest;
+    }
+  }
+  std::vector<double> quiet(n, kNaN);
+  for (std::size_t k = 0; k < n; ++k) {
+    bool closed = true;
+    for (int v = 0; v < n_valves && closed; ++v) {
+      const std::vector<std::uint8_t>& cmd =
+          v < n_supply ? log.cmd_supply[static_cast<std::size_t>(v)]
+                       : log.cmd_tank[static_cast<std::size_t>(v - n_supply)];
+      closed = cmd[k] == 0;
+    }
+    const bool settled = std::isfinite(out.t[k]) && out.t[k] - last_edge[k] >= settle;
+    if (closed && settled && std::isfinite(out.v1[k]) && std::abs(out.v1[k]) < 5e-3) {
+      quiet[k] = out.pa_meas[k];
+      ++out.quiet_samples;
+    }
+  }
+  if (out.quiet_samples >= 20) {
+    out.noise_floor_pa = RobustNoiseSigma(quiet);
+  } else {
+    out.quiet_samples = 0;
+    std::vector<double> d4;
+    for (std::size_t k = 2; k + 2 < n; ++k) {
+      const double* x = &out.pa_meas[k];
+      const double v = x[-2] - 4.0 * x[-1] + 6.0 * x[0] - 4.0 * x[1] + x[2];
+      if (std::isfinite(v)) d4.push_back(v);
+    }
+    out.noise_floor_pa = kMadToSigma * MedianAbs(std::move(d4)) / std::sqrt(70.0);
+  }
   return out;
 }
 
@@ -464,14 +532,6 @@ ModelConstants MakeConstants(const FitModel& m) {
     (v < c.supply_count ? c.leak_supply_closed : c.leak_tank_closed) += iv.leakage_m3s_per_pa;
   }
   return c;
-}
-
-double MedianAbs(std::vector<double> v) {
-  if (v.empty()) return 0.0;
-  for (double& x : v) x = std::abs(x);
-  auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
-  std::nth_element(v.begin(), mid, v.end());
-  return *mid;
 }
 
 std::string ValveName(const ModelConstants& mc, int v) {
@@ -1016,13 +1076,22 @@ FitSummary FitValveBanks(const FitModel& model, const std::vector<RigLog>& logs,
   }
   double sum_sq = 0.0;
   std::size_t rms_count = 0;
+  ResidualSamples rows;  // every residual row, in problem order
+  std::vector<double> log_sum_sq(prepared.size(), 0.0);
+  std::vector<std::size_t> log_count(prepared.size(), 0);
+  summary.logs.resize(prepared.size());
   {
     std::size_t idx = 0;
     for (const Segment& s : *final_segments) {
       const std::size_t first = output_error ? s.begin + 1 : s.begin;
       for (std::size_t i = first; i < s.end; ++i, ++idx) {
+        rows.log_index.push_back(s.log_index);
+        rows.time_s.push_back(s.log->t[i]);
+        rows.residual.push_back(raw[idx]);
+        rows.counted.push_back(0);
         if (!exists[idx]) continue;
         ++summary.samples_used;
+        ++summary.logs[static_cast<std::size_t>(s.log_index)].samples_used;
         const double r = raw[idx];
         std::uint8_t& d = discounted[static_cast<std::size_t>(s.log_index)][i];
         if (std::abs(r) > options.loss_scale * scale) {
@@ -1031,6 +1100,9 @@ FitSummary FitValveBanks(const FitModel& model, const std::vector<RigLog>& logs,
         } else if (!d) {
           sum_sq += r * r;
           ++rms_count;
+          rows.counted.back() = 1;
+          log_sum_sq[static_cast<std::size_t>(s.log_index)] += r * r;
+          ++log_count[static_cast<std::size_t>(s.log_index)];
         }
         if (options.keep_residual_trace) {
           const PreparedLog& log = *s.log;
@@ -1052,6 +1124,28 @@ FitSummary FitValveBanks(const FitModel& model, const std::vector<RigLog>& logs,
     for (std::uint8_t x : d) summary.samples_discounted += x;
   }
   summary.residual_rms = rms_count > 0 ? std::sqrt(sum_sq / static_cast<double>(rms_count)) : 0.0;
+
+  // ---- Noise floor, model mismatch ----
+  {
+    std::vector<double> floors;
+    for (std::size_t li = 0; li < prepared.size(); ++li) {
+      FitLogStatistics& ls = summary.logs[li];
+      ls.residual_rms =
+          log_count[li] > 0 ? std::sqrt(log_sum_sq[li] / static_cast<double>(log_count[li])) : 0.0;
+      ls.noise_floor_pa = prepared[li].noise_floor_pa;
+      ls.quiet_samples = prepared[li].quiet_samples;
+      floors.push_back(ls.noise_floor_pa);
+    }
+    std::nth_element(floors.begin(),
+                     floors.begin() + static_cast<std::ptrdiff_t>(floors.size() / 2), floors.end());
+    summary.noise_floor_pa = floors[floors.size() / 2];
+    if (output_error && summary.noise_floor_pa > 0.0) {
+      summary.residual_to_noise = summary.residual_rms / summary.noise_floor_pa;
+      summary.model_mismatch = summary.residual_to_noise > options.mismatch_ratio;
+    }
+    summary.largest_residual_windows =
+        LargestResidualWindows(rows, options.residual_window_s, options.mismatch_windows);
+  }
 
   // ---- Covariance of the fitted parameters (robust objective at the solution) ----
   struct Entry {
@@ -1089,6 +1183,7 @@ FitSummary FitValveBanks(const FitModel& model, const std::vector<RigLog>& logs,
     }
   }
   std::vector<double> sigma(entries.size(), kNaN);
+  std::vector<double> sigma_sandwich(entries.size(), kNaN);
   if (options.compute_covariance && !cov_blocks.empty() && scale > 0.0) {
     std::unique_ptr<ceres::LossFunction> loss = MakeLoss(options.loss, options.loss_scale);
     final_stage->context().scale = scale;
@@ -1147,6 +1242,36 @@ FitSummary FitValveBanks(const FitModel& model, const std::vector<RigLog>& logs,
         summary.correlations.resize(static_cast<std::size_t>(options.correlation_pairs));
       }
     }
+    // HAC (Newey-West) sandwich with the same robust weighting.
+    {
+      ceres::Problem::EvaluateOptions eo;
+      eo.residual_blocks = final_stage->ids();
+      eo.parameter_blocks = cov_blocks;
+      double cost = 0.0;
+      std::vector<double> psi;
+      ceres::CRSMatrix jacobian;
+      problem.Evaluate(eo, &cost, &psi, nullptr, &jacobian);
+      // Rows without a sample have psi = 0 and a zero Jacobian row; they keep the lag spacing.
+      const std::vector<int>& series = rows.log_index;
+      const Eigen::MatrixXd sandwich =
+          HacCovariance(jacobian, psi, series, options.hac_bandwidth, &summary.hac_bandwidth);
+      std::vector<int> offset(cov_blocks.size());
+      int total = 0;
+      for (std::size_t a = 0; a < cov_blocks.size(); ++a) {
+        offset[a] = total;
+        total += problem.ParameterBlockSize(cov_blocks[a]);
+      }
+      if (sandwich.rows() == total) {
+        for (std::size_t e = 0; e < entries.size(); ++e) {
+          auto it = std::find(cov_blocks.begin(), cov_blocks.end(), entries[e].block);
+          if (it == cov_blocks.end()) continue;
+          const int pos =
+              offset[static_cast<std::size_t>(it - cov_blocks.begin())] + entries[e].index;
+          const double var = sandwich(pos, pos);
+          sigma_sandwich[e] = var >= 0.0 ? std::sqrt(var) : kNaN;
+        }
+      }
+    }
     final_stage->context().loss = nullptr;
   }
 
@@ -1157,6 +1282,7 @@ FitSummary FitValveBanks(const FitModel& model, const std::vector<RigLog>& logs,
     p.unit = entries[e].unit;
     p.estimate = entries[e].block[entries[e].index];
     p.sigma = sigma[e];
+    p.sigma_sandwich = sigma_sandwich[e];
     p.initial = entries[e].initial;
     p.fitted = fitted(entries[e].block);
     summary.parameters.push_back(p);
@@ -1168,6 +1294,7 @@ FitSummary FitValveBanks(const FitModel& model, const std::vector<RigLog>& logs,
     ve.rating_lpm = store.rating[v][0];
     const std::size_t base = static_cast<std::size_t>(v) * 5;
     ve.rating_lpm_sigma = sigma[base];
+    ve.rating_lpm_sigma_sandwich = sigma_sandwich[base];
     ve.rating_dp_pa =
         v < mc.supply_count
             ? model.supply_valves[static_cast<std::size_t>(v)].rating_dp_pa
@@ -1185,6 +1312,7 @@ FitSummary FitValveBanks(const FitModel& model, const std::vector<RigLog>& logs,
   const std::size_t g = static_cast<std::size_t>(n_valves) * 5;
   summary.bulk_modulus_pa = store.bulk * kPaPerSolverBulk;
   summary.bulk_modulus_pa_sigma = sigma[g] * kPaPerSolverBulk;
+  summary.bulk_modulus_pa_sigma_sandwich = sigma_sandwich[g] * kPaPerSolverBulk;
   summary.dead_volume_a_m3 = store.dead_volume * kM3PerSolverVolume;
   summary.dead_volume_a_m3_sigma = sigma[g + 1] * kM3PerSolverVolume;
   summary.transition_dp_pa = store.dpt * kPaPerSolverDpt;
