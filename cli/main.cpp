@@ -12,9 +12,9 @@
 
 #include <CLI/CLI.hpp>
 
+#include "cli/bench_command.h"
 #include "cli/completion.h"
 #include "cli/envelope_command.h"
-#include "cli/bench_command.h"
 #include "cli/fit_command.h"
 #include "cli/linearize_command.h"
 #include "cli/rig_log_command.h"
@@ -62,6 +62,13 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1, 100000));
   simulate->add_option("--out", sim.out_dir, "Output folder")->capture_default_str();
   simulate->add_flag("--json", sim.json, "Print summary.json to stdout");
+  simulate
+      ->add_option("--noise", sim.noise,
+                   "Variability preset (noise.level): none or default (sensor noise, "
+                   "cylinder-pressure and supply variation)")
+      ->check(CLI::IsMember({"none", "default"}));
+  simulate->add_option("--seed", sim.seed, "Seed of the noise (noise.seed)")
+      ->check(CLI::Range(0L, 2147483647L));
 
   digihyd::LinearizeOptions lin;
   lin.config_path = digihyd::ShippedConfigPath("thesis-linear.yaml");

@@ -7,6 +7,7 @@
 #include <fmt/format.h>
 
 #include "sim/closed_loop.h"
+#include "sim/repeatability.h"
 #include "sim/requirements.h"
 #include "sim/run_config.h"
 #include "sim/run_output.h"
@@ -19,10 +20,20 @@ std::string Mm(double m) { return std::isfinite(m) ? fmt::format("{:.3f} mm", m 
 std::string Ms(double s) { return std::isfinite(s) ? fmt::format("{:.2f} ms", s * 1e3) : "n/a"; }
 std::string Mps(double v) { return std::isfinite(v) ? fmt::format("{:.3f} m/s", v) : "n/a"; }
 
+// The configuration with --noise / --seed as overrides of noise.level / noise.seed.
+RunConfig LoadSimulateConfig(const SimulateOptions& o) {
+  RunConfig base = LoadRunConfig(o.config_path);
+  std::vector<ConfigOverride> overrides;
+  if (!o.noise.empty()) overrides.push_back({"noise.level", o.noise});
+  if (o.seed >= 0) overrides.push_back({"noise.seed", std::to_string(o.seed)});
+  if (overrides.empty()) return base;
+  return ParseRunConfig(base.yaml_text, o.config_path, overrides);
+}
+
 }  // namespace
 
 int RunSimulate(const SimulateOptions& o) {
-  const RunConfig cfg = LoadRunConfig(o.config_path);
+  const RunConfig cfg = LoadSimulateConfig(o);
   RunOptions ro;
   ro.cycles = o.cycles;
   const RunResult r = RunClosedLoop(cfg, ro);
@@ -80,6 +91,20 @@ int RunSimulate(const SimulateOptions& o) {
     fmt::print(
         "last {} cycles: {} met the requirements, {} left the valve unseated between events\n", k,
         met, unseated);
+    if (n > 1) {
+      const TimingRepeatability t = ComputeTimingRepeatability(r.cycles);
+      auto deg = [](double v) { return std::isfinite(v) ? fmt::format("{:.3f}", v) : "n/a"; };
+      fmt::print(
+          "repeatability, cycles {}..{}{}: opening {} deg CA (std {}, spread {}), closing {} deg "
+          "CA (std {}, spread {}); {} of {} cycles ({:.1f} %) met every requirement\n",
+          t.first_cycle + 1, n,
+          cfg.noise.VariesPlant() || cfg.noise.position_noise_m > 0.0
+              ? fmt::format(" (noise, seed {})", cfg.noise.seed)
+              : "",
+          deg(t.opening.mean_deg), deg(t.opening.std_deg), deg(t.opening.spread_deg),
+          deg(t.closing.mean_deg), deg(t.closing.std_deg), deg(t.closing.spread_deg),
+          t.requirements_met, t.cycles, 100.0 * t.requirements_met_share);
+    }
     fmt::print("simulated {:.3f} s in {:.3f} s wall ({:.1f}x real time)\n", r.simulated_time_s,
                r.wall_time_s, r.simulated_time_s / std::max(r.wall_time_s, 1e-9));
     fmt::print("outputs in {}:", o.out_dir);

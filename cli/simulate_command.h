@@ -1,5 +1,6 @@
 #pragma once
-// `digihyd simulate [--config FILE] [--cycles N] [--out DIR] [--json]`
+// `digihyd simulate [--config FILE] [--cycles N] [--out DIR] [--json] [--noise none|default]
+//                  [--seed N]`
 
 #include <string>
 
@@ -10,6 +11,8 @@ struct SimulateOptions {
   int cycles = 0;  // 0: the configuration's value
   std::string out_dir = "digihyd-out";
   bool json = false;
+  std::string noise;  // "": the configuration's noise section; none | default: noise.level
+  long seed = -1;     // < 0: the configuration's noise.seed
 };
 
 // Returns the exit status. Throws InputError (exit 2) and SimulationDiverged (exit 3).

@@ -5,6 +5,7 @@ digihyd_add_library(mbdc
     reference_generator.cpp
     delay_compensation.cpp
     p_controller.cpp
+    state_feedback_controller.cpp
     velocity_request.cpp
     mbc_controller.cpp
     valve_prediction.cpp
@@ -13,6 +14,8 @@ digihyd_add_library(mbdc
     mbdc_controller.cpp
     computation_delay.cpp
     closed_phase.cpp
+    ilc_store.cpp
+    ilc.cpp
     controller_config.cpp
   DEPS digihyd::core digihyd::valvebank)
 # J is evaluated by vector code (exhaustive search) and scalar code (every other mode) that

@@ -56,6 +56,14 @@ struct ControllerInput {
   ReferenceSample reference;
 };
 
+// What a learning layer reports at the end of a cycle (Controller::EndCycle): an empty kind,
+// or an event for the run log.
+struct CycleEndNote {
+  std::string_view kind;  // "" or e.g. "ilc_stopped", "ilc_resumed", "ilc_reset"
+  double value = 0.0;     // the quantity behind it (ILC: the cycle's error sum, m)
+  int segment = -1;
+};
+
 class Controller {
  public:
   virtual ~Controller() = default;
@@ -68,6 +76,10 @@ class Controller {
   // on/off timers, start boost) in line as if this controller had output it. No allocation.
   virtual void FollowCommand(const Measurements& m, const ReferenceSample& ref,
                              const ValveCommand& applied) = 0;
+  // Between two engine cycles (the runner calls it after a cycle's last step, never inside
+  // Step()): learning layers (ILC) update here. advance_moved: the delay compensation moved the
+  // reference advance at this cycle's end (no learning from it). No allocation.
+  virtual CycleEndNote EndCycle(bool /*advance_moved*/) { return {}; }
 };
 
 }  // namespace digihyd

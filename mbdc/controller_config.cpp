@@ -3,7 +3,12 @@
 #include <string>
 #include <vector>
 
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+
 #include "mbdc/computation_delay.h"
+#include "mbdc/ilc_store.h"
 
 namespace digihyd {
 namespace {
@@ -91,6 +96,64 @@ ClosedPhaseParams LoadClosedPhase(const ConfigNode& c) {
   return p;
 }
 
+StateFeedbackParams LoadStateFeedback(const ConfigNode& c) {
+  StateFeedbackParams p;
+  const Range nn = Range::NonNegative();
+  p.kp_open_per_m = c.Number("kp_open_per_m", p.kp_open_per_m, Range::Positive());
+  p.kp_close_per_m = c.Number("kp_close_per_m", p.kp_close_per_m, Range::Positive());
+  p.kv_open_s_per_m = c.Number("kv_open_s_per_m", p.kv_open_s_per_m, nn);
+  p.kv_close_s_per_m = c.Number("kv_close_s_per_m", p.kv_close_s_per_m, nn);
+  p.ka_open_s2_per_m = c.Number("ka_open_s2_per_m", p.ka_open_s2_per_m, nn);
+  p.ka_close_s2_per_m = c.Number("ka_close_s2_per_m", p.ka_close_s2_per_m, nn);
+  const std::vector<double> bounds =
+      c.NumberList("sections_mm", {p.section_upper_m[0] * 1e3, p.section_upper_m[1] * 1e3},
+                   Range::Positive(), 2);
+  if (!(bounds[1] > bounds[0])) c.Fail("sections_mm", "two increasing lift bounds [mm]");
+  p.section_upper_m = {bounds[0] * units::kMPerMm, bounds[1] * units::kMPerMm};
+  const std::vector<double> kv =
+      c.NumberList("ref_kv_s_per_m", {p.ref_kv_s_per_m.begin(), p.ref_kv_s_per_m.end()}, nn, 3);
+  const std::vector<double> ka =
+      c.NumberList("ref_ka_s2_per_m", {p.ref_ka_s2_per_m.begin(), p.ref_ka_s2_per_m.end()}, nn, 3);
+  std::copy(kv.begin(), kv.end(), p.ref_kv_s_per_m.begin());
+  std::copy(ka.begin(), ka.end(), p.ref_ka_s2_per_m.begin());
+  p.estimator_bandwidth_hz =
+      c.Number("estimator_bandwidth_hz", p.estimator_bandwidth_hz, Range::Positive());
+  return p;
+}
+
+IlcParams LoadIlc(const ConfigNode& c) {
+  IlcParams p;
+  const double mm = units::kMPerMm;
+  p.grid_deg = c.Number("grid_deg", p.grid_deg, Range::Positive());
+  const double n = 720.0 / p.grid_deg;
+  if (std::abs(n - std::round(n)) > 1e-9 || n < 8) {
+    c.Fail("grid_deg", "a spacing that divides 720 deg into at least 8 points");
+  }
+  p.gain = c.Number("gain", p.gain, Range::Positive());
+  p.lead_points = c.Integer("lead_points", p.lead_points, 0, static_cast<int>(n / 4) - 1);
+  p.q_filter_cutoff_harmonic =
+      c.Number("q_filter_cutoff_harmonic", p.q_filter_cutoff_harmonic, Range::NonNegative());
+  p.segments = c.Boolean("segments", p.segments);
+  p.supervision = c.Boolean("supervision", p.supervision);
+  p.tolerance_m = c.Number("tolerance_mm", p.tolerance_m / mm, Range::NonNegative()) * mm;
+  p.monitor_margin = c.Number("monitor_margin", p.monitor_margin, Range::Positive());
+  p.grow_cycles = c.Integer("grow_cycles", p.grow_cycles, 1, 1000);
+  p.reset_gain_factor = c.Number("reset_gain_factor", p.reset_gain_factor, {0.0, 1.0, true});
+  p.max_correction_m =
+      c.Number("max_correction_mm", p.max_correction_m / mm, Range::Positive()) * mm;
+  p.event_threshold_m =
+      c.Number("event_threshold_mm", p.event_threshold_m / mm, Range::NonNegative()) * mm;
+  p.correct_derivatives = c.Boolean("correct_derivatives", p.correct_derivatives);
+  p.store_file = c.String("store_file", "");
+  if (!p.store_file.empty() && std::filesystem::path(p.store_file).is_relative() &&
+      !c.File().empty() && c.File().front() != '<') {
+    // Relative to the configuration file, like its other files.
+    const std::filesystem::path base = std::filesystem::path(c.File()).parent_path();
+    if (!base.empty()) p.store_file = (base / p.store_file).string();
+  }
+  return p;
+}
+
 MbdcSearch SearchFromName(const std::string& s) {
   if (s == "crossfree") return MbdcSearch::kCrossFree;
   if (s == "sorted") return MbdcSearch::kSorted;
@@ -108,16 +171,19 @@ std::string_view ControllerKindName(ControllerKind kind) {
       return "mbc";
     case ControllerKind::kMbdc:
       return "mbdc";
+    case ControllerKind::kState:
+      return "state";
   }
   return "?";
 }
 
 ControllerConfig LoadControllerSection(const ConfigNode& c) {
   ControllerConfig cfg;
-  const std::string kind = c.Choice("kind", "p", {"p", "mbc", "mbdc"});
-  cfg.kind = kind == "mbc"    ? ControllerKind::kMbc
-             : kind == "mbdc" ? ControllerKind::kMbdc
-                              : ControllerKind::kP;
+  const std::string kind = c.Choice("kind", "p", {"p", "state", "mbc", "mbdc"});
+  cfg.kind = kind == "mbc"     ? ControllerKind::kMbc
+             : kind == "mbdc"  ? ControllerKind::kMbdc
+             : kind == "state" ? ControllerKind::kState
+                               : ControllerKind::kP;
   cfg.period_s = c.Number("period_ms", cfg.period_s / kSPerMs, Range::Positive()) * kSPerMs;
   cfg.computation_delay = c.Boolean("computation_delay", false);
 
@@ -127,6 +193,8 @@ ControllerConfig LoadControllerSection(const ConfigNode& c) {
   cfg.kp_open_given = p.Has("kp_open_per_m");
   cfg.p.kp_open_per_m = p.Number("kp_open_per_m", cfg.p.kp_open_per_m, Range::Positive());
   cfg.p.close_factor = p.Number("close_factor", cfg.p.close_factor, Range::Positive());
+
+  cfg.state = LoadStateFeedback(c.Section("state"));
 
   const ConfigNode mbc = c.Section("mbc");
   cfg.mbc.states = mbc.Integer("states", cfg.mbc.states, 3, 100001);
@@ -181,6 +249,10 @@ ControllerConfig LoadControllerSection(const ConfigNode& c) {
   cfg.closed_phase.chamber_capacitance_m3_per_pa = m.chamber_capacitance_m3_per_pa;
   m.gain_rows = cfg.mbc.gain_rows;
   m.start_boost_lift_m = cfg.mbc.start_boost_lift_m;
+  const bool ilc_given = c.Has("ilc");
+  const ConfigNode ilc = c.Section("ilc");
+  cfg.ilc_enabled = ilc.Boolean("enabled", ilc_given);
+  cfg.ilc = LoadIlc(ilc);
   return cfg;
 }
 
@@ -195,6 +267,12 @@ std::unique_ptr<Controller> MakeController(const ControllerConfig& config,
     case ControllerKind::kP:
       c = std::make_unique<PController>(config.p);
       break;
+    case ControllerKind::kState: {
+      StateFeedbackParams p = config.state;
+      p.period_s = config.period_s;
+      c = std::make_unique<StateFeedbackController>(p);
+      break;
+    }
     case ControllerKind::kMbc: {
       MbcParams p = config.mbc;
       p.area_a_m2 = context.area_a_m2;
@@ -243,6 +321,17 @@ std::unique_ptr<Controller> MakeController(const ControllerConfig& config,
   }
   if (config.computation_delay) {
     c = std::make_unique<ComputationDelayController>(std::move(c));
+  }
+  if (config.ilc_enabled) {
+    IlcStore store(config.ilc.grid_deg);
+    if (!config.ilc.store_file.empty() && std::filesystem::exists(config.ilc.store_file)) {
+      store.Load(config.ilc.store_file);
+    }
+    const IlcPoint point{context.max_lift_m,      context.rpm,
+                         context.open_start_deg,  context.open_end_deg,
+                         context.close_start_deg, context.close_end_deg};
+    c = std::make_unique<IlcController>(config.ilc, point, std::move(c),
+                                        store.Start(context.max_lift_m, context.rpm));
   }
   return c;
 }

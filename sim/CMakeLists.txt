@@ -2,6 +2,8 @@ digihyd_add_library(sim
   SOURCES
     closed_loop.cpp
     cycle_metrics.cpp
+    variability.cpp
+    repeatability.cpp
     requirements.cpp
     run_config.cpp
     run_output.cpp

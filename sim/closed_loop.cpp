@@ -4,7 +4,6 @@
 #include <chrono>
 #include <cmath>
 #include <optional>
-#include <random>
 
 #include <fmt/format.h>
 
@@ -12,12 +11,14 @@
 #include "mbdc/closed_phase.h"
 #include "mbdc/computation_delay.h"
 #include "mbdc/delay_compensation.h"
+#include "mbdc/ilc.h"
 #include "mbdc/mbdc_controller.h"
 #include "mbdc/reference_generator.h"
 #include "plant/actuator_plant.h"
 #include "plant/integrator.h"
 #include "plant/rosenbrock_integrator.h"
 #include "sim/cycle_metrics.h"
+#include "sim/variability.h"
 #include "valvebank/valve_bank.h"
 
 namespace digihyd {
@@ -48,27 +49,17 @@ class Runner final : public StepObserver {
         delay_comp_(cfg.controller.advance),
         lag_meter_(cfg.profile.MaxLiftM(), cfg.controller.advance.lift_fraction),
         clock_{cfg.engine.rpm, 0.0},
-        rng_(cfg.simulation.seed) {
+        variability_(cfg.noise, cfg.plant, cfg.cylinder_pressure) {
     banks_ = cfg.plant.valve_kind == ValveKind::kBanks;
-    ControllerContext ctx;
-    ctx.area_a_m2 = cfg.plant.geometry.area_a_m2;
-    ctx.transition_dp_pa = cfg.plant.oil.orifice_transition_pa;
-    ctx.proportional_k = cfg.plant.proportional_valve.FlowCoefficient();
-    ctx.open_start_deg = cfg.profile.OpenStartDeg();
-    ctx.close_end_deg = cfg.profile.CloseEndDeg();
-    ctx.area_b_m2 = cfg.plant.geometry.area_b_m2;
-    ctx.seated_compliance_m_per_n = 1.0 / cfg.plant.contact.stiffness_n_per_m;
-    const ProportionalValveParams& pv = cfg.plant.proportional_valve;
-    ctx.spool_lag_s = 2.0 * pv.damping_ratio / (2.0 * units::kPi * pv.natural_frequency_hz);
     if (banks_) {
       supply_.emplace(cfg.banks.supply_bank);
       tank_.emplace(cfg.banks.tank_bank);
       supply_state_ = supply_->InitialState();
       tank_state_ = tank_->InitialState();
-      ctx.supply_bank = &*supply_;
-      ctx.tank_bank = &*tank_;
     }
-    controller_ = MakeController(cfg.controller, ctx);
+    controller_ = MakeController(
+        cfg.controller,
+        RunControllerContext(cfg, banks_ ? &*supply_ : nullptr, banks_ ? &*tank_ : nullptr));
     cycle_s_ = CycleDurationS(cfg.engine.rpm);
     const auto per_cycle = static_cast<std::size_t>(cycle_s_ / cfg.simulation.step_s) + 64;
     metrics_.emplace(cfg.simulation.metrics, per_cycle);
@@ -93,9 +84,9 @@ class Runner final : public StepObserver {
     }
 
     if (opt_.controller_inputs != nullptr) {
-      opt_.controller_inputs->reserve(opt_.controller_inputs->size() +
-                                      static_cast<std::size_t>(cycles * cycle_s_ /
-                                                               cfg_.controller.period_s) + 2);
+      opt_.controller_inputs->reserve(
+          opt_.controller_inputs->size() +
+          static_cast<std::size_t>(cycles * cycle_s_ / cfg_.controller.period_s) + 2);
     }
     EquilibriumOptions eq;
     eq.theta_deg = 0.0;
@@ -120,6 +111,7 @@ class Runner final : public StepObserver {
       }
       const double t_start = cycle * cycle_s_;
       const double t_end = (cycle + 1) * cycle_s_;
+      variability_.BeginCycle(&plant_);
       const StateVector x_start = x;
       step_.recoverable = 0.0;
       step_.was_separated = false;
@@ -130,6 +122,7 @@ class Runner final : public StepObserver {
       while (t < t_end - 1e-12) {
         // Controller step at its own period; commands are held in between.
         if (t >= static_cast<double>(k_ctrl) * tc - 1e-12) {
+          variability_.AtControlStep(t, &plant_);
           ControlStep(t, x, &cmd_, &u);
           ++k_ctrl;
         }
@@ -173,7 +166,14 @@ class Runner final : public StepObserver {
           sw_t0[i] = n;
         }
       }
-      if (delay_comp_.Update(lags)) {
+      const bool advance_moved = delay_comp_.Update(lags);
+      const CycleEndNote note = controller_->EndCycle(advance_moved);
+      if (!note.kind.empty()) {
+        r.events.push_back({t, WrapCrankAngleDeg(clock_.AngleDeg(t)), std::string(note.kind),
+                            fmt::format("cycle {}: error sum {:.3f} mm (segment {})", cycle + 1,
+                                        note.value * 1e3, note.segment)});
+      }
+      if (advance_moved) {
         r.events.push_back(
             {t, WrapCrankAngleDeg(clock_.AngleDeg(t)), "advance_update",
              fmt::format("open {:.3f} ms, close {:.3f} ms (lags {:.3f} / {:.3f} ms)",
@@ -182,6 +182,10 @@ class Runner final : public StepObserver {
       }
       refgen_.SetAdvance(delay_comp_.Advance());
       r.cycles.push_back(std::move(rep));
+    }
+    if (const auto* ilc = dynamic_cast<const IlcController*>(controller_.get());
+        ilc != nullptr && !ilc->params().store_file.empty()) {
+      ilc->SaveToStore(ilc->params().store_file);
     }
     if (banks_) {
       r.total_switches_supply = sw_p0;
@@ -271,17 +275,15 @@ class Runner final : public StepObserver {
            0.5 * b.valve_train_mass_kg * x[kVv] * x[kVv];
   }
 
-  double Noise(double sigma) { return sigma > 0.0 ? sigma * normal_(rng_) : 0.0; }
-
   void ControlStep(double t, const StateVector& x, ValveCommand* cmd, PlantInput* u) {
     Measurements m;
     m.time_s = t;
     m.crank_deg = clock_.WrappedAngleDeg(t);
     m.rpm = cfg_.engine.rpm;
-    m.position_m = x[kYa] + Noise(cfg_.simulation.position_noise_m);
-    m.p_supply_pa = x[kPrail] + Noise(cfg_.simulation.pressure_noise_pa);
-    m.p_a_pa = x[kPa] + Noise(cfg_.simulation.pressure_noise_pa);
-    m.p_tank_pa = x[kPtank] + Noise(cfg_.simulation.pressure_noise_pa);
+    m.position_m = x[kYa] + variability_.PositionNoiseM();
+    m.p_supply_pa = x[kPrail] + variability_.PressureNoisePa();
+    m.p_a_pa = x[kPa] + variability_.PressureNoisePa();
+    m.p_tank_pa = x[kPtank] + variability_.PressureNoisePa();
     m.spool_position = x[kSpoolX];
     m.has_spool_position = !banks_;
     ReferenceSample ref;
@@ -436,11 +438,31 @@ class Runner final : public StepObserver {
   std::vector<std::string> trace_names_;
   bool flow_limited_ = false;
   int contact_losses_logged_ = 0;
-  std::mt19937_64 rng_;
-  std::normal_distribution<double> normal_{0.0, 1.0};
+  RunVariability variability_;  // sensor noise, load and supply variation (sim/variability.h)
 };
 
 }  // namespace
+
+ControllerContext RunControllerContext(const RunConfig& cfg, const ValveBank* supply_bank,
+                                       const ValveBank* tank_bank) {
+  ControllerContext ctx;
+  ctx.area_a_m2 = cfg.plant.geometry.area_a_m2;
+  ctx.transition_dp_pa = cfg.plant.oil.orifice_transition_pa;
+  ctx.proportional_k = cfg.plant.proportional_valve.FlowCoefficient();
+  ctx.open_start_deg = cfg.profile.OpenStartDeg();
+  ctx.close_end_deg = cfg.profile.CloseEndDeg();
+  ctx.open_end_deg = cfg.profile.OpenEndDeg();
+  ctx.close_start_deg = cfg.profile.CloseStartDeg();
+  ctx.max_lift_m = cfg.profile.MaxLiftM();
+  ctx.rpm = cfg.engine.rpm;
+  ctx.area_b_m2 = cfg.plant.geometry.area_b_m2;
+  ctx.seated_compliance_m_per_n = 1.0 / cfg.plant.contact.stiffness_n_per_m;
+  const ProportionalValveParams& pv = cfg.plant.proportional_valve;
+  ctx.spool_lag_s = 2.0 * pv.damping_ratio / (2.0 * units::kPi * pv.natural_frequency_hz);
+  ctx.supply_bank = supply_bank;
+  ctx.tank_bank = tank_bank;
+  return ctx;
+}
 
 RunResult RunClosedLoop(const RunConfig& config, const RunOptions& options) {
   Runner runner(config, options);

@@ -41,6 +41,11 @@ struct RunOptions {
   std::vector<ControllerInput>* controller_inputs = nullptr;
 };
 
+// What the configuration's controller is built with (mbdc/controller_config.h): plant areas,
+// valve coefficients, event angles, operating point; the banks when the valves are banks.
+ControllerContext RunControllerContext(const RunConfig& config, const ValveBank* supply_bank,
+                                       const ValveBank* tank_bank);
+
 // Builds plant, valves and controller from the configuration (throws InputError on invalid
 // parameters) and runs cycles. Throws SimulationDiverged.
 RunResult RunClosedLoop(const RunConfig& config, const RunOptions& options = {});

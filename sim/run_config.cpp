@@ -49,12 +49,15 @@ RunConfig Compose(const ConfigNode& root, const std::string& source, std::string
               CylinderPressureTable::NoLoad(units::kAtmosphericPa),
               LoadValveBanks(root),
               LoadControllerConfig(root),
-              LoadSimulationSection(root.Section("simulation"))};
+              LoadSimulationSection(root.Section("simulation")),
+              {}};
   const ConfigNode valves = root.Section("valves");
   const std::string kind = valves.Choice("kind", "proportional", {"proportional", "banks"});
   c.plant.valve_kind = kind == "banks" ? ValveKind::kBanks : ValveKind::kProportional;
   c.cylinder_pressure =
       LoadLoadSection(root.Section("load"), c.engine.geometry, c.profile.OpenStartDeg());
+  c.noise = LoadNoiseSection(root.Section("noise"), c.simulation.position_noise_m,
+                             c.simulation.pressure_noise_pa, c.simulation.seed);
   if (c.simulation.step_s > c.controller.period_s) {
     root.Section("simulation").Fail("step_us", "a plant step no longer than the control period");
   }

@@ -8,6 +8,7 @@
 //               settled_cycles, position_noise_um, pressure_noise_kpa, seed,
 //               seated_delay_deg: 10   the closed phase is judged from close end + this
 //               seated_lift_um: 20     GEV lift up to which the valve counts as seated
+//   noise:      sensor noise, cylinder-pressure and supply variation (sim/variability.h)
 
 #include <cstdint>
 #include <string>
@@ -21,6 +22,7 @@
 #include "plant/plant_integrator.h"
 #include "plant/plant_params.h"
 #include "sim/cycle_metrics.h"
+#include "sim/variability.h"
 #include "valvebank/bank_config.h"
 
 namespace digihyd {
@@ -50,6 +52,7 @@ struct RunConfig {
   ValveBanksConfig banks;  // used when plant.valve_kind == kBanks
   ControllerConfig controller;
   SimulationParams simulation;
+  VariabilityParams noise;  // the `noise` section (sim/variability.h)
 };
 
 // Throws ConfigError / InputError for any bad input.

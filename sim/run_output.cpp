@@ -10,9 +10,10 @@
 #include "core/config.h"
 #include "core/csv.h"
 #include "core/gnuplot.h"
-#include "core/version.h"
-#include "sim/requirements.h"
 #include "core/number_format.h"
+#include "core/version.h"
+#include "sim/repeatability.h"
+#include "sim/requirements.h"
 
 namespace digihyd {
 
@@ -108,6 +109,21 @@ json CycleMetricsJson(const CycleReport& c) {
   return j;
 }
 
+json RepeatabilityJson(const TimingRepeatability& t) {
+  auto timing = [](const TimingStatistics& s) {
+    return json{{"cycles", s.cycles},
+                {"mean_deg", Num(s.mean_deg)},
+                {"spread_deg", Num(s.spread_deg)},
+                {"std_deg", Num(s.std_deg)}};
+  };
+  return json{{"first_cycle", t.first_cycle + 1},
+              {"cycles", t.cycles},
+              {"opening_timing", timing(t.opening)},
+              {"closing_timing", timing(t.closing)},
+              {"cycles_meeting_requirements", t.requirements_met},
+              {"share_meeting_requirements", Num(t.requirements_met_share)}};
+}
+
 json SummaryJson(const RunResult& r, const std::string& config_echo, int settled_cycles) {
   json j;
   j["digihyd_version"] = VersionString();
@@ -170,6 +186,7 @@ json SummaryJson(const RunResult& r, const std::string& config_echo, int settled
     for (int i = n - k; i < n; ++i) met += JudgeCycle(r.cycles[i].metrics).met() ? 1 : 0;
     s["cycles_meeting_requirements"] = met;
     j["settled"] = s;
+    j["repeatability"] = RepeatabilityJson(ComputeTimingRepeatability(r.cycles));
   }
   json ev = json::array();
   for (const auto& e : r.events) {

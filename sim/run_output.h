@@ -9,12 +9,16 @@
 #include <nlohmann/json.hpp>
 
 #include "core/staging_dir.h"
+#include "sim/repeatability.h"
 #include "sim/run_result.h"
 
 namespace digihyd {
 
 nlohmann::json CycleMetricsJson(const CycleReport& c);
+// The `repeatability` object of summary.json (first_cycle is 1-based).
+nlohmann::json RepeatabilityJson(const TimingRepeatability& t);
 // summary.json: last_cycle, per_cycle[], settled (mean and worst over the last K cycles),
+// repeatability (timing spread and std after the start-up cycles, sim/repeatability.h),
 // events[], valve switch counts, and the configuration echo.
 nlohmann::json SummaryJson(const RunResult& r, const std::string& config_echo, int settled_cycles);
 

@@ -7,8 +7,8 @@
 
 #include <gtest/gtest.h>
 
-#include "mbdc/closed_phase.h"
 #include "core/allocation_counter.h"
+#include "mbdc/closed_phase.h"
 #include "mbdc/computation_delay.h"
 #include "mbdc/controller_config.h"
 #include "mbdc/delay_compensation.h"
@@ -112,10 +112,38 @@ TEST(AllocationTest, FactoryControllersAndTheComputationDelay) {
   ControllerContext ctx;
   ctx.supply_bank = &supply;
   ctx.tank_bank = &tank;
-  for (ControllerKind kind : {ControllerKind::kP, ControllerKind::kMbc, ControllerKind::kMbdc}) {
+  for (ControllerKind kind :
+       {ControllerKind::kP, ControllerKind::kMbc, ControllerKind::kMbdc, ControllerKind::kState}) {
     cfg.kind = kind;
     auto c = MakeController(cfg, ctx);
     EXPECT_EQ(AllocationsInSteps(*c, 2000, 6), 0) << ControllerKindName(kind);
+  }
+}
+
+TEST(AllocationTest, IlcLayerStepAndBetweenCycleUpdate) {
+  ControllerConfig cfg;
+  cfg.ilc_enabled = true;
+  cfg.ilc.q_filter_cutoff_harmonic = 20.0;
+  cfg.ilc.segments = true;
+  const ValveBanksConfig banks = DefaultValveBanksConfig();
+  const ValveBank supply(banks.supply_bank), tank(banks.tank_bank);
+  ControllerContext ctx;
+  ctx.supply_bank = &supply;
+  ctx.tank_bank = &tank;
+  for (ControllerKind kind : {ControllerKind::kP, ControllerKind::kMbdc}) {
+    cfg.kind = kind;
+    auto c = MakeController(cfg, ctx);
+    long n = 0;
+    for (int cycle = 0; cycle < 4; ++cycle) {
+      n += AllocationsInSteps(*c, 667, 10 + cycle);
+      allocation_count::Window counter;
+      c->EndCycle(cycle == 2);
+      n += counter.Stop();
+    }
+    EXPECT_EQ(n, 0) << ControllerKindName(kind);
+    allocation_count::Window counter;
+    c->Reset();
+    EXPECT_EQ(counter.Stop(), 0) << "Reset";
   }
 }
 
