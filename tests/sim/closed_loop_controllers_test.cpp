@@ -1,6 +1,7 @@
-// The ILC layer (mbdc/ilc.h) in closed loop on the default exhaust case (controllers.md §4;
-// issue: the error sum falls and +-0.5 mm is reached within 60 cycles, for P+ILC and MBDC
-// 3+3+ILC; an aggressive gain diverges without supervision and is stopped with it).
+// The state-feedback controller and the ILC layer (mbdc/ilc.h) in closed loop on the default
+// exhaust case (controllers.md §4; issue: the error sum falls and +-0.5 mm is reached within 60
+// cycles, for P+ILC and MBDC 3+3+ILC; an aggressive gain diverges without supervision and is
+// stopped with it).
 
 #include <algorithm>
 #include <cmath>
@@ -101,6 +102,17 @@ TEST(ClosedLoopIlcTest, LearnedReferenceIsSavedAndStartsTheNextRun) {
   const RunResult cold = RunCase("w20-exhaust-p.yaml", 1, {"engine.rpm=880"});
   EXPECT_LT(Rms(warm, 0), Rms(cold, 0));
   std::filesystem::remove(store);
+}
+
+TEST(ClosedLoopStateFeedbackTest, TracksTheDefaultExhaustPoint) {
+  // configs/w20-exhaust-state.yaml: 0.49 mm max, 0.21 mm rms, seating 0.32 m/s at cycle 10.
+  const RunResult r = RunCase("w20-exhaust-state.yaml", 10, {});
+  const CycleMetrics& m = r.cycles.back().metrics;
+  EXPECT_EQ(r.controller, "state");
+  EXPECT_LE(m.max_abs_tracking_error_m, 0.5e-3);
+  EXPECT_LT(m.rms_tracking_error_m, 0.25e-3);
+  EXPECT_LT(m.seating_velocity_m_s, 0.5);
+  EXPECT_GT(m.max_lift_m, 0.0165);
 }
 
 }  // namespace
