@@ -20,6 +20,9 @@ std::string Mm(double m) { return std::isfinite(m) ? fmt::format("{:.3f} mm", m 
 std::string Ms(double s) { return std::isfinite(s) ? fmt::format("{:.2f} ms", s * 1e3) : "n/a"; }
 std::string Mps(double v) { return std::isfinite(v) ? fmt::format("{:.3f} m/s", v) : "n/a"; }
 
+// trace.csv and the plots show the last this many cycles (summary.json has every cycle).
+constexpr int kTracedCycles = 50;
+
 // The configuration with --noise / --seed as overrides of noise.level / noise.seed.
 RunConfig LoadSimulateConfig(const SimulateOptions& o) {
   RunConfig base = LoadRunConfig(o.config_path);
@@ -36,6 +39,7 @@ int RunSimulate(const SimulateOptions& o) {
   const RunConfig cfg = LoadSimulateConfig(o);
   RunOptions ro;
   ro.cycles = o.cycles;
+  ro.trace_last_cycles = kTracedCycles;
   const RunResult r = RunClosedLoop(cfg, ro);
   const nlohmann::json summary = SummaryJson(r, cfg.yaml_text, cfg.simulation.settled_cycles);
   const OutputReport rep = WriteRunOutputs(r, o.out_dir, summary);

@@ -1,6 +1,8 @@
 #pragma once
 // `digihyd simulate [--config FILE] [--cycles N] [--out DIR] [--json] [--noise none|default]
 //                  [--seed N]`
+//
+// summary.json has every cycle; trace.csv and the plots show the last 50 cycles.
 
 #include <string>
 

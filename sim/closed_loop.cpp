@@ -77,10 +77,12 @@ class Runner final : public StepObserver {
     }
     r.trace.columns = trace_names_;
     const double rate = CrankRateDegPerS(cfg_.engine.rpm);
+    const int traced_cycles =
+        opt_.trace_last_cycles > 0 ? std::min(cycles, opt_.trace_last_cycles) : cycles;
     if (opt_.record_trace) {
-      r.trace.values.reserve(
-          static_cast<std::size_t>(cycles * cycle_s_ / cfg_.simulation.trace_interval_s + 2) *
-          trace_names_.size());
+      r.trace.values.reserve(static_cast<std::size_t>(
+                                 traced_cycles * cycle_s_ / cfg_.simulation.trace_interval_s + 2) *
+                             trace_names_.size());
     }
 
     if (opt_.controller_inputs != nullptr) {
@@ -111,6 +113,7 @@ class Runner final : public StepObserver {
       }
       const double t_start = cycle * cycle_s_;
       const double t_end = (cycle + 1) * cycle_s_;
+      if (cycle < cycles - traced_cycles + 1) r.trace.values.clear();  // keeps the capacity
       variability_.BeginCycle(&plant_);
       const StateVector x_start = x;
       step_.recoverable = 0.0;

@@ -35,6 +35,9 @@ class RunCancelled : public std::runtime_error {
 struct RunOptions {
   int cycles = 0;  // 0: the configuration's simulation.cycles
   bool record_trace = true;
+  // > 0: the trace keeps only the last this many cycles (long runs: 1000 cycles of trace are
+  // about 0.4 GB).
+  int trace_last_cycles = 0;
   // Checked at the start of every cycle; when set, the run throws RunCancelled.
   const std::atomic<bool>* cancel = nullptr;
   // Optional: every control step's controller inputs are appended here (reserved up front).

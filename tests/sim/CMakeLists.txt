@@ -4,3 +4,5 @@ digihyd_add_test(sim_closed_loop_test SOURCES closed_loop_test.cpp DEPS digihyd:
 digihyd_add_test(sim_run_output_test SOURCES run_output_test.cpp DEPS digihyd::sim)
 digihyd_add_test(sim_requirements_test SOURCES requirements_test.cpp DEPS digihyd::sim)
 digihyd_add_test(sim_closed_loop_controllers_test SOURCES closed_loop_controllers_test.cpp DEPS digihyd::sim)
+digihyd_add_test(sim_variability_test SOURCES variability_test.cpp DEPS digihyd::sim)
+digihyd_add_test(sim_repeatability_test SOURCES repeatability_test.cpp DEPS digihyd::sim)
