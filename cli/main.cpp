@@ -13,6 +13,7 @@
 #include <CLI/CLI.hpp>
 
 #include "cli/bench_command.h"
+#include "cli/compare_command.h"
 #include "cli/completion.h"
 #include "cli/envelope_command.h"
 #include "cli/fit_command.h"
@@ -150,6 +151,27 @@ int main(int argc, char** argv) {
       "--no-progress", [&](std::int64_t) { env.progress = false; }, "No progress line on stderr");
   envelope->add_option("--out", env.out_dir, "Output folder")->required();
   env.command_line = CommandLine(argc, argv);
+  digihyd::CompareOptions cmp;
+  auto* compare = app.add_subcommand(
+      "compare", "Run P, state, ILC, MBC and MBDC controllers over operating points, side by side");
+  compare->add_option("--config", cmp.config_path,
+                      "YAML list of controllers (default: the seven shipped rows)");
+  compare
+      ->add_option("--points", cmp.points,
+                   "Operating points: default (3), small (1) or a CSV file with columns "
+                   "lift_mm,rpm,dp_evo_mpa,supply_pressure_mpa")
+      ->capture_default_str();
+  compare->add_option("--cycles", cmp.cycles, "Engine cycles per run")
+      ->check(CLI::Range(2, 100000))
+      ->capture_default_str();
+  compare->add_option("--jobs", cmp.jobs, "Worker threads (0: every core)")
+      ->check(CLI::Range(0, 4096))
+      ->capture_default_str();
+  compare->add_flag("--resume", cmp.resume, "Continue an interrupted run from DIR.partial/");
+  compare->add_flag_function(
+      "--no-progress", [&](std::int64_t) { cmp.progress = false; }, "No progress line on stderr");
+  compare->add_option("--out", cmp.out_dir, "Output folder")->required();
+  cmp.command_line = CommandLine(argc, argv);
   digihyd::BenchOptions bench;
   bench.config_path = digihyd::ShippedConfigPath("w20-exhaust-3p3.yaml");
   auto* bench_cmd = app.add_subcommand(
@@ -190,6 +212,7 @@ int main(int argc, char** argv) {
     if (*fit_cmd) return digihyd::RunFit(fit);
     if (*rig_cmd) return digihyd::RunRigLog(rig);
     if (*envelope) return digihyd::RunEnvelope(env);
+    if (*compare) return digihyd::RunCompare(cmp);
     if (*bench_cmd) return digihyd::RunBench(bench);
     if (*completion) {
       std::fputs(digihyd::BashCompletion(app).c_str(), stdout);

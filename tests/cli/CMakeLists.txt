@@ -17,3 +17,9 @@ target_include_directories(cli_envelope_command_test PRIVATE ${PROJECT_SOURCE_DI
 digihyd_add_test(cli_completion_test SOURCES completion_test.cpp ${PROJECT_SOURCE_DIR}/cli/completion.cpp
                  DEPS CLI11::CLI11 fmt::fmt)
 target_include_directories(cli_completion_test PRIVATE ${PROJECT_SOURCE_DIR})
+digihyd_add_test(cli_compare_command_test SOURCES compare_command_test.cpp
+                 DEPS nlohmann_json::nlohmann_json)
+add_dependencies(cli_compare_command_test digihyd)
+target_compile_definitions(cli_compare_command_test PRIVATE DIGIHYD_EXE="$<TARGET_FILE:digihyd>"
+                                                            DIGIHYD_SOURCE="${PROJECT_SOURCE_DIR}")
+target_include_directories(cli_compare_command_test PRIVATE ${PROJECT_SOURCE_DIR})
