@@ -192,19 +192,6 @@ json RunCompareJob(const StudyJob& job, const JobContext& context) {
           {"tuning_parameters", TuningParameterCount(cfg.controller)}};
 }
 
-void WriteText(const std::string& path, const std::string& text) {
-  std::ofstream f(path);
-  f << text;
-  f.close();
-  if (!f) throw InputError("cannot write " + path);
-}
-
-std::string PartialDir(const std::string& out_dir) {
-  fs::path p = fs::absolute(fs::path(out_dir)).lexically_normal();
-  if (!p.has_filename()) p = p.parent_path();
-  return p.string() + ".partial";
-}
-
 // A value of a row as text: fixed decimals, "n/a" for null.
 std::string Cell(const json& v, int decimals, double scale = 1.0) {
   if (v.is_null()) return "n/a";
@@ -231,7 +218,7 @@ const std::vector<Column>& Columns() {
       {"opening_timing_std_deg", "opening std [deg CA]", "opening_timing_std_deg", 3, 1.0},
       {"closing_timing_std_deg", "closing std [deg CA]", "closing_timing_std_deg", 3, 1.0},
       {"pump_energy_per_cycle_j", "pump [J/cycle]", "pump_energy_per_cycle_j", 1, 1.0},
-      {"step_time_us", "step [µs]", "step_time_ns", 2, 1e-3},
+      {"step_time_ns", "mean step [ns]", "step_time_ns", 0, 1.0},
       {"tuning_parameters", "tuning parameters", "tuning_parameters", 0, 1.0}};
   return c;
 }
@@ -240,28 +227,35 @@ std::string LearningCurveScript(const std::vector<StudyJob>& jobs,
                                 const std::vector<std::optional<JobRecord>>& records,
                                 const OperatingPoint& point, const std::string& png) {
   std::string s;
-  s += "set terminal pngcairo size 1000,600 font ',10'\n";
+  s += "set terminal pngcairo noenhanced size 1000,900 font ',10'\n";
   s += fmt::format("set output {}\n", GnuplotQuote(png));
-  s += fmt::format("set title {}\n",
-                   GnuplotQuote("Learning curves at " + PointLabel(point) + ": max |e| per cycle"));
-  s += "set xlabel 'cycle'\nset ylabel 'max |e| [mm]'\nset logscale y\nset grid\n";
-  s += "set key outside right\n";
-  std::string plot = "plot 0.5 with lines dt 2 lc rgb 'black' title '±0.5 mm'";
-  int block = 0;
+  std::vector<std::string> names;
   for (std::size_t i = 0; i < jobs.size(); ++i) {
     if (!jobs[i].point || !(*jobs[i].point == point) || !records[i] || !records[i]->ok) continue;
     const json& per = records[i]->result["per_cycle_max_rms_m"];
-    s += fmt::format("$c{} << EOD\n", block);
+    s += fmt::format("$c{} << EOD\n", names.size());
     for (std::size_t c = 0; c < per.size(); ++c) {
-      if (!per[c][0].is_null())
-        s += fmt::format("{} {:.6f}\n", c + 1, per[c][0].get<double>() * 1e3);
+      if (per[c][0].is_null() || per[c][1].is_null()) continue;
+      s += fmt::format("{} {:.6f} {:.6f}\n", c + 1, per[c][0].get<double>() * 1e3,
+                       per[c][1].get<double>() * 1e3);
     }
     s += "EOD\n";
-    plot += fmt::format(", $c{} with linespoints pt 7 ps 0.5 title {}", block,
-                        GnuplotQuote(RowName(jobs[i])));
-    ++block;
+    names.push_back(RowName(jobs[i]));
   }
-  return s + plot + "\n";
+  s += "set multiplot layout 2,1 title " + GnuplotQuote("Learning curves at " + PointLabel(point)) +
+       "\n";
+  s += "set xlabel 'cycle'\nset logscale y\nset grid\nset key outside right\n";
+  for (int panel = 0; panel < 2; ++panel) {
+    s += panel == 0 ? "set ylabel 'max |e| [mm]'\n" : "set ylabel 'rms e [mm]'\n";
+    std::string plot =
+        panel == 0 ? "plot 0.5 with lines dt 2 lc rgb 'black' title '0.5 mm'" : "plot 1/0 notitle";
+    for (std::size_t b = 0; b < names.size(); ++b) {
+      plot += fmt::format(", $c{} using 1:{} with linespoints pt 7 ps 0.5 title {}", b, panel + 2,
+                          GnuplotQuote(names[b]));
+    }
+    s += plot + "\n";
+  }
+  return s + "unset multiplot\n";
 }
 
 }  // namespace
@@ -314,7 +308,7 @@ int RunCompare(const CompareOptions& o) {
     }
   }
   { StagingDir probe(o.out_dir); }  // the output folder can be written (checked, not kept)
-  const std::string partial = PartialDir(o.out_dir);
+  const std::string partial = StudyPartialDir(o.out_dir);
   std::error_code ec;
   if (!o.resume && fs::exists(partial, ec)) {
     throw InputError(fmt::format(
@@ -347,8 +341,7 @@ int RunCompare(const CompareOptions& o) {
     outcome = RunStudy(jobs, RunCompareJob, so);
   }
   if (outcome.interrupted || !outcome.Complete()) {
-    std::string resume = o.command_line;
-    if (resume.find(" --resume") == std::string::npos) resume += " --resume";
+    const std::string resume = ResumeCommand(o.command_line);
     std::fprintf(stderr,
                  "digihyd: compare interrupted: %d of %zu runs done, kept in %s/\n"
                  "digihyd: resume with: %s\n",
@@ -405,9 +398,9 @@ int RunCompare(const CompareOptions& o) {
               {"controllers", names}, {"rows", out_rows}};
 
   StagingDir stage(o.out_dir);
-  WriteText(stage.File("comparison.csv"), csv);
-  WriteText(stage.File("comparison.md"), md);
-  WriteText(stage.File("comparison.json"), doc.dump(2) + "\n");
+  WriteTextFile(stage.File("comparison.csv"), csv);
+  WriteTextFile(stage.File("comparison.md"), md);
+  WriteTextFile(stage.File("comparison.json"), doc.dump(2) + "\n");
   std::string plot_note;
   if (!GnuplotAvailable()) {
     plot_note = "gnuplot not found: learning_curves.png skipped";
@@ -417,7 +410,7 @@ int RunCompare(const CompareOptions& o) {
       const std::string name =
           i == 0 ? "learning_curves.png" : fmt::format("learning_curves_{}.png", i + 1);
       script += LearningCurveScript(jobs, outcome.records, grid.points[i], stage.File(name));
-      script += "unset logscale y\nreset\n";
+      script += "reset\n";
     }
     std::string err;
     if (!RunGnuplot(script, &err)) plot_note = "learning curves skipped: " + err;

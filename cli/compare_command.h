@@ -24,7 +24,8 @@
 // Per row: settled (last min(10, N/2) cycles) worst max |e| and mean rms |e|, the first cycle
 // (1-based) within +-0.5 mm, worst settled seating velocity, seated in every settled cycle,
 // opening/closing timing std after the start-up (sim/repeatability.h), mean settled pump
-// energy per cycle, the controller's mean step time (the last cycle's recorded inputs replayed
+// energy per cycle, the controller's mean step time over a whole cycle, closed phase included
+// (the last cycle's recorded inputs replayed
 // through a fresh controller, steady clock over the pass, median of 5 passes; jobs share the
 // cores, so it is indicative) and the number of tuning parameters (see TuningParameterCount).
 

@@ -23,29 +23,6 @@ namespace digihyd {
 
 namespace fs = std::filesystem;
 
-namespace {
-
-void WriteText(const std::string& path, const std::string& text) {
-  std::ofstream f(path);
-  f << text;
-  f.close();
-  if (!f) throw InputError("cannot write " + path);
-}
-
-// The finished output folder's sibling that holds the results while the study runs.
-std::string PartialDir(const std::string& out_dir) {
-  fs::path p = fs::absolute(fs::path(out_dir)).lexically_normal();
-  if (!p.has_filename()) p = p.parent_path();
-  return p.string() + ".partial";
-}
-
-std::string ResumeHint(const std::string& command_line) {
-  if (command_line.find(" --resume") != std::string::npos) return command_line;
-  return command_line + " --resume";
-}
-
-}  // namespace
-
 int RunEnvelope(const EnvelopeOptions& o) {
   if (o.settled_cycles > o.cycles) {
     throw InputError(
@@ -92,7 +69,7 @@ int RunEnvelope(const EnvelopeOptions& o) {
   }
 
   { StagingDir probe(o.out_dir); }  // the output folder can be written (checked, not kept)
-  const std::string partial = PartialDir(o.out_dir);
+  const std::string partial = StudyPartialDir(o.out_dir);
   std::error_code ec;
   if (!o.resume && fs::exists(partial, ec)) {
     throw InputError(
@@ -135,7 +112,7 @@ int RunEnvelope(const EnvelopeOptions& o) {
                    "digihyd: envelope interrupted: %d of %zu points done, kept in %s/\n"
                    "digihyd: resume with: %s\n",
                    outcome.Finished(), jobs.size(), partial.c_str(),
-                   ResumeHint(o.command_line).c_str());
+                   ResumeCommand(o.command_line).c_str());
     }
     return 130;
   }
@@ -153,10 +130,10 @@ int RunEnvelope(const EnvelopeOptions& o) {
 
   StagingDir stage(o.out_dir);
   WriteEnvelopeCsv(report, stage.File("envelope.csv"));
-  WriteText(stage.File("envelope.json"), EnvelopeJson(report).dump(2) + "\n");
+  WriteTextFile(stage.File("envelope.json"), EnvelopeJson(report).dump(2) + "\n");
   std::string lines;
   for (const auto& r : outcome.records) lines += r->line.dump() + "\n";
-  WriteText(stage.File("results.jsonl"), lines);
+  WriteTextFile(stage.File("results.jsonl"), lines);
   std::string plot_note;
   if (!GnuplotAvailable()) {
     plot_note = "gnuplot not found: envelope.png skipped";

@@ -3,6 +3,8 @@
 #include <chrono>
 #include <condition_variable>
 #include <exception>
+#include <filesystem>
+#include <fstream>
 #include <mutex>
 #include <thread>
 #include <unordered_map>
@@ -217,6 +219,25 @@ StudyOutcome RunStudy(const std::vector<StudyJob>& jobs, const JobFunction& run,
     if (const auto it = all.find(jobs[i].id); it != all.end()) out.records[i] = it->second;
   }
   return out;
+}
+
+std::string StudyPartialDir(const std::string& out_dir) {
+  std::filesystem::path p =
+      std::filesystem::absolute(std::filesystem::path(out_dir)).lexically_normal();
+  if (!p.has_filename()) p = p.parent_path();
+  return p.string() + ".partial";
+}
+
+std::string ResumeCommand(const std::string& command_line) {
+  if (command_line.find(" --resume") != std::string::npos) return command_line;
+  return command_line + " --resume";
+}
+
+void WriteTextFile(const std::string& path, const std::string& text) {
+  std::ofstream f(path);
+  f << text;
+  f.close();
+  if (!f) throw InputError("cannot write " + path);
 }
 
 }  // namespace digihyd

@@ -52,6 +52,14 @@ struct StudyOutcome {
 StudyOutcome RunStudy(const std::vector<StudyJob>& jobs, const JobFunction& run,
                       const StudyOptions& options);
 
+// Where a study command keeps its finished jobs while it runs: the output folder's sibling
+// "DIR.partial" (absolute).
+std::string StudyPartialDir(const std::string& out_dir);
+// The command line that resumes an interrupted study: `command_line` with " --resume".
+std::string ResumeCommand(const std::string& command_line);
+// Writes a whole text file. Throws InputError when it cannot.
+void WriteTextFile(const std::string& path, const std::string& text);
+
 // Worker threads for a request: `requested` when > 0, else one per core (at least 1).
 int ResolveThreadCount(int requested);
 

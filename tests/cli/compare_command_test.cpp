@@ -44,7 +44,7 @@ TEST_F(CompareCommandTest, DefaultControllersOnOnePoint) {
   for (const auto& row : j["rows"]) {
     EXPECT_EQ(row["per_cycle_max_abs_error_m"].size(), 3u);
     EXPECT_GT(row["settled_max_abs_error_mm"].get<double>(), 0.0);
-    EXPECT_GT(row["step_time_us"].get<double>(), 0.0);
+    EXPECT_GT(row["step_time_ns"].get<double>(), 0.0);
     EXPECT_GT(row["tuning_parameters"].get<int>(), 0);
   }
   EXPECT_NE(Slurp(out / "comparison.md").find("| mbdc-3p3+ilc |"), std::string::npos);
