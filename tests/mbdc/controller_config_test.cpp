@@ -189,5 +189,31 @@ TEST(ControllerConfigTest, ComputationDelayHoldsTheCommandOnePeriod) {
   EXPECT_NEAR(out.spool_demand, 0.1, 1e-12);  // the previous step's command
 }
 
+TEST(ControllerConfigTest, StateKindAndIlcLayer) {
+  const ControllerConfig c = Load(
+      "controller:\n  kind: state\n  state: {kp_close_per_m: 150, sections_mm: [3, 14],\n"
+      "    ref_kv_s_per_m: [0.1, 0.2, 0.3]}\n  ilc: {gain: 0.2, lead_points: 3, segments: true,\n"
+      "    tolerance_mm: 0.1}\n");
+  EXPECT_EQ(c.kind, ControllerKind::kState);
+  EXPECT_DOUBLE_EQ(c.state.kp_close_per_m, 150.0);
+  EXPECT_DOUBLE_EQ(c.state.section_upper_m[0], 3e-3);
+  EXPECT_DOUBLE_EQ(c.state.ref_kv_s_per_m[2], 0.3);
+  EXPECT_TRUE(c.ilc_enabled);
+  EXPECT_DOUBLE_EQ(c.ilc.gain, 0.2);
+  EXPECT_EQ(c.ilc.lead_points, 3);
+  EXPECT_TRUE(c.ilc.segments);
+  EXPECT_DOUBLE_EQ(c.ilc.tolerance_m, 0.1e-3);
+  // The factory puts the ILC outermost, over the closed-phase wrapper.
+  auto made = MakeController(c, ControllerContext{});
+  EXPECT_NE(dynamic_cast<IlcController*>(made.get()), nullptr);
+  EXPECT_EQ(made->Name(), "state");
+  EXPECT_FALSE(Load("controller: {ilc: {enabled: false}}\n").ilc_enabled);
+  EXPECT_FALSE(Load("controller: {kind: p}\n").ilc_enabled);
+  EXPECT_NE(ErrorOf("controller: {ilc: {grid_deg: 7}}\n").find("grid_deg"), std::string::npos);
+  EXPECT_NE(ErrorOf("controller: {state: {sections_mm: [5, 4]}}\n").find("sections_mm"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf("controller: {ilc: {gainn: 1}}\n").find("gainn"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace digihyd
