@@ -11,6 +11,7 @@ add_executable(digihyd
   sweep_command.cpp
   study_command.cpp
   size_command.cpp
+  compare_command.cpp
   bench_command.cpp)
 target_include_directories(digihyd PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(digihyd PRIVATE digihyd::sim digihyd::plant digihyd::calibration digihyd::study digihyd::size

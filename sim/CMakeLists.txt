@@ -3,6 +3,8 @@ digihyd_add_library(sim
     closed_loop.cpp
     cycle_metrics.cpp
     event_energy.cpp
+    variability.cpp
+    repeatability.cpp
     requirements.cpp
     run_config.cpp
     run_output.cpp

@@ -35,11 +35,19 @@ class RunCancelled : public std::runtime_error {
 struct RunOptions {
   int cycles = 0;  // 0: the configuration's simulation.cycles
   bool record_trace = true;
+  // > 0: the trace keeps only the last this many cycles (long runs: 1000 cycles of trace are
+  // about 0.4 GB).
+  int trace_last_cycles = 0;
   // Checked at the start of every cycle; when set, the run throws RunCancelled.
   const std::atomic<bool>* cancel = nullptr;
   // Optional: every control step's controller inputs are appended here (reserved up front).
   std::vector<ControllerInput>* controller_inputs = nullptr;
 };
+
+// What the configuration's controller is built with (mbdc/controller_config.h): plant areas,
+// valve coefficients, event angles, operating point; the banks when the valves are banks.
+ControllerContext RunControllerContext(const RunConfig& config, const ValveBank* supply_bank,
+                                       const ValveBank* tank_bank);
 
 // Builds plant, valves and controller from the configuration (throws InputError on invalid
 // parameters) and runs cycles. Throws SimulationDiverged.

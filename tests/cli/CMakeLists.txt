@@ -38,3 +38,9 @@ add_dependencies(cli_diagnose_command_test digihyd)
 target_compile_definitions(cli_diagnose_command_test PRIVATE DIGIHYD_EXE="$<TARGET_FILE:digihyd>"
                                                              DIGIHYD_SOURCE="${PROJECT_SOURCE_DIR}")
 target_include_directories(cli_diagnose_command_test PRIVATE ${PROJECT_SOURCE_DIR})
+digihyd_add_test(cli_compare_command_test SOURCES compare_command_test.cpp
+                 DEPS nlohmann_json::nlohmann_json)
+add_dependencies(cli_compare_command_test digihyd)
+target_compile_definitions(cli_compare_command_test PRIVATE DIGIHYD_EXE="$<TARGET_FILE:digihyd>"
+                                                            DIGIHYD_SOURCE="${PROJECT_SOURCE_DIR}")
+target_include_directories(cli_compare_command_test PRIVATE ${PROJECT_SOURCE_DIR})
