@@ -23,8 +23,6 @@ namespace digihyd {
 
 namespace fs = std::filesystem;
 
-namespace {
-
 void WriteText(const std::string& path, const std::string& text) {
   std::ofstream f(path);
   f << text;
@@ -32,7 +30,6 @@ void WriteText(const std::string& path, const std::string& text) {
   if (!f) throw InputError("cannot write " + path);
 }
 
-// The finished output folder's sibling that holds the results while the study runs.
 std::string PartialDir(const std::string& out_dir) {
   fs::path p = fs::absolute(fs::path(out_dir)).lexically_normal();
   if (!p.has_filename()) p = p.parent_path();
@@ -43,8 +40,6 @@ std::string ResumeHint(const std::string& command_line) {
   if (command_line.find(" --resume") != std::string::npos) return command_line;
   return command_line + " --resume";
 }
-
-}  // namespace
 
 int RunEnvelope(const EnvelopeOptions& o) {
   if (o.settled_cycles > o.cycles) {
@@ -172,7 +167,7 @@ int RunEnvelope(const EnvelopeOptions& o) {
                              fs::path(base->name).filename().string(),
                              o.cycles - o.settled_cycles + 1, o.cycles);
     spec.value_label = "worst settled max |e| [mm]";
-    spec.threshold = report.requirements.max_abs_tracking_error_m * 1e3;
+    spec.threshold = report.requirements.max_tracking_error_m * 1e3;
     spec.png_path = stage.File("envelope.png");
     std::string err;
     if (!RunGnuplot(GridHeatmapScript(points, worst_mm, spec), &err)) {

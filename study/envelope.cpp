@@ -29,47 +29,49 @@ nlohmann::json Num(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlo
 }  // namespace
 
 std::vector<std::string> EnvelopeCycleMetrics() {
-  return {"max_abs_tracking_error_m",  "rms_tracking_error_m",     "peak_error",
-          "seating_velocity_m_s",      "opening_duration_s",       "closing_duration_s",
-          "target_opening_duration_s", "target_closing_duration_s"};
+  return {"max_abs_tracking_error_m",
+          "rms_tracking_error_m",
+          "peak_error",
+          "seating_velocity_m_s",
+          "opening_duration_s",
+          "closing_duration_s",
+          "target_opening_duration_s",
+          "target_closing_duration_s",
+          "seated",
+          "closed_phase"};
 }
 
-EnvelopeCycleVerdict JudgeCycleAgainstRequirements(const nlohmann::json& cycle,
-                                                   const EnvelopeRequirements& req) {
-  EnvelopeCycleVerdict v;
-  auto miss = [&](std::string kind, std::string detail) {
-    v.pass = false;
-    v.misses.push_back(std::move(kind));
-    v.details.push_back(std::move(detail));
-  };
-  const double e = Get(cycle, "max_abs_tracking_error_m");
-  if (!std::isfinite(e)) {
-    miss("max |e|", "max |e| missing (empty event window)");
-  } else if (e > req.max_abs_tracking_error_m) {
-    miss("max |e|", fmt::format("max |e| {:.3f} mm", e * 1e3));
+CycleMetrics RecordedCycleMetrics(const nlohmann::json& cycle) {
+  CycleMetrics m;
+  m.cycle = cycle.value("cycle", 0);
+  m.max_abs_tracking_error_m = Get(cycle, "max_abs_tracking_error_m");
+  m.rms_tracking_error_m = Get(cycle, "rms_tracking_error_m");
+  m.seating_velocity_m_s = Get(cycle, "seating_velocity_m_s");
+  m.opening_duration_s = Get(cycle, "opening_duration_s");
+  m.closing_duration_s = Get(cycle, "closing_duration_s");
+  m.target_opening_duration_s = Get(cycle, "target_opening_duration_s");
+  m.target_closing_duration_s = Get(cycle, "target_closing_duration_s");
+  if (const auto pe = cycle.find("peak_error"); pe != cycle.end() && pe->is_object()) {
+    m.peak_error_crank_deg = Get(*pe, "crank_deg");
+    m.peak_error_phase = pe->value("phase", "");
+    m.peak_error_flow_limited = pe->value("flow_limited", false);
   }
-  const double seat = Get(cycle, "seating_velocity_m_s");
-  if (!std::isfinite(seat)) {
-    miss("seating", "seating: the valve did not seat");
-  } else if (!(seat < req.max_seating_velocity_m_s)) {
-    miss("seating", fmt::format("seating {:.3f} m/s", seat));
-  }
-  struct Flank {
-    const char* key;
-    const char* target_key;
-    const char* name;
-  };
-  for (const Flank& f : {Flank{"opening_duration_s", "target_opening_duration_s", "opening"},
-                         Flank{"closing_duration_s", "target_closing_duration_s", "closing"}}) {
-    const double d = Get(cycle, f.key);
-    const double target = Get(cycle, f.target_key);
-    if (!std::isfinite(d)) {
-      miss(f.name, fmt::format("{}: the lift did not cross 2 % and 98 %", f.name));
-    } else if (d > req.max_duration_s && !(target > req.max_duration_s)) {
-      miss(f.name, fmt::format("{} {:.1f} ms", f.name, d * 1e3));
+  const auto seated = cycle.find("seated");
+  if (seated != cycle.end() && seated->is_boolean()) {
+    ClosedPhaseMetrics& cp = m.closed_phase;
+    cp.judged = true;
+    if (const auto c = cycle.find("closed_phase"); c != cycle.end() && c->is_object()) {
+      cp.complete = c->value("complete", false);
+      cp.duration_s = Get(*c, "duration_s");
+      cp.unseated_fraction = Get(*c, "unseated_fraction");
+      cp.max_valve_lift_m = Get(*c, "max_valve_lift_m");
     }
+    // seated() asks for no time off the seat; the record keeps the fraction.
+    const double frac = std::isfinite(cp.unseated_fraction) ? cp.unseated_fraction : 1.0;
+    const double duration = std::isfinite(cp.duration_s) ? cp.duration_s : 0.0;
+    cp.unseated_s = seated->get<bool>() ? 0.0 : std::max(frac * duration, 1e-12);
   }
-  return v;
+  return m;
 }
 
 std::string EnvelopePoint::Cause() const {
@@ -78,7 +80,7 @@ std::string EnvelopePoint::Cause() const {
 }
 
 EnvelopePoint SummarizeEnvelopePoint(const StudyJob& job, const std::optional<JobRecord>& record,
-                                     const EnvelopeRequirements& req) {
+                                     const Requirements& req) {
   EnvelopePoint p;
   p.point = job.point.value_or(OperatingPoint{});
   p.id = job.id;
@@ -97,22 +99,34 @@ EnvelopePoint SummarizeEnvelopePoint(const StudyJob& job, const std::optional<Jo
   int n_e = 0, n_rms = 0;
   for (const nlohmann::json& c : cycles) {
     ++p.settled_cycles;
-    const EnvelopeCycleVerdict verdict = JudgeCycleAgainstRequirements(c, req);
-    p.cycles_passing += verdict.pass ? 1 : 0;
-    for (const std::string& m : verdict.misses) AddMiss(&p.misses, m);
-    const int cycle = c.value("cycle", 0) + 1;  // reported from 1, as in "cycles 11..20"
-    const double e = Get(c, "max_abs_tracking_error_m");
+    const CycleMetrics m = RecordedCycleMetrics(c);
+    const CycleVerdict verdict = JudgeCycle(m, req);
+    p.cycles_passing += verdict.met() ? 1 : 0;
+    for (int r = 0; r < kRequirementCount; ++r) {
+      if (verdict.verdicts[r] == Verdict::kMissed) {
+        AddMiss(&p.misses, std::string(RequirementName(static_cast<Requirement>(r))));
+      }
+    }
+    if (m.closed_phase.judged) {
+      ++p.cycles_judged_seated;
+      p.cycles_unseated += m.closed_phase.seated() ? 0 : 1;
+      const double lift = m.closed_phase.max_valve_lift_m;
+      if (std::isfinite(lift) && !(lift <= p.worst_closed_phase_lift_m)) {
+        p.worst_closed_phase_lift_m = lift;
+      }
+    }
+    const int cycle = m.cycle + 1;  // reported from 1, as in "cycles 11..20"
+    const double e = m.max_abs_tracking_error_m;
     if (std::isfinite(e)) {
       sum_e += e;
       ++n_e;
-      p.cycles_within_tracking += e <= req.max_abs_tracking_error_m ? 1 : 0;
+      p.cycles_within_tracking += e <= req.max_tracking_error_m ? 1 : 0;
       if (!(e <= p.worst_max_abs_error_m)) {  // also replaces the initial NaN
         p.worst_max_abs_error_m = e;
         p.worst_cycle = cycle;
-        const nlohmann::json& peak = c.at("peak_error");
-        p.worst_peak_crank_deg = Get(peak, "crank_deg");
-        p.worst_peak_phase = peak.value("phase", "");
-        p.worst_peak_flow_limited = peak.value("flow_limited", false);
+        p.worst_peak_crank_deg = m.peak_error_crank_deg;
+        p.worst_peak_phase = m.peak_error_phase;
+        p.worst_peak_flow_limited = m.peak_error_flow_limited;
       }
     }
     const double rms = Get(c, "rms_tracking_error_m");
@@ -122,7 +136,7 @@ EnvelopePoint SummarizeEnvelopePoint(const StudyJob& job, const std::optional<Jo
       p.worst_rms_error_m =
           std::isfinite(p.worst_rms_error_m) ? std::max(p.worst_rms_error_m, rms) : rms;
     }
-    const double seat = Get(c, "seating_velocity_m_s");
+    const double seat = std::abs(m.seating_velocity_m_s);
     if (std::isfinite(seat) && !(seat <= p.worst_seating_velocity_m_s)) {
       p.worst_seating_velocity_m_s = seat;
       p.worst_seating_cycle = cycle;
@@ -154,6 +168,11 @@ int EnvelopeReport::CountFailedRuns() const {
       std::count_if(points.begin(), points.end(), [](const EnvelopePoint& p) { return !p.ran; }));
 }
 
+int EnvelopeReport::CountSeated() const {
+  return static_cast<int>(std::count_if(points.begin(), points.end(),
+                                        [](const EnvelopePoint& p) { return p.Seated(); }));
+}
+
 int EnvelopeReport::WorstErrorPoint() const {
   int worst = -1;
   for (int i = 0; i < static_cast<int>(points.size()); ++i) {
@@ -182,11 +201,28 @@ int EnvelopeReport::WorstSeatingPoint() const {
 void WriteEnvelopeCsv(const EnvelopeReport& r, const std::string& path) {
   CsvWriter w(
       path,
-      {"lift_mm", "rpm", "dp_evo_mpa", "supply_pressure_mpa", "settled_cycles", "cycles_passing",
-       "worst_max_abs_error_mm", "mean_max_abs_error_mm", "worst_cycle", "worst_rms_error_mm",
-       "mean_rms_error_mm", "worst_seating_velocity_m_s", "worst_opening_duration_ms",
-       "worst_closing_duration_ms", "worst_peak_crank_deg", "worst_peak_flow_limited",
-       "within_0p5_mm", "pass", "run_failed"},
+      {"lift_mm",
+       "rpm",
+       "dp_evo_mpa",
+       "supply_pressure_mpa",
+       "settled_cycles",
+       "cycles_passing",
+       "worst_max_abs_error_mm",
+       "mean_max_abs_error_mm",
+       "worst_cycle",
+       "worst_rms_error_mm",
+       "mean_rms_error_mm",
+       "worst_seating_velocity_m_s",
+       "worst_opening_duration_ms",
+       "worst_closing_duration_ms",
+       "worst_peak_crank_deg",
+       "worst_peak_flow_limited",
+       "cycles_unseated",
+       "worst_closed_phase_lift_mm",
+       "within_0p5_mm",
+       "seated",
+       "pass",
+       "run_failed"},
       {fmt::format("config = {}", r.config), fmt::format("grid = {}", r.grid),
        fmt::format("cycles = {}", r.cycles), fmt::format("settled_cycles = {}", r.settled_cycles)});
   for (const EnvelopePoint& p : r.points) {
@@ -206,7 +242,10 @@ void WriteEnvelopeCsv(const EnvelopeReport& r, const std::string& path) {
                           p.worst_closing_duration_s * 1e3,
                           p.worst_peak_crank_deg,
                           p.ran ? (p.worst_peak_flow_limited ? 1.0 : 0.0) : NAN,
+                          p.ran ? static_cast<double>(p.cycles_unseated) : NAN,
+                          p.worst_closed_phase_lift_m * 1e3,
                           p.WithinTracking() ? 1.0 : 0.0,
+                          p.Seated() ? 1.0 : 0.0,
                           p.Pass() ? 1.0 : 0.0,
                           p.ran ? 0.0 : 1.0};
     w.WriteRow(row);
@@ -240,6 +279,10 @@ nlohmann::json EnvelopeJson(const EnvelopeReport& r) {
     j["worst_peak"] = {{"crank_deg", Num(p.worst_peak_crank_deg)},
                        {"phase", p.worst_peak_phase},
                        {"flow_limited", p.worst_peak_flow_limited}};
+    j["closed_phase"] = {{"cycles_judged", p.cycles_judged_seated},
+                         {"cycles_unseated", p.cycles_unseated},
+                         {"worst_max_valve_lift_m", Num(p.worst_closed_phase_lift_m)}};
+    j["seated"] = p.Seated();
     j["cause"] = p.ran ? p.Cause() : "failed";
     j["misses"] = p.misses;
     j["within_tracking"] = p.WithinTracking();
@@ -250,6 +293,7 @@ nlohmann::json EnvelopeJson(const EnvelopeReport& r) {
   nlohmann::json summary = {{"points", n},
                             {"within_tracking", r.CountWithinTracking()},
                             {"passing", r.CountPassing()},
+                            {"seated", r.CountSeated()},
                             {"failed_runs", r.CountFailedRuns()}};
   if (const int w = r.WorstErrorPoint(); w >= 0) summary["worst_error_point"] = r.points[w].id;
   if (const int w = r.WorstSeatingPoint(); w >= 0) summary["worst_seating_point"] = r.points[w].id;
@@ -258,7 +302,7 @@ nlohmann::json EnvelopeJson(const EnvelopeReport& r) {
           {"cycles", r.cycles},
           {"settled_cycles", r.settled_cycles},
           {"requirements",
-           {{"max_abs_tracking_error_m", r.requirements.max_abs_tracking_error_m},
+           {{"max_abs_tracking_error_m", r.requirements.max_tracking_error_m},
             {"max_seating_velocity_m_s", r.requirements.max_seating_velocity_m_s},
             {"max_duration_s", r.requirements.max_duration_s}}},
           {"summary", summary},
@@ -293,7 +337,7 @@ std::string EnvelopeTable(const EnvelopeReport& r) {
   s += fmt::format("\nsettled cycles {}..{} of {} judged at each point\n",
                    r.cycles - r.settled_cycles + 1, r.cycles, r.cycles);
   s += fmt::format("within +-{:.1f} mm on every settled cycle: {} of {} points ({:.0f} %)\n",
-                   r.requirements.max_abs_tracking_error_m * 1e3, r.CountWithinTracking(), n,
+                   r.requirements.max_tracking_error_m * 1e3, r.CountWithinTracking(), n,
                    share(r.CountWithinTracking()));
   s += fmt::format("meeting every requirement on every settled cycle: {} of {} points ({:.0f} %)\n",
                    r.CountPassing(), n, share(r.CountPassing()));
@@ -312,6 +356,8 @@ std::string EnvelopeTable(const EnvelopeReport& r) {
     s += fmt::format("worst seating: {}: {} m/s in cycle {}\n", PointLabel(p.point),
                      Mps(p.worst_seating_velocity_m_s), p.worst_seating_cycle);
   }
+  s += fmt::format("seated between events on every settled cycle: {} of {} points{}\n",
+                   r.CountSeated(), n, r.CountSeated() == n ? " (everywhere)" : "");
   if (const int f = r.CountFailedRuns(); f > 0) s += fmt::format("failed runs: {}\n", f);
   return s;
 }

@@ -3,18 +3,13 @@
 // each point judged on EVERY settled cycle (the last K of the run), not the last one only.
 //
 // Per point, over the settled cycles: the worst and mean max |tracking error|, the worst and
-// mean rms error, the worst seating velocity, the longest opening and closing durations, and
-// where the worst cycle's peak lies (crank angle, phase, and whether every valve of the active
-// edge was open there: flow-limited, or not: controller-limited). A point meets the envelope
-// when every settled cycle meets the requirements (ehva-model.md §8, valve-banks.md §3):
-//
-//   max |e| over the event window <= 0.5 mm
-//   seating velocity              <  0.5 m/s   (and the valve seats)
-//   opening and closing durations <= 15 ms     where the profile asks for that, i.e. where the
-//                                              target's own 2-98 % duration is <= 15 ms (at
-//                                              900 rpm: 10.8 ms); slower profiles (400 rpm:
-//                                              24 ms) are followed within the tracking bound
-//   and the lift crosses 2 % and 98 % on both flanks.
+// mean rms error, the worst seating velocity, the longest opening and closing durations, the
+// closed phase (seated between events or not, largest lift off the seat), and where the worst
+// cycle's peak lies (crank angle, phase, and whether every valve of the active edge was open
+// there: flow-limited, or not: controller-limited). Each cycle is judged by sim/requirements.h's
+// JudgeCycle, the one judge simulate, compare, tune and size use: a point meets the envelope
+// when no settled cycle misses a requirement (tracking, seating velocity, seated, opening and
+// closing durations where the profile asks for them).
 
 #include <optional>
 #include <string>
@@ -22,32 +17,20 @@
 
 #include <nlohmann/json.hpp>
 
+#include "sim/cycle_metrics.h"
+#include "sim/requirements.h"
 #include "study/result_store.h"
 #include "study/simulation_job.h"
 #include "study/study_job.h"
 
 namespace digihyd {
 
-struct EnvelopeRequirements {
-  double max_abs_tracking_error_m = 0.5e-3;
-  double max_seating_velocity_m_s = 0.5;  // must stay below
-  double max_duration_s = 15e-3;          // opening and closing each, where the target's is less
-};
-
 // The per-cycle metrics an envelope job records (SimulationJobOptions::metrics).
 std::vector<std::string> EnvelopeCycleMetrics();
 
-struct EnvelopeCycleVerdict {
-  bool pass = true;
-  std::vector<std::string> misses;   // kinds: "max |e|", "seating", "opening", "closing"
-  std::vector<std::string> details;  // per miss: "max |e| 0.620 mm", "closing 17.1 ms", ...
-};
-
-// One recorded cycle (an entry of RunSimulationJob's "per_cycle") against the requirements. A
-// metric that is missing (null: the lift never reached the level, the valve never seated)
-// is a miss.
-EnvelopeCycleVerdict JudgeCycleAgainstRequirements(const nlohmann::json& cycle,
-                                                   const EnvelopeRequirements& req);
+// The metrics JudgeCycle looks at, read back from one recorded cycle (an entry of
+// RunSimulationJob's "per_cycle"; null is NaN, a missing "seated" is a closed phase not judged).
+CycleMetrics RecordedCycleMetrics(const nlohmann::json& cycle);
 
 struct EnvelopePoint {
   OperatingPoint point;
@@ -66,24 +49,31 @@ struct EnvelopePoint {
   double worst_peak_crank_deg = NAN;
   std::string worst_peak_phase;
   bool worst_peak_flow_limited = false;
-  std::vector<std::string> misses;  // every distinct kind of miss over the settled cycles
+  int cycles_judged_seated = 0;            // settled cycles whose closed phase was judged
+  int cycles_unseated = 0;                 // of those, the valve left its seat
+  double worst_closed_phase_lift_m = NAN;  // largest lift in a judged closed phase
+  // Every distinct missed requirement over the settled cycles (RequirementName, in
+  // Requirement order).
+  std::vector<std::string> misses;
   bool WithinTracking() const { return ran && cycles_within_tracking == settled_cycles; }
   bool Pass() const { return ran && settled_cycles > 0 && cycles_passing == settled_cycles; }
+  bool Seated() const { return ran && cycles_unseated == 0; }
   std::string Cause() const;  // "flow-limited" | "controller-limited" | "failed: ..."
 };
 
 // `record` is the job's stored record (none: the job did not finish).
 EnvelopePoint SummarizeEnvelopePoint(const StudyJob& job, const std::optional<JobRecord>& record,
-                                     const EnvelopeRequirements& req);
+                                     const Requirements& req);
 
 struct EnvelopeReport {
   std::string config, grid;
   int cycles = 0, settled_cycles = 0;
-  EnvelopeRequirements requirements;
+  Requirements requirements;
   std::vector<EnvelopePoint> points;
   int CountWithinTracking() const;
   int CountPassing() const;
   int CountFailedRuns() const;
+  int CountSeated() const;
   // Index of the point with the largest worst max |e| (a failed run counts as worst of all);
   // -1 when there are no points.
   int WorstErrorPoint() const;
@@ -94,12 +84,12 @@ struct EnvelopeReport {
 // core/csv.h: lift_mm, rpm, dp_evo_mpa, supply_pressure_mpa, settled_cycles, cycles_passing,
 // worst_max_abs_error_mm, mean_max_abs_error_mm, worst_cycle, worst_rms_error_mm,
 // mean_rms_error_mm, worst_seating_velocity_m_s, worst_opening_duration_ms,
-// worst_closing_duration_ms, worst_peak_crank_deg, worst_peak_flow_limited, within_0p5_mm,
-// pass, run_failed.
+// worst_closing_duration_ms, worst_peak_crank_deg, worst_peak_flow_limited, cycles_unseated,
+// worst_closed_phase_lift_mm, within_0p5_mm, seated, pass, run_failed.
 void WriteEnvelopeCsv(const EnvelopeReport& report, const std::string& path);
 nlohmann::json EnvelopeJson(const EnvelopeReport& report);
 // The console table: one row per point, then the share within +-0.5 mm, the share meeting
-// every requirement, the worst point and its cause, and the worst seating.
+// every requirement, the worst point and its cause, the worst seating, and seated everywhere.
 std::string EnvelopeTable(const EnvelopeReport& report);
 
 }  // namespace digihyd

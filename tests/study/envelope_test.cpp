@@ -12,9 +12,18 @@ namespace {
 
 // One recorded cycle as RunSimulationJob stores it (null = NaN).
 nlohmann::json Cycle(int n, double e_mm, double seat, double open_ms = 10.0, double close_ms = 10.5,
-                     bool flow_limited = false, double target_ms = 10.81) {
+                     bool flow_limited = false, double target_ms = 10.81,
+                     double closed_phase_lift_um = 5.0) {
   auto num = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); };
+  const bool seated = closed_phase_lift_um <= 20.0;
   return {{"cycle", n},
+          {"seated", seated},
+          {"closed_phase",
+           {{"judged", true},
+            {"complete", true},
+            {"duration_s", 0.05},
+            {"unseated_fraction", seated ? 0.0 : 0.8},
+            {"max_valve_lift_m", closed_phase_lift_um * 1e-6}}},
           {"max_abs_tracking_error_m", num(e_mm * 1e-3)},
           {"rms_tracking_error_m", num(e_mm * 0.4e-3)},
           {"peak_error",
@@ -37,33 +46,59 @@ StudyJob Job(const OperatingPoint& p = {8.5, 400.0, 0.0, 22.0}) {
   return j;
 }
 
-TEST(EnvelopeTest, JudgesEachRequirement) {
-  const EnvelopeRequirements req;
-  EXPECT_TRUE(JudgeCycleAgainstRequirements(Cycle(1, 0.42, 0.10), req).pass);
-  EXPECT_TRUE(JudgeCycleAgainstRequirements(Cycle(1, 0.5, 0.49, 15.0, 15.0), req).pass);
+std::vector<std::string> Misses(const nlohmann::json& cycle) {
+  return SummarizeEnvelopePoint(Job(), Ok({cycle}), Requirements{}).misses;
+}
+
+TEST(EnvelopeTest, RecordReadsBackWhatJudgeCycleNeeds) {
+  const CycleMetrics m = RecordedCycleMetrics(Cycle(3, 0.42, 0.1, 10.0, 10.5, true, 10.81, 300));
+  EXPECT_EQ(m.cycle, 3);
+  EXPECT_DOUBLE_EQ(m.max_abs_tracking_error_m, 0.42e-3);
+  EXPECT_DOUBLE_EQ(m.seating_velocity_m_s, 0.1);
+  EXPECT_DOUBLE_EQ(m.closing_duration_s, 10.5e-3);
+  EXPECT_TRUE(m.peak_error_flow_limited);
+  EXPECT_TRUE(m.closed_phase.judged);
+  EXPECT_FALSE(m.closed_phase.seated());
+  EXPECT_DOUBLE_EQ(m.closed_phase.max_valve_lift_m, 300e-6);
+  EXPECT_TRUE(RecordedCycleMetrics(Cycle(3, 0.42, 0.1)).closed_phase.seated());
+  nlohmann::json not_judged = Cycle(0, 0.42, 0.1);
+  not_judged["seated"] = nullptr;
+  EXPECT_FALSE(RecordedCycleMetrics(not_judged).closed_phase.judged);
+}
+
+TEST(EnvelopeTest, JudgesEachRequirementAsJudgeCycleDoes) {
+  EXPECT_TRUE(Misses(Cycle(1, 0.42, 0.10)).empty());
+  EXPECT_TRUE(Misses(Cycle(1, 0.5, 0.49, 15.0, 15.0)).empty());
   // A slower profile (400 rpm: 24.3 ms from 2 to 98 %) is not held to 15 ms...
-  EXPECT_TRUE(JudgeCycleAgainstRequirements(Cycle(1, 0.4, 0.1, 25.0, 26.0, false, 24.3), req).pass);
-  // ...but it must still cross 2 % and 98 %.
-  EXPECT_FALSE(JudgeCycleAgainstRequirements(Cycle(1, 0.4, 0.1, 25.0, NAN, false, 24.3), req).pass);
+  EXPECT_TRUE(Misses(Cycle(1, 0.4, 0.1, 25.0, 26.0, false, 24.3)).empty());
+  // ...and, as JudgeCycle has it, not even to crossing 98 % (tracking judges that profile).
+  EXPECT_TRUE(Misses(Cycle(1, 0.4, 0.1, 25.0, NAN, false, 24.3)).empty());
   struct Case {
     nlohmann::json cycle;
     const char* kind;
-    const char* detail;
   };
-  for (const Case& c : {Case{Cycle(1, 0.62, 0.1), "max |e|", "max |e| 0.620 mm"},
-                        Case{Cycle(1, 0.4, 0.5), "seating", "seating 0.500 m/s"},
-                        Case{Cycle(1, 0.4, NAN), "seating", "did not seat"},
-                        Case{Cycle(1, 0.4, 0.1, 15.2), "opening", "opening 15.2 ms"},
-                        Case{Cycle(1, 0.4, 0.1, 10.0, 133.0), "closing", "closing 133.0 ms"},
-                        Case{Cycle(1, 0.4, 0.1, 10.0, NAN), "closing", "did not cross"},
-                        Case{Cycle(1, NAN, 0.1), "max |e|", "missing"}}) {
+  for (const Case& c :
+       {Case{Cycle(1, 0.62, 0.1), "tracking"}, Case{Cycle(1, 0.4, 0.5), "seating_velocity"},
+        Case{Cycle(1, 0.4, NAN), "seating_velocity"},
+        Case{Cycle(1, 0.4, 0.1, 10.0, 10.5, false, 10.81, 300), "seated"},
+        Case{Cycle(1, 0.4, 0.1, 15.2), "opening_duration"},
+        Case{Cycle(1, 0.4, 0.1, 10.0, 133.0), "closing_duration"},
+        Case{Cycle(1, 0.4, 0.1, 10.0, NAN), "closing_duration"}}) {
     SCOPED_TRACE(c.cycle.dump());
-    const EnvelopeCycleVerdict v = JudgeCycleAgainstRequirements(c.cycle, req);
-    EXPECT_FALSE(v.pass);
-    ASSERT_EQ(v.misses.size(), 1u);
-    EXPECT_EQ(v.misses[0], c.kind);
-    EXPECT_NE(v.details[0].find(c.detail), std::string::npos) << v.details[0];
+    EXPECT_EQ(Misses(c.cycle), std::vector<std::string>{c.kind});
   }
+}
+
+TEST(EnvelopeTest, HoveringValveIsNotSeated) {
+  // The hovering valve: on target in the window, 0.3 mm off its seat between events.
+  const EnvelopePoint p = SummarizeEnvelopePoint(
+      Job(), Ok({Cycle(11, 0.3, 0.1), Cycle(12, 0.3, 0.1, 10.0, 10.5, false, 10.81, 300)}),
+      Requirements{});
+  EXPECT_TRUE(p.WithinTracking());
+  EXPECT_FALSE(p.Seated());
+  EXPECT_FALSE(p.Pass());
+  EXPECT_EQ(p.cycles_unseated, 1);
+  EXPECT_DOUBLE_EQ(p.worst_closed_phase_lift_m, 300e-6);
 }
 
 TEST(EnvelopeTest, EverySettledCycleCountsNotOnlyTheLast) {
@@ -72,7 +107,7 @@ TEST(EnvelopeTest, EverySettledCycleCountsNotOnlyTheLast) {
       SummarizeEnvelopePoint(Job(),
                              Ok({Cycle(11, 0.41, 0.10), Cycle(12, 1.48, 0.12, 10, 10, true),
                                  Cycle(13, 0.40, 0.3), Cycle(14, 0.39, 0.11)}),
-                             EnvelopeRequirements{});
+                             Requirements{});
   EXPECT_TRUE(p.ran);
   EXPECT_EQ(p.settled_cycles, 4);
   EXPECT_EQ(p.cycles_passing, 3);
@@ -87,13 +122,13 @@ TEST(EnvelopeTest, EverySettledCycleCountsNotOnlyTheLast) {
   EXPECT_EQ(p.Cause(), "flow-limited");
   EXPECT_DOUBLE_EQ(p.worst_seating_velocity_m_s, 0.3);
   EXPECT_EQ(p.worst_seating_cycle, 14);
-  EXPECT_EQ(p.misses, (std::vector<std::string>{"max |e|"}));
+  EXPECT_EQ(p.misses, (std::vector<std::string>{"tracking"}));
 }
 
 TEST(EnvelopeTest, PointMeetingEverythingPasses) {
   const EnvelopePoint p = SummarizeEnvelopePoint(
       Job(), Ok({Cycle(19, 0.41, 0.10, 10.2, 10.9), Cycle(20, 0.45, 0.12, 10.4, 10.6)}),
-      EnvelopeRequirements{});
+      Requirements{});
   EXPECT_TRUE(p.Pass());
   EXPECT_TRUE(p.WithinTracking());
   EXPECT_EQ(p.Cause(), "controller-limited");
@@ -103,11 +138,11 @@ TEST(EnvelopeTest, PointMeetingEverythingPasses) {
 
 TEST(EnvelopeTest, FailedAndMissingRunsNeverPass) {
   const JobRecord failed{"p", false, "plant diverged at t = 0.12 s", {}, {}};
-  const EnvelopePoint f = SummarizeEnvelopePoint(Job(), failed, EnvelopeRequirements{});
+  const EnvelopePoint f = SummarizeEnvelopePoint(Job(), failed, Requirements{});
   EXPECT_FALSE(f.ran);
   EXPECT_FALSE(f.Pass());
   EXPECT_EQ(f.Cause(), "failed: plant diverged at t = 0.12 s");
-  EXPECT_FALSE(SummarizeEnvelopePoint(Job(), std::nullopt, EnvelopeRequirements{}).Pass());
+  EXPECT_FALSE(SummarizeEnvelopePoint(Job(), std::nullopt, Requirements{}).Pass());
 }
 
 TEST(EnvelopeTest, ReportCountsWorstPointsAndFiles) {
@@ -116,7 +151,7 @@ TEST(EnvelopeTest, ReportCountsWorstPointsAndFiles) {
   r.grid = "small";
   r.cycles = 3;
   r.settled_cycles = 2;
-  const EnvelopeRequirements req;
+  const Requirements req;
   r.points.push_back(SummarizeEnvelopePoint(Job({8.5, 900, 0, 22}),
                                             Ok({Cycle(2, 0.3, 0.1), Cycle(3, 0.35, 0.2)}), req));
   r.points.push_back(SummarizeEnvelopePoint(Job({17, 400, 2.8, 28}),
@@ -126,6 +161,7 @@ TEST(EnvelopeTest, ReportCountsWorstPointsAndFiles) {
   EXPECT_EQ(r.CountWithinTracking(), 2);
   EXPECT_EQ(r.CountPassing(), 1);
   EXPECT_EQ(r.CountFailedRuns(), 0);
+  EXPECT_EQ(r.CountSeated(), 3);
   EXPECT_EQ(r.WorstErrorPoint(), 1);
   EXPECT_EQ(r.WorstSeatingPoint(), 2);
 
@@ -139,11 +175,14 @@ TEST(EnvelopeTest, ReportCountsWorstPointsAndFiles) {
   EXPECT_NE(table.find("worst seating: 17 mm, 900 rpm, dp_evo 2.8 MPa, 22 MPa: 0.700 m/s"),
             std::string::npos)
       << table;
+  EXPECT_NE(table.find("seated between events on every settled cycle: 3 of 3 points (everywhere)"),
+            std::string::npos)
+      << table;
 
   const nlohmann::json j = EnvelopeJson(r);
   EXPECT_EQ(j.at("summary").at("passing"), 1);
   EXPECT_EQ(j.at("points").size(), 3u);
-  EXPECT_EQ(j.at("points")[1].at("misses"), (nlohmann::json{"max |e|", "seating"}));
+  EXPECT_EQ(j.at("points")[1].at("misses"), (nlohmann::json{"tracking", "seating_velocity"}));
 
   const std::string csv =
       (std::filesystem::temp_directory_path() / "digihyd-envelope-test.csv").string();
