@@ -5,6 +5,7 @@ digihyd_add_library(mbdc
     reference_generator.cpp
     delay_compensation.cpp
     p_controller.cpp
+    gain_schedule.cpp
     velocity_request.cpp
     mbc_controller.cpp
     valve_prediction.cpp

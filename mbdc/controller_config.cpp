@@ -4,6 +4,7 @@
 #include <vector>
 
 #include "mbdc/computation_delay.h"
+#include "mbdc/gain_schedule.h"
 
 namespace digihyd {
 namespace {
@@ -134,7 +135,14 @@ ControllerConfig LoadControllerSection(const ConfigNode& c) {
       mbc.Number("start_boost_lift_mm", cfg.mbc.start_boost_lift_m / units::kMPerMm,
                  Range::NonNegative()) *
       units::kMPerMm;
-  cfg.mbc.gain_rows = LoadGainTable(mbc);
+  if (c.Has("schedule")) {
+    if (mbc.Has("table")) {
+      mbc.Fail("table", "no mbc.table next to controller.schedule (the schedule replaces it)");
+    }
+    cfg.mbc.gain_rows = LoadGainSchedule(c, "schedule");
+  } else {
+    cfg.mbc.gain_rows = LoadGainTable(mbc);
+  }
 
   const ConfigNode d = c.Section("mbdc");
   MbdcParams& m = cfg.mbdc;
@@ -200,6 +208,7 @@ std::unique_ptr<Controller> MakeController(const ControllerConfig& config,
       p.area_a_m2 = context.area_a_m2;
       p.k_vpa = context.proportional_k;
       p.transition_dp_pa = context.transition_dp_pa;
+      p.dp_evo_pa = context.dp_evo_pa;
       c = std::make_unique<MbcController>(p);
       break;
     }
@@ -214,6 +223,7 @@ std::unique_ptr<Controller> MakeController(const ControllerConfig& config,
       p.transition_dp_pa = context.transition_dp_pa;
       p.period_s = config.period_s;
       p.command_latency_s = config.computation_delay ? config.period_s : 0.0;
+      p.dp_evo_pa = context.dp_evo_pa;
       if (p.hamming_distance >
           context.supply_bank->valve_count() + context.tank_bank->valve_count()) {
         p.hamming_distance = context.supply_bank->valve_count() + context.tank_bank->valve_count();

@@ -11,6 +11,9 @@
 //     mbc: {states: 101, start_boost_lift_mm: 0 (off),
 //           table: [[lift_m, rpm, kp_open, kp_close, kff_open, kff_close, start_velocity_m_s],
 //                   ...]}                      (default: controllers.md §5)
+//     schedule: [[lift_mm, rpm, dp_evo_mpa, kp_open, kp_close, kff_open, kff_close,
+//                 start_velocity_m_s], ...]    the table with a load key (instead of mbc.table;
+//                                              mbdc/gain_schedule.h)
 //     mbdc: {search: exhaustive|crossfree|sorted|neighbourhood, hamming_distance: 2,
 //            weights: {velocity: 1, cross_flow: 1000, switching: 0.02, pressure: 0},
 //            velocity_scale_m_s: 0.1, pressure_scale_mpa: 1, pressure_ref_mpa: 8,
@@ -82,6 +85,8 @@ struct ControllerContext {
   double seated_compliance_m_per_n = 1e-8;
   // Proportional valve: 2 zeta / omega_n of the spool (closed phase's pre-fill).
   double spool_lag_s = 0.8e-3;
+  // The load the gain table is read at: p_cyl - p_port at the opening start (MBC, MBDC).
+  double dp_evo_pa = 0.0;
 };
 
 // Builds the configured controller: the tracking controller inside the closed-phase logic

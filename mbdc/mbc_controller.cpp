@@ -112,7 +112,7 @@ double MbcController::BestOpening(double v_req, double p_s, double p_a, double p
 
 void MbcController::Step(const Measurements& m, const ReferenceSample& ref, ValveCommand* out) {
   if (ref.max_lift_m != gains_lift_m_ || m.rpm != gains_rpm_) {
-    table_.Lookup(ref.max_lift_m, m.rpm, &gains_);
+    table_.Lookup(ref.max_lift_m, m.rpm, params_.dp_evo_pa, &gains_);
     gains_lift_m_ = ref.max_lift_m;
     gains_rpm_ = m.rpm;
   }

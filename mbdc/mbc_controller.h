@@ -13,7 +13,7 @@
 // smaller |u| (the scan runs in order of increasing |u|, P side first). The scan is laid out
 // as arrays of openings and evaluated two at a time without branches, then the first opening
 // with the smallest J is taken (the same choice as a sequential scan with a strict "<").
-// Gains from the adaptive table (mbdc/velocity_request.h), keyed by the event lift and rpm.
+// Gains from the adaptive table (mbdc/gain_schedule.h), keyed by the event lift, rpm and load.
 
 #include <vector>
 
@@ -31,6 +31,8 @@ struct MbcParams {
   double k_vpa = FlowCoefficientFromRating(units::Lpm(100.0), units::MPa(3.5));
   double transition_dp_pa = units::MPa(0.05);  // dp_t of g
   std::vector<AdaptiveGainRow> gain_rows = AdaptiveGainTable::DefaultRows();
+  // The load the table is read at (dp_evo key; the operating point's, set by MakeController).
+  double dp_evo_pa = 0.0;
   // Boost while the measured lift is below this; 0 (default) disables it. On the w20-exhaust
   // plant any boost with the table's start velocities overshoots the rise (see
   // velocity_request.h), so it is off unless configured.

@@ -533,7 +533,7 @@ void MbdcController::FollowCommand(const Measurements& m, const ReferenceSample&
 
 void MbdcController::Step(const Measurements& m, const ReferenceSample& ref, ValveCommand* out) {
   if (ref.max_lift_m != gains_lift_m_ || m.rpm != gains_rpm_) {
-    table_gains_.Lookup(ref.max_lift_m, m.rpm, &gains_);
+    table_gains_.Lookup(ref.max_lift_m, m.rpm, params_.dp_evo_pa, &gains_);
     gains_lift_m_ = ref.max_lift_m;
     gains_rpm_ = m.rpm;
   }

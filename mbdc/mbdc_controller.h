@@ -119,6 +119,7 @@ struct MbdcParams {
   double pressure_ref_pa = units::MPa(8.0);               // p_A_ref of the pressure term
   double chamber_capacitance_m3_per_pa = 4.7e-5 / 1.2e9;  // C_A = V_A / B_eff
   std::vector<AdaptiveGainRow> gain_rows = AdaptiveGainTable::DefaultRows();
+  double dp_evo_pa = 0.0;           // the load the table is read at (see MbcParams)
   double start_boost_lift_m = 0.0;  // 0: no start boost (see MbcParams)
   // Seat drain: in the closed period of the reference, when the search commands nothing while
   // the measured lift is above this value, the smallest tank-edge flow state is opened so the

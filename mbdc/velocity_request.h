@@ -3,9 +3,8 @@
 //
 //   v_req = Kff_dir * v_ref + Kp_dir * (y_ref - y)        (+ start boost)
 //
-// with direction-dependent gains (mbdc/direction.h) taken from an adaptive table keyed by the
-// event's lift and the engine speed, bilinearly interpolated between the grid points and
-// clamped at its edges (no extrapolation).
+// with direction-dependent gains (mbdc/direction.h) taken from the adaptive table
+// (mbdc/gain_schedule.h) keyed by the event's lift, the engine speed and the load.
 //
 // Start boost: from the start of the rise, while the measured lift is still below the
 // threshold, the request is at least the table's start velocity (it overcomes the delay the
@@ -19,44 +18,9 @@
 
 #include "core/lift_profile.h"
 #include "mbdc/controller.h"
+#include "mbdc/gain_schedule.h"
 
 namespace digihyd {
-
-struct ModelBasedGains {
-  double kp_open_per_s = 130.0;  // (m/s) of velocity request per m of position error
-  double kp_close_per_s = 95.0;
-  double kff_open = 0.86;  // feedforward of the reference velocity
-  double kff_close = 1.2;
-  double start_velocity_m_s = 1.2;
-};
-
-struct AdaptiveGainRow {
-  double lift_m = 0.017;
-  double rpm = 820.0;
-  ModelBasedGains gains;
-};
-
-// The rows must form a complete grid over their distinct lifts and rpms (each pair exactly
-// once, any order); one lift or one rpm is allowed (interpolation along the other key only).
-class AdaptiveGainTable {
- public:
-  // Throws InputError for an empty or incomplete grid, a duplicate pair, non-positive lift or
-  // rpm, negative or non-finite gains.
-  explicit AdaptiveGainTable(const std::vector<AdaptiveGainRow>& rows);
-  // The default table of controllers.md §5 (lifts 8.5, 12.5, 17 mm at 400 and 820 rpm).
-  static AdaptiveGainTable Default();
-  static std::vector<AdaptiveGainRow> DefaultRows();
-
-  // Bilinear interpolation; lift and rpm are clamped into the table's range. No allocation.
-  void Lookup(double lift_m, double rpm, ModelBasedGains* out) const;
-
-  const std::vector<double>& lifts_m() const { return lifts_m_; }
-  const std::vector<double>& rpms() const { return rpms_; }
-
- private:
-  std::vector<double> lifts_m_, rpms_;  // sorted, distinct
-  std::vector<ModelBasedGains> grid_;   // grid_[i_lift * rpms_.size() + i_rpm]
-};
 
 class StartBoost {
  public:

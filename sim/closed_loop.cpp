@@ -60,6 +60,7 @@ class Runner final : public StepObserver {
     ctx.seated_compliance_m_per_n = 1.0 / cfg.plant.contact.stiffness_n_per_m;
     const ProportionalValveParams& pv = cfg.plant.proportional_valve;
     ctx.spool_lag_s = 2.0 * pv.damping_ratio / (2.0 * units::kPi * pv.natural_frequency_hz);
+    ctx.dp_evo_pa = cfg.cylinder_pressure.DifferentialPa(cfg.profile.OpenStartDeg());
     if (banks_) {
       supply_.emplace(cfg.banks.supply_bank);
       tank_.emplace(cfg.banks.tank_bank);

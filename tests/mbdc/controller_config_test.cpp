@@ -191,3 +191,27 @@ TEST(ControllerConfigTest, ComputationDelayHoldsTheCommandOnePeriod) {
 
 }  // namespace
 }  // namespace digihyd
+
+namespace digihyd {
+namespace {
+
+TEST(ControllerConfigTest, ScheduleServesMbcAndMbdc) {
+  const ControllerConfig c = Load(
+      "controller:\n  kind: mbdc\n  schedule:\n"
+      "    - [17, 900, 0, 650, 300, 0.9, 0.85, 0.6]\n"
+      "    - [17, 900, 2.8, 700, 300, 0.9, 0.85, 0.6]\n");
+  ASSERT_EQ(c.mbc.gain_rows.size(), 2u);
+  EXPECT_DOUBLE_EQ(c.mbdc.gain_rows[1].dp_evo_pa, 2.8e6);
+  EXPECT_DOUBLE_EQ(c.mbdc.gain_rows[1].gains.kp_open_per_s, 700);
+}
+
+TEST(ControllerConfigTest, ScheduleAndMbcTableExcludeEachOther) {
+  const std::string e = ErrorOf(
+      "controller:\n  schedule:\n    - [17, 900, 0, 650, 300, 0.9, 0.85, 0.6]\n"
+      "  mbc:\n    table:\n      - [0.017, 900, 650, 300, 0.9, 0.85, 0.6]\n");
+  EXPECT_NE(e.find("controller.mbc.table"), std::string::npos) << e;
+  EXPECT_NE(e.find("replaces it"), std::string::npos) << e;
+}
+
+}  // namespace
+}  // namespace digihyd
