@@ -7,6 +7,7 @@ add_executable(digihyd
   fit_command.cpp
   rig_log_command.cpp
   envelope_command.cpp
+  tune_command.cpp
   bench_command.cpp)
 target_include_directories(digihyd PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(digihyd PRIVATE digihyd::sim digihyd::plant digihyd::calibration digihyd::study

@@ -29,6 +29,13 @@ struct EnvelopeOptions {
   std::string command_line;  // as typed, for the resume hint
 };
 
+// Shared by the study commands (envelope, tune). A text file, or InputError.
+void WriteText(const std::string& path, const std::string& text);
+// The finished output folder's sibling that holds the results while the study runs.
+std::string PartialDir(const std::string& out_dir);
+// The command line with --resume added (once).
+std::string ResumeHint(const std::string& command_line);
+
 // Returns the exit status: 0 done, 130 interrupted (resumable). Throws InputError (exit 2).
 int RunEnvelope(const EnvelopeOptions& options);
 

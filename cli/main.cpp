@@ -12,13 +12,14 @@
 
 #include <CLI/CLI.hpp>
 
+#include "cli/bench_command.h"
 #include "cli/completion.h"
 #include "cli/envelope_command.h"
-#include "cli/bench_command.h"
 #include "cli/fit_command.h"
 #include "cli/linearize_command.h"
 #include "cli/rig_log_command.h"
 #include "cli/simulate_command.h"
+#include "cli/tune_command.h"
 #include "core/config.h"
 #include "core/data_dir.h"
 #include "core/version.h"
@@ -143,6 +144,31 @@ int main(int argc, char** argv) {
       "--no-progress", [&](std::int64_t) { env.progress = false; }, "No progress line on stderr");
   envelope->add_option("--out", env.out_dir, "Output folder")->required();
   env.command_line = CommandLine(argc, argv);
+  digihyd::TuneCommandOptions tune;
+  auto* tune_cmd = app.add_subcommand(
+      "tune", "Fill the MBC/MBDC gain table over an operating grid by closed-loop search");
+  tune_cmd->add_option("--config", tune.config_path, "YAML run configuration")->required();
+  tune_cmd
+      ->add_option("--grid", tune.grid, "Operating points: default (81), small (4) or a CSV file")
+      ->capture_default_str();
+  tune_cmd->add_option("--budget", tune.budget, "Closed-loop evaluations per table node")
+      ->check(CLI::Range(1, 100000))
+      ->capture_default_str();
+  tune_cmd->add_option("--cycles", tune.cycles, "Engine cycles per run (default 16; 20 evaluating)")
+      ->check(CLI::Range(1, 100000));
+  tune_cmd->add_option("--settled", tune.settled_cycles, "Judge the last K cycles (8; 10)")
+      ->check(CLI::Range(1, 100000));
+  tune_cmd->add_option("--set", tune.overrides, "KEY=VALUE override at every point (repeatable)");
+  tune_cmd->add_option("--jobs", tune.jobs, "Worker threads (0: every core)")
+      ->check(CLI::Range(0, 4096))
+      ->capture_default_str();
+  tune_cmd->add_flag("--resume", tune.resume, "Continue an interrupted run from DIR.partial/");
+  tune_cmd->add_flag("--evaluate", tune.evaluate,
+                     "No tuning: run the configuration over the grid, write the envelope table");
+  tune_cmd->add_flag_function(
+      "--no-progress", [&](std::int64_t) { tune.progress = false; }, "No progress line on stderr");
+  tune_cmd->add_option("--out", tune.out_dir, "Output folder")->required();
+  tune.command_line = CommandLine(argc, argv);
   digihyd::BenchOptions bench;
   bench.config_path = digihyd::ShippedConfigPath("w20-exhaust-3p3.yaml");
   auto* bench_cmd = app.add_subcommand(
@@ -183,6 +209,7 @@ int main(int argc, char** argv) {
     if (*fit_cmd) return digihyd::RunFit(fit);
     if (*rig_cmd) return digihyd::RunRigLog(rig);
     if (*envelope) return digihyd::RunEnvelope(env);
+    if (*tune_cmd) return digihyd::RunTune(tune);
     if (*bench_cmd) return digihyd::RunBench(bench);
     if (*completion) {
       std::fputs(digihyd::BashCompletion(app).c_str(), stdout);

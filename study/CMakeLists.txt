@@ -12,8 +12,9 @@ digihyd_add_library(study
     simulation_job.cpp
     study_job.cpp
     study_runner.cpp
+    tune.cpp
   DEPS
-    digihyd::sim Threads::Threads fmt::fmt nlohmann_json::nlohmann_json)
+    digihyd::sim NLopt::nlopt yaml-cpp Threads::Threads fmt::fmt nlohmann_json::nlohmann_json)
 if(DIGIHYD_WITH_MPI)
   target_link_libraries(digihyd_study PRIVATE MPI::MPI_CXX)
   target_compile_definitions(digihyd_study PRIVATE DIGIHYD_WITH_MPI)

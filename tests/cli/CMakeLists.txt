@@ -10,7 +10,13 @@ target_compile_definitions(cli_envelope_command_test PRIVATE DIGIHYD_EXE="$<TARG
 if(DIGIHYD_WITH_MPI)
   target_compile_definitions(cli_envelope_command_test PRIVATE DIGIHYD_MPIEXEC="${MPIEXEC_EXECUTABLE}")
 endif()
-# tests/cli/digihyd_process.h, the fixture both share.
+digihyd_add_test(cli_tune_command_test SOURCES tune_command_test.cpp
+                 DEPS nlohmann_json::nlohmann_json)
+add_dependencies(cli_tune_command_test digihyd)
+target_compile_definitions(cli_tune_command_test PRIVATE DIGIHYD_EXE="$<TARGET_FILE:digihyd>"
+                                                         DIGIHYD_SOURCE="${PROJECT_SOURCE_DIR}")
+target_include_directories(cli_tune_command_test PRIVATE ${PROJECT_SOURCE_DIR})
+# tests/cli/digihyd_process.h, the fixture these share.
 target_include_directories(cli_test PRIVATE ${PROJECT_SOURCE_DIR})
 target_include_directories(cli_envelope_command_test PRIVATE ${PROJECT_SOURCE_DIR})
 

@@ -1,0 +1,143 @@
+#include "study/tune.h"
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include <gtest/gtest.h>
+
+#include "core/config.h"
+#include "sim/run_config.h"
+
+namespace digihyd {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string ShippedText(const std::string& name) {
+  std::ifstream f(std::string(DIGIHYD_SOURCE) + "/configs/" + name);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
+}
+
+// The shipped 3+3 MBDC case with a deliberately poor constant table (low feedback gains).
+std::shared_ptr<const ConfigSource> PoorlyTuned() {
+  std::string text = ShippedText("w20-exhaust-3p3.yaml");
+  const std::size_t c = text.find("controller:");
+  const std::size_t s = text.find("simulation:");
+  text = text.substr(0, c) +
+         "controller:\n  kind: mbdc\n  schedule:\n"
+         "    - [17, 900, 2, 60, 40, 0.7, 0.7, 0.6]\n"
+         "  mbc:\n    start_boost_lift_mm: 0.3\n  mbdc:\n    request_lead_ms: 0.5\n" +
+         text.substr(s);
+  auto src = std::make_shared<ConfigSource>();
+  src->name = std::string(DIGIHYD_SOURCE) + "/configs/poor.yaml";
+  src->yaml_text = text;
+  return src;
+}
+
+class TuneTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("digihyd-tune-test-" +
+            std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+    fs::remove_all(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  TuneOptions Options(int budget) const {
+    TuneOptions o;
+    o.cycles = 4;
+    o.settled_cycles = 2;
+    o.budget = budget;
+    o.threads = 1;
+    o.results_dir = dir_.string();
+    o.progress.enabled = false;
+    return o;
+  }
+  fs::path dir_;
+};
+
+TEST_F(TuneTest, ImprovesTheWorstErrorOverItsStartingTable) {
+  OperatingGrid grid;
+  grid.name = "two";
+  grid.points = {{17.0, 900.0, 2.0, 25.0}, {17.0, 900.0, 2.0, 22.0}};
+  grid.origins = {"two #1", "two #2"};
+  const TuneResult r = TuneGains(PoorlyTuned(), {}, grid, Options(12));
+  ASSERT_TRUE(r.complete);
+  ASSERT_EQ(r.nodes.size(), 1u);  // both points share the node (17 mm, 900 rpm, dp_evo 2 MPa)
+  const TunedNode& n = r.nodes[0];
+  EXPECT_TRUE(n.tuned_here);
+  EXPECT_LE(n.evaluations, 12);
+  ASSERT_EQ(n.points.size(), 2u);
+  EXPECT_LT(n.objective, n.start_objective);
+  double start_worst = 0.0, worst = 0.0;
+  for (const TunedPointResult& p : n.points) {
+    ASSERT_TRUE(p.ran) << p.error;
+    EXPECT_EQ(p.settled_cycles, 2);
+    start_worst = std::max(start_worst, p.start_worst_error_m);
+    worst = std::max(worst, p.worst_error_m);
+  }
+  EXPECT_LT(worst, start_worst);
+  EXPECT_DOUBLE_EQ(n.start.gains.kp_open_per_s, 60.0);
+  EXPECT_NE(n.tuned.gains.kp_open_per_s, 60.0);
+  ASSERT_EQ(r.schedule.size(), 1u);
+}
+
+TEST_F(TuneTest, NodesWithoutPointsAreFilledFromTheirNeighbours) {
+  OperatingGrid grid;
+  grid.name = "diagonal";
+  grid.points = {{17.0, 900.0, 2.0, 25.0}, {8.5, 900.0, 0.0, 25.0}};
+  grid.origins = {"d #1", "d #2"};
+  // Budget 1: only the start runs, so the tuned nodes keep the starting gains.
+  auto base = std::make_shared<ConfigSource>(*PoorlyTuned());
+  const std::string row = "    - [17, 900, 2, 60, 40, 0.7, 0.7, 0.6]\n";
+  base->yaml_text.replace(base->yaml_text.find(row), row.size(),
+                          row + "    - [8.5, 900, 2, 120, 40, 0.7, 0.7, 0.6]\n");
+  const TuneResult r = TuneGains(base, {}, grid, Options(1));
+  ASSERT_TRUE(r.complete);
+  ASSERT_EQ(r.nodes.size(), 4u);  // lift {8.5, 17} x rpm {900} x dp_evo {0, 2}
+  ASSERT_EQ(r.schedule.size(), 4u);
+  int tuned = 0;
+  for (const TunedNode& n : r.nodes) {
+    tuned += n.tuned_here ? 1 : 0;
+    EXPECT_EQ(n.evaluations, n.tuned_here ? 1 : 0);
+    EXPECT_GE(n.tuned.gains.kp_open_per_s, 60.0 - 1e-9);
+    EXPECT_LE(n.tuned.gains.kp_open_per_s, 120.0 + 1e-9);
+  }
+  EXPECT_EQ(tuned, 2);
+  // (8.5, 900, 2) is as far from both tuned nodes (8.5, 0) and (17, 2): their mean.
+  EXPECT_NEAR(r.nodes[1].tuned.gains.kp_open_per_s, 90.0, 1e-9);
+  EXPECT_FALSE(r.nodes[1].tuned_here);
+  // The complete table loads as a schedule.
+  EXPECT_NO_THROW(AdaptiveGainTable{r.schedule});
+}
+
+TEST(TuneYamlTest, TunedControllerSectionReplacesTheTable) {
+  ConfigSource base;
+  base.name = "c.yaml";
+  base.yaml_text = ShippedText("w20-exhaust-3p3.yaml");
+  const std::string stripped = WithoutGainTable(base.yaml_text, base.name);
+  EXPECT_EQ(stripped.find("table"), std::string::npos) << stripped;
+  EXPECT_NE(stripped.find("start_boost_lift_mm"), std::string::npos) << stripped;
+  const std::string yaml = TunedControllerYaml(
+      base, {{0.017, 900, {650, 300, 0.9, 0.85, 0.6}, 2e6}}, {"tuned on grid small"});
+  EXPECT_EQ(yaml.rfind("# tuned on grid small\ncontroller:\n", 0), 0u) << yaml;
+  const ConfigNode root = ConfigNode::FromString(yaml, "tuned.yaml");
+  const std::vector<AdaptiveGainRow> rows =
+      LoadGainSchedule(root.Section("controller"), "schedule");
+  ASSERT_EQ(rows.size(), 1u);
+  EXPECT_DOUBLE_EQ(rows[0].dp_evo_pa, 2e6);
+  EXPECT_DOUBLE_EQ(rows[0].gains.kff_close, 0.85);
+}
+
+TEST(TuneYamlTest, ThePControllerHasNoTableToTune) {
+  ConfigSource base;
+  base.name = "p.yaml";
+  base.yaml_text = "controller:\n  kind: p\n";
+  EXPECT_THROW(StartingSchedule(base, {}), InputError);
+}
+
+}  // namespace
+}  // namespace digihyd
