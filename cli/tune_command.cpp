@@ -174,9 +174,10 @@ int RunTune(const TuneCommandOptions& c) {
   StagingDir stage(c.out_dir);
   const std::vector<std::string> comment = {
       fmt::format("digihyd tune: {} on grid {} ({} points), {} cycles, settled {}, budget {}",
-                  config_file, grid.name, grid.points.size(), o.cycles, o.settled_cycles, o.budget),
-      "the controller section of the configuration with the tuned gain table: replace the "
-      "config's controller section with it"};
+                  config_file, fs::path(grid.name).filename().string(), grid.points.size(),
+                  o.cycles, o.settled_cycles, o.budget),
+      "the configuration's controller section with the tuned controller.schedule (replace the "
+      "config's controller section with it)"};
   WriteText(stage.File("tuned.yaml"), TunedControllerYaml(*base, result.schedule, comment));
   WriteTuningCsv(result, grid.name, base->name, stage.File("tuning.csv"));
   WriteText(stage.File("tuning.json"), TuningJson(result, base->name, grid.name, o).dump(2) + "\n");

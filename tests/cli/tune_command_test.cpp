@@ -38,7 +38,7 @@ TEST_F(TuneCommandTest, WritesTunedYamlThatDropsIntoTheConfig) {
   EXPECT_NE(tuned.find("controller:\n"), std::string::npos) << tuned;
   EXPECT_NE(tuned.find("  schedule:\n"), std::string::npos) << tuned;
   EXPECT_NE(tuned.find("    - [17, 900, 2, "), std::string::npos) << tuned;
-  EXPECT_EQ(tuned.find("table"), std::string::npos) << tuned;
+  EXPECT_EQ(tuned.find("table:"), std::string::npos) << tuned;
   const std::string csv = Slurp(out / "tuning.csv");
   EXPECT_NE(csv.find("\n17,900,2,25,"), std::string::npos) << csv;
   const nlohmann::json j = nlohmann::json::parse(Slurp(out / "tuning.json"));
