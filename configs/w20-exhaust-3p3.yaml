@@ -48,19 +48,42 @@ controller:
     adapt: true
     gain: 0.5
     lift_fraction: 0.3      # lag measured at 30 % lift (nearer the timing point than 50 %)
+  # Gain schedule over lift x rpm x dp_evo (mbdc/gain_schedule.h), filled by
+  #   digihyd tune --config configs/w20-exhaust-3p3.yaml --grid default --budget 20 --cycles 16 --settled 8
+  # on the default grid (81 points; each node tuned on its 3 supply pressures) from the former
+  # hand-tuned table (Kp 650/300, Kff 0.9/0.85, start velocity 0.6 m/s at 900 rpm, 0.15 at 400
+  # rpm, tuned at 17 mm / 900 rpm / dp_evo 2 MPa only). Supply pressure is not a key: the
+  # controller's flow model uses the measured p_S.
+  schedule:
+    # [lift_mm, rpm, dp_evo_mpa, kp_open, kp_close, kff_open, kff_close, start_velocity_m_s]
+    - [8.5, 400, 0, 621.69, 307.11, 0.9, 0.85, 0.15]
+    - [8.5, 400, 1.4, 470.38, 280.94, 0.9, 0.85, 0.15]
+    - [8.5, 400, 2.8, 650, 300, 0.9, 0.85, 0.15]
+    - [8.5, 820, 0, 814.01, 258.21, 0.9, 0.85, 0.528]
+    - [8.5, 820, 1.4, 603.03, 278.32, 0.82, 0.93, 0.528]
+    - [8.5, 820, 2.8, 384.51, 404.96, 0.9, 0.85, 0.528]
+    - [8.5, 900, 0, 353.4, 382.81, 0.9, 0.85, 0.6]
+    - [8.5, 900, 1.4, 650, 300, 0.9, 0.85, 0.6]
+    - [8.5, 900, 2.8, 463.81, 323.37, 0.9, 0.85, 0.6]
+    - [12.5, 400, 0, 481.53, 404.96, 0.9, 0.85, 0.15]
+    - [12.5, 400, 1.4, 603.03, 348.55, 0.9, 0.85, 0.15]
+    - [12.5, 400, 2.8, 603.03, 335.72, 0.74, 0.97, 0.15]
+    - [12.5, 820, 0, 446.74, 300, 0.9, 0.85, 0.528]
+    - [12.5, 820, 1.4, 181.63, 397.44, 0.9, 0.85, 0.528]
+    - [12.5, 820, 2.8, 330.95, 348.55, 0.9, 0.85, 0.528]
+    - [12.5, 900, 0, 495.27, 320.35, 0.98, 0.85, 0.6]
+    - [12.5, 900, 1.4, 215.15, 393.73, 0.9, 0.85, 0.6]
+    - [12.5, 900, 2.8, 468.18, 310.01, 0.9, 0.85, 0.6]
+    - [17, 400, 0, 784.05, 288.96, 0.9, 0.93, 0.15]
+    - [17, 400, 1.4, 877.41, 404.96, 0.9, 0.85, 0.15]
+    - [17, 400, 2.8, 650, 404.96, 0.9, 0.85, 0.15]
+    - [17, 820, 0, 284.85, 278.32, 0.9, 0.85, 0.528]
+    - [17, 820, 1.4, 257.02, 305.68, 0.9, 0.85, 0.528]
+    - [17, 820, 2.8, 162.5, 152.75, 0.9, 0.85, 0.528]
+    - [17, 900, 0, 580.84, 244.09, 0.9, 0.85, 0.6]
+    - [17, 900, 1.4, 380.92, 193.09, 0.9, 0.85, 0.6]
+    - [17, 900, 2.8, 559.46, 191.29, 0.9, 0.85, 0.6]
   mbc:
-    # Tuned in closed loop at 900 rpm, dp_evo 2 MPa only (one row: the same gains at every lift
-    # and speed). Kp 650/300 1/s: the dwell dead band of the smallest valve (~0.35 m/s of
-    # velocity at the dwell pressure drop) is then about +-0.3 mm; Kff 0.9/0.85 below 1: the
-    # chamber's compression volume (0.055 mm of stroke per MPa of p_A) comes back out as p_A
-    # falls after the gas force collapses, so the feedforward flow is trimmed.
-    # 400 rpm: the same gains with a lower start velocity (the closed phase pre-fills chamber A,
-    # and at 0.6 m/s the boost overshoots the slower rise: 30 cycles at 400 rpm, settled max
-    # 1.81 mm with one row, 1.19 mm with this one; 1.40 mm before the closed phase). The other
-    # gains at 400 rpm are not tuned yet.
-    table:
-      - [0.017, 900, 650, 300, 0.9, 0.85, 0.6]
-      - [0.017, 400, 650, 300, 0.9, 0.85, 0.15]
     start_boost_lift_mm: 0.3  # fill chamber A (0.6 m/s request) until the valve has cracked
   mbdc:
     search: exhaustive
