@@ -31,20 +31,43 @@ valves:
 controller:
   kind: mbc
   period_ms: 0.2
+  # Gain schedule over lift x rpm x dp_evo (mbdc/gain_schedule.h), filled by
+  #   digihyd tune --config configs/w20-exhaust-mbc.yaml --grid default --budget 20 --cycles 16 --settled 8
+  # on the default grid (81 points; each node tuned on its 3 supply pressures) from the former
+  # hand-tuned table (Kp 300/200, Kff 0.7/0.8, start velocity 0.3 m/s at 900 rpm and 0.15 at
+  # 400 rpm, tuned at 17 mm / 900 rpm / dp_evo 2 MPa; Kp above ~500 1/s limit-cycled in the
+  # dwell there: spool 200 Hz + chamber lag).
+  schedule:
+    # [lift_mm, rpm, dp_evo_mpa, kp_open, kp_close, kff_open, kff_close, start_velocity_m_s]
+    - [8.5, 400, 0, 470.49, 291, 0.86, 0.88, 0.15]
+    - [8.5, 400, 1.4, 600.36, 282.93, 0.7, 0.8, 0.15]
+    - [8.5, 400, 2.8, 603.18, 501.23, 0.86, 0.8, 0.15]
+    - [8.5, 820, 0, 470.49, 215.58, 0.7, 0.8, 0.276]
+    - [8.5, 820, 1.4, 488.47, 219.66, 0.7, 0.8, 0.276]
+    - [8.5, 820, 2.8, 498.89, 212.32, 0.78, 0.88, 0.276]
+    - [8.5, 900, 0, 470.49, 250.46, 0.86, 0.88, 0.3]
+    - [8.5, 900, 1.4, 483.91, 150.26, 0.7, 0.8, 0.3]
+    - [8.5, 900, 2.8, 404.96, 215.58, 0.82, 0.86, 0.3]
+    - [12.5, 400, 0, 488.47, 219.66, 0.7, 0.8, 0.15]
+    - [12.5, 400, 1.4, 600.36, 243.52, 0.7, 0.8, 0.15]
+    - [12.5, 400, 2.8, 558.29, 254.91, 0.86, 0.88, 0.15]
+    - [12.5, 820, 0, 323.37, 165.81, 0.7, 0.8, 0.276]
+    - [12.5, 820, 1.4, 390.05, 145.41, 0.7, 0.8, 0.276]
+    - [12.5, 820, 2.8, 401.18, 184.68, 0.7, 0.8, 0.276]
+    - [12.5, 900, 0, 317.36, 201.88, 0.73, 0.795, 0.3]
+    - [12.5, 900, 1.4, 352.04, 174.78, 0.7, 0.8, 0.3]
+    - [12.5, 900, 2.8, 335.72, 162.73, 0.7, 0.8, 0.3]
+    - [17, 400, 0, 488.47, 219.66, 0.7, 0.8, 0.15]
+    - [17, 400, 1.4, 567.52, 319.6, 0.7, 0.8, 0.15]
+    - [17, 400, 2.8, 492.71, 174.59, 0.7, 0.8, 0.15]
+    - [17, 820, 0, 266.51, 178.51, 0.7, 0.8, 0.276]
+    - [17, 820, 1.4, 303.54, 168.35, 0.7, 0.8, 0.276]
+    - [17, 820, 2.8, 300, 159.7, 0.78, 0.8, 0.276]
+    - [17, 900, 0, 228.05, 165.03, 0.7, 0.8, 0.3]
+    - [17, 900, 1.4, 303.18, 152.48, 0.7, 0.8, 0.3]
+    - [17, 900, 2.8, 293.48, 170.24, 0.7, 0.8, 0.3]
   mbc:
     states: 101             # spool openings -1 .. 1 in 2 % steps
-    # Tuned in closed loop at 900 rpm, dp_evo 2 MPa only (one row: the same gains at every lift
-    # and speed). Kp above ~500 1/s limit-cycles in the dwell (spool 200 Hz + chamber lag);
-    # Kff 0.7/0.8: the advanced reference (~0.9 ms, no request lead in MBC) already leads, and
-    # the chamber's decompression flow adds velocity the feedforward does not know about
-    # (Kff 0.8/0.8: settled max 0.66 mm, 0.9/0.8: 0.95 mm, 0.7/0.7: closing 15.6 ms).
-    # Start velocity 0.3 m/s (was 0.6 before the closed phase): chamber A is pre-filled now,
-    # and the boost only has to crack the valve.
-    # 400 rpm: start velocity 0.15 m/s, the other gains as at 900 rpm (30 cycles at 400 rpm:
-    # settled max 0.45 mm; 0.98 mm with the 900 rpm row alone).
-    table:
-      - [0.017, 900, 300, 200, 0.7, 0.8, 0.3]
-      - [0.017, 400, 300, 200, 0.7, 0.8, 0.15]
     start_boost_lift_mm: 0.3  # boost until the valve has cracked
   closed_phase:
     # Pre-fill to 2 MPa (the default margin) below the cracking pressure. 30 cycles at 900 rpm,
