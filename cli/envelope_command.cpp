@@ -36,6 +36,23 @@ std::string PartialDir(const std::string& out_dir) {
   return p.string() + ".partial";
 }
 
+std::string WriteErrorHeatmap(const std::vector<OperatingPoint>& points,
+                              const std::vector<double>& worst_mm, const std::string& title,
+                              double threshold_mm, const std::string& png_path) {
+  const std::string file = fs::path(png_path).filename().string();
+  if (!GnuplotAvailable()) return "gnuplot not found: " + file + " skipped";
+  HeatmapSpec spec;
+  spec.title = title;
+  spec.value_label = "worst settled max |e| [mm]";
+  spec.threshold = threshold_mm;
+  spec.png_path = png_path;
+  std::string err;
+  if (!RunGnuplot(GridHeatmapScript(points, worst_mm, spec), &err)) {
+    return file + " skipped: " + err;
+  }
+  return "";
+}
+
 std::string ResumeHint(const std::string& command_line) {
   if (command_line.find(" --resume") != std::string::npos) return command_line;
   return command_line + " --resume";
@@ -152,28 +169,18 @@ int RunEnvelope(const EnvelopeOptions& o) {
   std::string lines;
   for (const auto& r : outcome.records) lines += r->line.dump() + "\n";
   WriteText(stage.File("results.jsonl"), lines);
-  std::string plot_note;
-  if (!GnuplotAvailable()) {
-    plot_note = "gnuplot not found: envelope.png skipped";
-  } else {
-    std::vector<OperatingPoint> points;
-    std::vector<double> worst_mm;
-    for (const EnvelopePoint& p : report.points) {
-      points.push_back(p.point);
-      worst_mm.push_back(p.worst_max_abs_error_m * 1e3);
-    }
-    HeatmapSpec spec;
-    spec.title = fmt::format("{}: worst max |e| over settled cycles {}..{} [mm]",
-                             fs::path(base->name).filename().string(),
-                             o.cycles - o.settled_cycles + 1, o.cycles);
-    spec.value_label = "worst settled max |e| [mm]";
-    spec.threshold = report.requirements.max_tracking_error_m * 1e3;
-    spec.png_path = stage.File("envelope.png");
-    std::string err;
-    if (!RunGnuplot(GridHeatmapScript(points, worst_mm, spec), &err)) {
-      plot_note = "envelope.png skipped: " + err;
-    }
+  std::vector<OperatingPoint> points;
+  std::vector<double> worst_mm;
+  for (const EnvelopePoint& p : report.points) {
+    points.push_back(p.point);
+    worst_mm.push_back(p.worst_max_abs_error_m * 1e3);
   }
+  const std::string plot_note =
+      WriteErrorHeatmap(points, worst_mm,
+                        fmt::format("{}: worst max |e| over settled cycles {}..{} [mm]",
+                                    fs::path(base->name).filename().string(),
+                                    o.cycles - o.settled_cycles + 1, o.cycles),
+                        report.requirements.max_tracking_error_m * 1e3, stage.File("envelope.png"));
   stage.Commit();
   fs::remove_all(partial, ec);
 

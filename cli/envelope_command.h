@@ -14,6 +14,8 @@
 #include <string>
 #include <vector>
 
+#include "study/operating_grid.h"
+
 namespace digihyd {
 
 struct EnvelopeOptions {
@@ -33,6 +35,11 @@ struct EnvelopeOptions {
 void WriteText(const std::string& path, const std::string& text);
 // The finished output folder's sibling that holds the results while the study runs.
 std::string PartialDir(const std::string& out_dir);
+// A heat map of the worst settled max |e| per point (study/grid_heatmap.h) as png_path; returns
+// "" or the note why it was skipped (no gnuplot, gnuplot failed).
+std::string WriteErrorHeatmap(const std::vector<OperatingPoint>& points,
+                              const std::vector<double>& worst_mm, const std::string& title,
+                              double threshold_mm, const std::string& png_path);
 // The command line with --resume added (once).
 std::string ResumeHint(const std::string& command_line);
 

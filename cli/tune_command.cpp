@@ -8,10 +8,8 @@
 
 #include "cli/envelope_command.h"
 #include "core/config.h"
-#include "core/gnuplot.h"
 #include "core/staging_dir.h"
 #include "sim/run_config.h"
-#include "study/grid_heatmap.h"
 #include "study/interrupt.h"
 #include "study/operating_grid.h"
 #include "study/rank_group.h"
@@ -32,16 +30,7 @@ nlohmann::json TuningJson(const TuneResult& r, const std::string& config, const 
   nlohmann::json nodes = nlohmann::json::array();
   for (const TunedNode& n : r.nodes) {
     nlohmann::json points = nlohmann::json::array();
-    for (const TunedPointResult& p : n.points) {
-      points.push_back({{"id", PointId(p.point)},
-                        {"ran", p.ran},
-                        {"start_worst_max_abs_error_m", Num(p.start_worst_error_m)},
-                        {"worst_max_abs_error_m", Num(p.worst_error_m)},
-                        {"mean_max_abs_error_m", Num(p.mean_error_m)},
-                        {"worst_seating_velocity_m_s", Num(p.worst_seating_m_s)},
-                        {"cycles_unseated", p.cycles_unseated},
-                        {"settled_cycles", p.settled_cycles}});
-    }
+    for (const TunedPointResult& p : n.points) points.push_back(TunedPointJson(p));
     nodes.push_back({{"lift_mm", n.tuned.lift_m * 1e3},
                      {"rpm", n.tuned.rpm},
                      {"dp_evo_mpa", n.tuned.dp_evo_pa * 1e-6},
@@ -181,29 +170,19 @@ int RunTune(const TuneCommandOptions& c) {
   WriteText(stage.File("tuned.yaml"), TunedControllerYaml(*base, result.schedule, comment));
   WriteTuningCsv(result, grid.name, base->name, stage.File("tuning.csv"));
   WriteText(stage.File("tuning.json"), TuningJson(result, base->name, grid.name, o).dump(2) + "\n");
-  std::string plot_note;
-  if (!GnuplotAvailable()) {
-    plot_note = "gnuplot not found: tuning.png skipped";
-  } else {
-    std::vector<OperatingPoint> points;
-    std::vector<double> worst_mm;
-    for (const TunedNode& n : result.nodes) {
-      for (const TunedPointResult& p : n.points) {
-        points.push_back(p.point);
-        worst_mm.push_back(p.worst_error_m * 1e3);
-      }
-    }
-    HeatmapSpec spec;
-    spec.title = fmt::format("{} tuned: worst max |e| over settled cycles {}..{} [mm]", config_file,
-                             o.cycles - o.settled_cycles + 1, o.cycles);
-    spec.value_label = "worst settled max |e| [mm]";
-    spec.threshold = o.requirements.max_tracking_error_m * 1e3;
-    spec.png_path = stage.File("tuning.png");
-    std::string err;
-    if (!RunGnuplot(GridHeatmapScript(points, worst_mm, spec), &err)) {
-      plot_note = "tuning.png skipped: " + err;
+  std::vector<OperatingPoint> points;
+  std::vector<double> worst_mm;
+  for (const TunedNode& n : result.nodes) {
+    for (const TunedPointResult& p : n.points) {
+      points.push_back(p.point);
+      worst_mm.push_back(p.worst_error_m * 1e3);
     }
   }
+  const std::string plot_note =
+      WriteErrorHeatmap(points, worst_mm,
+                        fmt::format("{} tuned: worst max |e| over settled cycles {}..{} [mm]",
+                                    config_file, o.cycles - o.settled_cycles + 1, o.cycles),
+                        o.requirements.max_tracking_error_m * 1e3, stage.File("tuning.png"));
   stage.Commit();
   fs::remove_all(partial, ec);
 

@@ -89,7 +89,9 @@ struct Evaluation {
   std::vector<TunedPointResult> points;
 };
 
-nlohmann::json PointJson(const TunedPointResult& p) {
+}  // namespace
+
+nlohmann::json TunedPointJson(const TunedPointResult& p) {
   return {{"id", PointId(p.point)},
           {"ran", p.ran},
           {"error", p.error},
@@ -101,6 +103,8 @@ nlohmann::json PointJson(const TunedPointResult& p) {
           {"cycles_unseated", p.cycles_unseated},
           {"cycles_passing", p.cycles_passing}};
 }
+
+namespace {
 
 Evaluation Evaluate(const Node& node, const Gains& gains, const StudyJob& job,
                     const JobContext& context, const TuneOptions& o) {
@@ -222,7 +226,7 @@ nlohmann::json TuneNode(const Node& node, const StudyJob& job, const JobContext&
     best.points[i].start_worst_error_m = start_eval.points[i].worst_error_m;
   }
   nlohmann::json points = nlohmann::json::array();
-  for (const TunedPointResult& p : best.points) points.push_back(PointJson(p));
+  for (const TunedPointResult& p : best.points) points.push_back(TunedPointJson(p));
   return {{"start_gains", start},        {"gains", best_gains},
           {"evaluations", evaluations},  {"start_objective", start_eval.objective},
           {"objective", best.objective}, {"points", points}};

@@ -30,6 +30,8 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "mbdc/gain_schedule.h"
 #include "sim/requirements.h"
 #include "study/envelope.h"
@@ -64,6 +66,9 @@ struct TunedPointResult {
   double worst_seating_m_s = NAN;
   int settled_cycles = 0, cycles_unseated = 0, cycles_passing = 0;
 };
+
+// The point as a tuning job stores it (NaN as null).
+nlohmann::json TunedPointJson(const TunedPointResult& p);
 
 struct TunedNode {
   AdaptiveGainRow start;    // keys and starting gains
