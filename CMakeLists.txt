@@ -43,7 +43,7 @@ find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(Ceres 2.1 REQUIRED)
 find_package(Threads REQUIRED)
-find_package(NLopt REQUIRED)  # libnlopt-cxx-dev: the sizing optimizer (size/)
+find_package(NLopt REQUIRED)  # libnlopt-cxx-dev: the tune and sizing optimizers
 if(DIGIHYD_WITH_MPI)
   find_package(MPI REQUIRED COMPONENTS CXX)
 endif()

@@ -14,6 +14,8 @@
 #include <string>
 #include <vector>
 
+#include "study/operating_grid.h"
+
 namespace digihyd {
 
 struct EnvelopeOptions {
@@ -28,6 +30,12 @@ struct EnvelopeOptions {
   std::string out_dir;
   std::string command_line;  // as typed, for the resume hint
 };
+
+// A heat map of the worst settled max |e| per point (study/grid_heatmap.h) as png_path; returns
+// "" or the note why it was skipped (no gnuplot, gnuplot failed).
+std::string WriteErrorHeatmap(const std::vector<OperatingPoint>& points,
+                              const std::vector<double>& worst_mm, const std::string& title,
+                              double threshold_mm, const std::string& png_path);
 
 // Returns the exit status: 0 done, 130 interrupted (resumable). Throws InputError (exit 2).
 int RunEnvelope(const EnvelopeOptions& options);

@@ -6,6 +6,7 @@ digihyd_add_library(mbdc
     delay_compensation.cpp
     p_controller.cpp
     state_feedback_controller.cpp
+    gain_schedule.cpp
     velocity_request.cpp
     mbc_controller.cpp
     valve_prediction.cpp

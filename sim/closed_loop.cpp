@@ -472,6 +472,7 @@ ControllerContext RunControllerContext(const RunConfig& cfg, const ValveBank* su
   ctx.seated_compliance_m_per_n = 1.0 / cfg.plant.contact.stiffness_n_per_m;
   const ProportionalValveParams& pv = cfg.plant.proportional_valve;
   ctx.spool_lag_s = 2.0 * pv.damping_ratio / (2.0 * units::kPi * pv.natural_frequency_hz);
+  ctx.dp_evo_pa = cfg.cylinder_pressure.DifferentialPa(cfg.profile.OpenStartDeg());
   ctx.supply_bank = supply_bank;
   ctx.tank_bank = tank_bank;
   return ctx;
