@@ -80,6 +80,16 @@ int RunSimulate(const SimulateOptions& o) {
     fmt::print(
         "last {} cycles: {} met the requirements, {} left the valve unseated between events\n", k,
         met, unseated);
+    // Injected faults and the supervisor's triggers and actions.
+    int shown = 0, safety = 0;
+    for (const RunEvent& e : r.events) {
+      if (e.action.empty() && e.kind.rfind("fault_", 0) != 0) continue;
+      if (++safety > 30) continue;
+      if (shown++ == 0) fmt::print("safety events:\n");
+      fmt::print("  {:8.2f} ms {:6.1f} deg  {:<22} {:<20} {}\n", e.time_s * 1e3, e.crank_deg,
+                 e.kind, e.action.empty() ? "-" : e.action, e.detail);
+    }
+    if (safety > shown) fmt::print("  ... {} more in summary.json\n", safety - shown);
     fmt::print("simulated {:.3f} s in {:.3f} s wall ({:.1f}x real time)\n", r.simulated_time_s,
                r.wall_time_s, r.simulated_time_s / std::max(r.wall_time_s, 1e-9));
     fmt::print("outputs in {}:", o.out_dir);

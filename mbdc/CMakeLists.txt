@@ -14,6 +14,7 @@ digihyd_add_library(mbdc
     computation_delay.cpp
     closed_phase.cpp
     controller_config.cpp
+    safety_supervisor.cpp
   DEPS digihyd::core digihyd::valvebank)
 # J is evaluated by vector code (exhaustive search) and scalar code (every other mode) that
 # must round alike: no fused multiply-adds in one and not the other (mbdc/mbdc_cost.h).

@@ -135,6 +135,12 @@ void ClosedPhaseController::SetValveFault(bool supply_edge, int index, ValveFaul
   ChooseValves();
 }
 
+void ClosedPhaseController::OnValveFault(ValveEdge edge, int index, ValveFault fault,
+                                         double factor) {
+  SetValveFault(edge == ValveEdge::kSupply, index, fault, factor);
+  inner_->OnValveFault(edge, index, fault, factor);
+}
+
 CommandMode ClosedPhaseController::ModeAt(double crank_deg, ProfilePhase reference_phase) const {
   // The rise and the dwell always belong to the tracking controller; the vent may begin in the
   // reference's closing tail (a negative vent_after_close_deg), the pre-fill ends when the

@@ -115,6 +115,8 @@ class ClosedPhaseController final : public Controller {
 
   // Records a fault in the wrapper's valve model (the tracking controller is told separately).
   void SetValveFault(bool supply_edge, int index, ValveFault fault, double factor);
+  // Records it in the own valve model (banks) and tells the tracking controller.
+  void OnValveFault(ValveEdge edge, int index, ValveFault fault, double factor) override;
 
   Controller& inner() { return *inner_; }
   const ClosedPhaseParams& params() const { return params_; }

@@ -19,6 +19,9 @@ class ComputationDelayController final : public Controller {
   // The inner controller follows `applied`, which is also what the next step outputs.
   void FollowCommand(const Measurements& m, const ReferenceSample& ref,
                      const ValveCommand& applied) override;
+  void OnValveFault(ValveEdge edge, int index, ValveFault fault, double factor) override {
+    inner_->OnValveFault(edge, index, fault, factor);
+  }
   Controller& inner() { return *inner_; }
 
  private:

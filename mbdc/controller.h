@@ -10,6 +10,7 @@
 #include <string_view>
 
 #include "core/lift_profile.h"
+#include "valvebank/on_off_valve.h"
 
 namespace digihyd {
 
@@ -56,6 +57,8 @@ struct ControllerInput {
   ReferenceSample reference;
 };
 
+enum class ValveEdge { kSupply, kTank };  // P->A, A->T
+
 class Controller {
  public:
   virtual ~Controller() = default;
@@ -68,6 +71,13 @@ class Controller {
   // on/off timers, start boost) in line as if this controller had output it. No allocation.
   virtual void FollowCommand(const Measurements& m, const ReferenceSample& ref,
                              const ValveCommand& applied) = 0;
+  // Fault hook: valve `index` (0-based, bank order) of `edge` now has `fault` (kHealthy clears
+  // it; factor for kDegraded). A fault-tolerant controller stops using a stuck valve; wrappers
+  // record it in their own valve model and pass it on. Default: ignored (P, MBC). No allocation.
+  virtual void OnValveFault(ValveEdge edge, int index, ValveFault fault, double factor) {
+    static_cast<void>(edge), static_cast<void>(index), static_cast<void>(fault),
+        static_cast<void>(factor);
+  }
 };
 
 }  // namespace digihyd

@@ -178,6 +178,7 @@ ControllerConfig LoadControllerSection(const ConfigNode& c) {
     w.Fail("", "at least one cost weight > 0");
   }
   cfg.closed_phase = LoadClosedPhase(c.Section("closed_phase"));
+  cfg.supervisor = LoadSupervisorSection(c.Section("supervisor"));
   cfg.closed_phase.chamber_capacitance_m3_per_pa = m.chamber_capacitance_m3_per_pa;
   m.gain_rows = cfg.mbc.gain_rows;
   m.start_boost_lift_m = cfg.mbc.start_boost_lift_m;

@@ -24,6 +24,7 @@
 //            smallest|all, vent_spool_opening: 0.1, prefill_spool_opening: 0.1,
 //            prefill_time_constant_ms: 1.5}
 //                                              mbdc/closed_phase.h; every kind
+//     supervisor: {enabled: false, ...}        mbdc/safety_supervisor.h; every kind
 //
 // The mbc table and start_boost_lift_mm also serve MBDC (same velocity request). Every key is
 // read whatever the kind, so a valid key is never reported as unknown; the composer calls
@@ -41,6 +42,7 @@
 #include "mbdc/mbc_controller.h"
 #include "mbdc/mbdc_controller.h"
 #include "mbdc/p_controller.h"
+#include "mbdc/safety_supervisor.h"
 
 namespace digihyd {
 
@@ -58,6 +60,8 @@ struct ControllerConfig {
   MbdcParams mbdc;
   // Event angles, chamber capacitance, dp_t and latency are filled by MakeController.
   ClosedPhaseParams closed_phase;
+  // The safety supervisor (mbdc/safety_supervisor.h); the runner wraps the controller in it.
+  SupervisorParams supervisor;
   bool kp_open_given = false;  // p.kp_open_per_m was set in the file (else: placeholder)
 };
 

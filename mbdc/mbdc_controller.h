@@ -93,8 +93,6 @@ namespace digihyd {
 enum class MbdcSearch { kExhaustive, kCrossFree, kSorted, kNeighbourhood };
 std::string_view MbdcSearchName(MbdcSearch search);  // "exhaustive", "crossfree", ...
 
-enum class ValveEdge { kSupply, kTank };  // P->A, A->T
-
 struct MbdcWeights {
   double velocity = 1.0;
   double cross_flow = 1000.0;
@@ -168,6 +166,9 @@ class MbdcController final : public Controller {
   // (kHealthy clears it; factor for kDegraded). No allocation. Throws std::out_of_range for
   // a bad index, std::invalid_argument for a negative factor.
   void SetValveFault(ValveEdge edge, int index, ValveFault fault, double factor = 1.0);
+  void OnValveFault(ValveEdge edge, int index, ValveFault fault, double factor) override {
+    SetValveFault(edge, index, fault, factor);
+  }
 
   // The search alone, from the controller's current model state and previous code, with
   // `mode` instead of the configured one. Changes nothing observable (scratch buffers only).

@@ -89,7 +89,8 @@ void ActuatorPlant::Evaluate(double t, const StateVectorT<T>& x, const PlantInpu
 
   // --- Supply: compensated pump, pump line, relief; tank return line --------------------
   const double band = p.supply.compensator_band_pa;
-  const T fraction = internal::Clamp(T((p.supply.set_pressure_pa - e->p_rail) / band), 0.0, 1.0);
+  const T fraction = internal::Clamp(
+      T((p.supply.set_pressure_pa - u.supply_set_pressure_drop_pa - e->p_rail) / band), 0.0, 1.0);
   e->q_pump = p.supply.pump_max_flow_m3s * fraction;
   T pump_slope;
   e->dp_pump_line = PipePressureDrop(pump_line_, e->q_pump, &pump_slope);

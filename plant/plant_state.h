@@ -57,6 +57,8 @@ struct PlantInput {
   // Engine: crank angle at t0 and its rate.
   double theta0_deg = 0.0;
   double crank_rate_deg_s = 5400.0;
+  // Fault injection: the pump compensator regulates to set_pressure_pa minus this [Pa].
+  double supply_set_pressure_drop_pa = 0.0;
 };
 
 // Derived quantities at one state, for traces, metrics and events.

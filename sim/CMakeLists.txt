@@ -2,6 +2,7 @@ digihyd_add_library(sim
   SOURCES
     closed_loop.cpp
     cycle_metrics.cpp
+    fault_injection.cpp
     requirements.cpp
     run_config.cpp
     run_output.cpp

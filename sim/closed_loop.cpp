@@ -9,15 +9,14 @@
 #include <fmt/format.h>
 
 #include "core/crank_angle.h"
-#include "mbdc/closed_phase.h"
-#include "mbdc/computation_delay.h"
 #include "mbdc/delay_compensation.h"
-#include "mbdc/mbdc_controller.h"
 #include "mbdc/reference_generator.h"
+#include "mbdc/safety_supervisor.h"
 #include "plant/actuator_plant.h"
 #include "plant/integrator.h"
 #include "plant/rosenbrock_integrator.h"
 #include "sim/cycle_metrics.h"
+#include "sim/fault_injection.h"
 #include "valvebank/valve_bank.h"
 
 namespace digihyd {
@@ -25,17 +24,6 @@ namespace digihyd {
 namespace {
 
 constexpr int kMaxLoggedContactLosses = 50;
-
-// Tells a model-based digital controller (possibly behind a computation delay and the
-// closed-phase logic, which keeps a valve model of its own) about a fault.
-void NotifyFault(Controller* c, ValveEdge edge, int index, ValveFault fault, double factor) {
-  if (auto* d = dynamic_cast<ComputationDelayController*>(c)) c = &d->inner();
-  if (auto* p = dynamic_cast<ClosedPhaseController*>(c)) {
-    p->SetValveFault(edge == ValveEdge::kSupply, index, fault, factor);
-    c = &p->inner();
-  }
-  if (auto* m = dynamic_cast<MbdcController*>(c)) m->SetValveFault(edge, index, fault, factor);
-}
 
 class Runner final : public StepObserver {
  public:
@@ -69,6 +57,20 @@ class Runner final : public StepObserver {
       ctx.tank_bank = &*tank_;
     }
     controller_ = MakeController(cfg.controller, ctx);
+    if (cfg.controller.supervisor.enabled) {
+      SupervisorContext sc;
+      sc.period_s = cfg.controller.period_s;
+      sc.supply_pressure_pa = cfg.plant.supply.set_pressure_pa;
+      sc.geometry = cfg.engine.geometry;
+      sc.supply_valves = banks_ ? supply_->valve_count() : 0;
+      sc.tank_valves = banks_ ? tank_->valve_count() : 0;
+      sc.reference = &refgen_;
+      auto s =
+          std::make_unique<SafetySupervisor>(cfg.controller.supervisor, sc, std::move(controller_));
+      supervisor_ = s.get();
+      controller_ = std::move(s);
+    }
+    faults_.emplace(cfg.faults, cfg.engine.rpm);
     cycle_s_ = CycleDurationS(cfg.engine.rpm);
     const auto per_cycle = static_cast<std::size_t>(cycle_s_ / cfg.simulation.step_s) + 64;
     metrics_.emplace(cfg.simulation.metrics, per_cycle);
@@ -93,9 +95,9 @@ class Runner final : public StepObserver {
     }
 
     if (opt_.controller_inputs != nullptr) {
-      opt_.controller_inputs->reserve(opt_.controller_inputs->size() +
-                                      static_cast<std::size_t>(cycles * cycle_s_ /
-                                                               cfg_.controller.period_s) + 2);
+      opt_.controller_inputs->reserve(
+          opt_.controller_inputs->size() +
+          static_cast<std::size_t>(cycles * cycle_s_ / cfg_.controller.period_s) + 2);
     }
     EquilibriumOptions eq;
     eq.theta_deg = 0.0;
@@ -173,12 +175,15 @@ class Runner final : public StepObserver {
           sw_t0[i] = n;
         }
       }
-      if (delay_comp_.Update(lags)) {
+      // The outer loop learns the loop's lag only from strokes the supervisor left alone.
+      const bool supervised = supervisor_ != nullptr && supervisor_->TakeReferenceModified();
+      if (!supervised && delay_comp_.Update(lags)) {
         r.events.push_back(
             {t, WrapCrankAngleDeg(clock_.AngleDeg(t)), "advance_update",
              fmt::format("open {:.3f} ms, close {:.3f} ms (lags {:.3f} / {:.3f} ms)",
                          delay_comp_.OpenAdvanceS() * 1e3, delay_comp_.CloseAdvanceS() * 1e3,
-                         lags.opening_lag_s * 1e3, lags.closing_lag_s * 1e3)});
+                         lags.opening_lag_s * 1e3, lags.closing_lag_s * 1e3),
+             ""});
       }
       refgen_.SetAdvance(delay_comp_.Advance());
       r.cycles.push_back(std::move(rep));
@@ -219,14 +224,22 @@ class Runner final : public StepObserver {
     s.yoke_contact = x[kYa] - x[kYv] - cfg_.plant.geometry.lash_m > 0.0;
     s.flow_limited = flow_limited_;
     metrics_->Add(s);
-    lag_meter_.Add(t, ref.target_m, x[kYa]);
+    if (faults_->reference_delay_deg() > 0.0) {
+      // The outer loop measures against the (late) demand the controller side has.
+      ReferenceSample late;
+      refgen_.Sample(s.theta_deg - faults_->reference_delay_deg(), cfg_.engine.rpm, &late);
+      lag_meter_.Add(t, late.target_m, x[kYa]);
+    } else {
+      lag_meter_.Add(t, ref.target_m, x[kYa]);
+    }
     const bool separated = !s.yoke_contact && s.valve_lift_m > 5e-5;
     if (separated && !step_.was_separated && contact_losses_logged_ < kMaxLoggedContactLosses) {
       ++contact_losses_logged_;
       step_.result->events.push_back(
           {t, WrapCrankAngleDeg(s.theta_deg), "contact_loss",
            fmt::format("yoke lifted off the actuator at {:.3f} mm valve lift",
-                       s.valve_lift_m * 1e3)});
+                       s.valve_lift_m * 1e3),
+           ""});
     }
     step_.was_separated = separated;
     if (opt_.record_trace) {
@@ -285,9 +298,20 @@ class Runner final : public StepObserver {
     m.spool_position = x[kSpoolX];
     m.has_spool_position = !banks_;
     ReferenceSample ref;
-    refgen_.SampleAtTime(t, clock_, &ref);
+    if (!faults_->empty()) {
+      InjectFaults(t, &m, u);
+      // A target builds its reference from the crank angle it measures.
+      if (faults_->crank_lost() || faults_->reference_delay_deg() > 0.0) {
+        refgen_.Sample(m.crank_deg - faults_->reference_delay_deg(), m.rpm, &ref);
+      } else {
+        refgen_.SampleAtTime(t, clock_, &ref);
+      }
+    } else {
+      refgen_.SampleAtTime(t, clock_, &ref);
+    }
     if (opt_.controller_inputs != nullptr) opt_.controller_inputs->push_back({m, ref});
     controller_->Step(m, ref, cmd);
+    if (supervisor_ != nullptr) LogSupervisorEvents();
     if (banks_) {
       supply_->ApplyCode(cmd->supply_code, t, &supply_state_);
       tank_->ApplyCode(cmd->tank_code, t, &tank_state_);
@@ -300,16 +324,60 @@ class Runner final : public StepObserver {
     }
   }
 
+  // Starts and ends injected faults at control time t, then applies the sensor faults to `m` and
+  // the supply drop to the plant input.
+  void InjectFaults(double t, Measurements* m, PlantInput* u) {
+    faults_->Update(t);
+    const double crank = WrapCrankAngleDeg(clock_.AngleDeg(t));
+    for (const FaultTransition& tr : faults_->transitions()) {
+      const InjectedFault& f = *tr.fault;
+      std::string detail(InjectedFaultKindName(f.kind));
+      if (f.kind == InjectedFaultKind::kValveStuckClosed ||
+          f.kind == InjectedFaultKind::kValveStuckOpen) {
+        const bool supply = f.edge == ValveEdge::kSupply;
+        const ValveFault vf = !tr.starts ? ValveFault::kHealthy
+                              : f.kind == InjectedFaultKind::kValveStuckOpen
+                                  ? ValveFault::kStuckOpen
+                                  : ValveFault::kStuckClosed;
+        (supply ? *supply_ : *tank_)
+            .SetFault(f.valve, vf, 1.0, t, supply ? &supply_state_ : &tank_state_);
+        if (f.told) controller_->OnValveFault(f.edge, f.valve, vf, 1.0);
+        detail += fmt::format(": {} valve {} ({})", supply ? "supply" : "tank", f.valve + 1,
+                              f.told ? "controller told" : "controller not told");
+      } else if (f.kind == InjectedFaultKind::kPositionOffset) {
+        detail += fmt::format(": {:+.3f} mm", f.offset_m * 1e3);
+      } else if (f.kind == InjectedFaultKind::kSupplyDrop) {
+        detail += fmt::format(": set pressure -{:.1f} MPa", f.supply_drop_pa * 1e-6);
+      } else if (f.kind == InjectedFaultKind::kLatePiston) {
+        detail += fmt::format(": lift demand {:.1f} deg late", f.delay_deg);
+      }
+      step_.result->events.push_back(
+          {t, crank, tr.starts ? "fault_start" : "fault_end", std::move(detail), ""});
+    }
+    faults_->ApplyToMeasurements(m);
+    u->supply_set_pressure_drop_pa = faults_->supply_drop_pa();
+  }
+
+  void LogSupervisorEvents() {
+    for (int i = 0; i < supervisor_->event_count(); ++i) {
+      const SupervisorEvent& e = supervisor_->event(i);
+      step_.result->events.push_back(
+          {e.time_s, e.crank_deg, std::string(SupervisorEventKindName(e.kind)),
+           DescribeSupervisorEvent(e), std::string(SupervisorActionName(e.action))});
+    }
+    supervisor_->ClearEvents();
+  }
+
   void ApplyFaults(double t, RunResult* r) {
     auto apply = [&](const ValveBank& bank, ValveBankState* st, ValveEdge edge, const char* nm) {
       const int before = st->next_scheduled_fault;
       if (!bank.ApplyScheduledFaults(t, st)) return;
       for (int i = before; i < st->next_scheduled_fault; ++i) {
         const ScheduledValveFault& f = bank.fault_schedule()[i];
-        NotifyFault(controller_.get(), edge, f.valve, f.kind, f.factor);
-        r->events.push_back(
-            {t, WrapCrankAngleDeg(clock_.AngleDeg(t)), "valve_fault",
-             fmt::format("{} valve {} {}", nm, f.valve + 1, ValveFaultName(f.kind))});
+        controller_->OnValveFault(edge, f.valve, f.kind, f.factor);
+        r->events.push_back({t, WrapCrankAngleDeg(clock_.AngleDeg(t)), "valve_fault",
+                             fmt::format("{} valve {} {}", nm, f.valve + 1, ValveFaultName(f.kind)),
+                             ""});
       }
     };
     apply(*supply_, &supply_state_, ValveEdge::kSupply, "supply");
@@ -428,6 +496,8 @@ class Runner final : public StepObserver {
   FlankLagMeter lag_meter_;
   CrankClock clock_;
   std::unique_ptr<Controller> controller_;
+  SafetySupervisor* supervisor_ = nullptr;  // the outermost wrapper of controller_, if enabled
+  std::optional<FaultInjector> faults_;
   bool banks_ = false;
   std::optional<ValveBank> supply_, tank_;
   ValveBankState supply_state_{}, tank_state_{};

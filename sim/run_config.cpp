@@ -49,12 +49,17 @@ RunConfig Compose(const ConfigNode& root, const std::string& source, std::string
               CylinderPressureTable::NoLoad(units::kAtmosphericPa),
               LoadValveBanks(root),
               LoadControllerConfig(root),
-              LoadSimulationSection(root.Section("simulation"))};
+              LoadSimulationSection(root.Section("simulation")),
+              FaultsConfig{}};
   const ConfigNode valves = root.Section("valves");
   const std::string kind = valves.Choice("kind", "proportional", {"proportional", "banks"});
   c.plant.valve_kind = kind == "banks" ? ValveKind::kBanks : ValveKind::kProportional;
   c.cylinder_pressure =
       LoadLoadSection(root.Section("load"), c.engine.geometry, c.profile.OpenStartDeg());
+  const bool banks = c.plant.valve_kind == ValveKind::kBanks;
+  c.faults =
+      LoadFaultsSection(root, banks ? static_cast<int>(c.banks.supply_bank.valves.size()) : 0,
+                        banks ? static_cast<int>(c.banks.tank_bank.valves.size()) : 0);
   if (c.simulation.step_s > c.controller.period_s) {
     root.Section("simulation").Fail("step_us", "a plant step no longer than the control period");
   }

@@ -2,6 +2,7 @@
 // One run, composed from one YAML file (ehva-model.md §10): every folder's loader reads its
 // sections, then the root is closed with Finish() so that any unknown key is an error.
 //
+//   faults:     sim/fault_injection.h
 //   valves:     kind: proportional | banks   (read here; the rest by plant/ and valvebank/)
 //   simulation: cycles, integrator (fast | reference), step_us (reference), fast_max_step_us,
 //               fast_relative_tolerance, fast_position_tolerance_um, trace_interval_ms,
@@ -21,6 +22,7 @@
 #include "plant/plant_integrator.h"
 #include "plant/plant_params.h"
 #include "sim/cycle_metrics.h"
+#include "sim/fault_injection.h"
 #include "valvebank/bank_config.h"
 
 namespace digihyd {
@@ -50,6 +52,7 @@ struct RunConfig {
   ValveBanksConfig banks;  // used when plant.valve_kind == kBanks
   ControllerConfig controller;
   SimulationParams simulation;
+  FaultsConfig faults;  // the `faults:` list (sim/fault_injection.h)
 };
 
 // Throws ConfigError / InputError for any bad input.

@@ -10,9 +10,9 @@
 #include "core/config.h"
 #include "core/csv.h"
 #include "core/gnuplot.h"
+#include "core/number_format.h"
 #include "core/version.h"
 #include "sim/requirements.h"
-#include "core/number_format.h"
 
 namespace digihyd {
 
@@ -173,8 +173,10 @@ json SummaryJson(const RunResult& r, const std::string& config_echo, int settled
   }
   json ev = json::array();
   for (const auto& e : r.events) {
-    ev.push_back(
-        {{"time_s", e.time_s}, {"crank_deg", e.crank_deg}, {"kind", e.kind}, {"detail", e.detail}});
+    json je = {
+        {"time_s", e.time_s}, {"crank_deg", e.crank_deg}, {"kind", e.kind}, {"detail", e.detail}};
+    if (!e.action.empty()) je["action"] = e.action;
+    ev.push_back(std::move(je));
   }
   j["events"] = ev;
   if (r.valve_kind == "banks") {

@@ -15,6 +15,7 @@ struct RunEvent {
   double crank_deg = 0.0;  // wrapped to 0..720
   std::string kind;        // snake_case: contact_loss, valve_fault, advance_update, ...
   std::string detail;
+  std::string action;  // the safety supervisor's action (continue, limp, ...); empty: none
 };
 
 // Energy per cycle [J] (metrics.md "Energy"): the plant's balance between the cycle's first and

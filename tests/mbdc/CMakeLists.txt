@@ -1,7 +1,7 @@
 # One test file per source file of mbdc/.
 foreach(name reference_generator delay_compensation p_controller velocity_request mbc_controller
              valve_prediction mbdc_controller computation_delay closed_phase controller_config
-             valve_paths mbdc_cost)
+             valve_paths mbdc_cost safety_supervisor)
   digihyd_add_test(mbdc_${name}_test SOURCES ${name}_test.cpp DEPS digihyd::mbdc)
 endforeach()
 # Replaces the global operator new/delete: its own executable.

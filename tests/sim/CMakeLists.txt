@@ -3,3 +3,4 @@ digihyd_add_test(sim_run_config_test SOURCES run_config_test.cpp DEPS digihyd::s
 digihyd_add_test(sim_closed_loop_test SOURCES closed_loop_test.cpp DEPS digihyd::sim)
 digihyd_add_test(sim_run_output_test SOURCES run_output_test.cpp DEPS digihyd::sim)
 digihyd_add_test(sim_requirements_test SOURCES requirements_test.cpp DEPS digihyd::sim)
+digihyd_add_test(sim_fault_injection_test SOURCES fault_injection_test.cpp DEPS digihyd::sim)

@@ -26,7 +26,7 @@ RunResult SmallResult() {
   c.metrics.max_abs_tracking_error_m = 1e-4;
   c.energy.balance.pump_j = 12.5;
   r.cycles.push_back(c);
-  r.events.push_back({0.01, 54.0, "contact_loss", "test"});
+  r.events.push_back({0.01, 54.0, "contact_loss", "test", ""});
   return r;
 }
 

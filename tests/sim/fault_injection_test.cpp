@@ -1,0 +1,139 @@
+#include "sim/fault_injection.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "core/config_overrides.h"
+#include "sim/closed_loop.h"
+#include "sim/run_config.h"
+
+namespace digihyd {
+namespace {
+
+FaultsConfig Load(const std::string& yaml, int supply = 3, int tank = 3) {
+  const ConfigNode root = ConfigNode::FromString(yaml, "f.yaml");
+  FaultsConfig c = LoadFaultsSection(root, supply, tank);
+  root.Finish();
+  return c;
+}
+
+// The ConfigError's message for `yaml`, or "" if it loads.
+std::string ErrorOf(const std::string& yaml, int supply = 3, int tank = 3) {
+  try {
+    Load(yaml, supply, tank);
+  } catch (const ConfigError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(FaultInjectionConfigTest, ReadsEveryKind) {
+  const FaultsConfig c = Load(
+      "faults:\n"
+      "  - {kind: valve_stuck_open, edge: tank, valve: 2, told: false, cycle: 1, crank_deg: 300}\n"
+      "  - {kind: position_offset, offset_mm: -1.5, cycle: 2, duration_deg: 90}\n"
+      "  - {kind: position_dropout}\n"
+      "  - {kind: position_frozen}\n"
+      "  - {kind: crank_loss, crank_deg: 10}\n"
+      "  - {kind: supply_drop, drop_mpa: 8}\n"
+      "  - {kind: late_piston, delay_deg: 25}\n"
+      "  - {kind: valve_stuck_closed, edge: supply, valve: 3}\n");
+  ASSERT_EQ(c.faults.size(), 8u);
+  const InjectedFault& v = c.faults[0];
+  EXPECT_EQ(v.kind, InjectedFaultKind::kValveStuckOpen);
+  EXPECT_EQ(v.edge, ValveEdge::kTank);
+  EXPECT_EQ(v.valve, 1);
+  EXPECT_FALSE(v.told);
+  EXPECT_EQ(v.cycle, 1);
+  EXPECT_DOUBLE_EQ(v.crank_deg, 300.0);
+  EXPECT_TRUE(std::isinf(v.duration_deg));
+  EXPECT_DOUBLE_EQ(c.faults[1].offset_m, -1.5e-3);
+  EXPECT_DOUBLE_EQ(c.faults[1].duration_deg, 90.0);
+  EXPECT_DOUBLE_EQ(c.faults[2].dropout_value_m, -0.01);
+  EXPECT_DOUBLE_EQ(c.faults[5].supply_drop_pa, 8e6);
+  EXPECT_DOUBLE_EQ(c.faults[6].delay_deg, 25.0);
+  EXPECT_TRUE(c.faults[7].told);
+  EXPECT_TRUE(Load("").faults.empty());
+}
+
+TEST(FaultInjectionConfigTest, BadEntriesNameFileLineAndKey) {
+  std::string e = ErrorOf("faults:\n  - {kind: valve_stuck_closed, edge: supply, valve: 4}\n");
+  EXPECT_NE(e.find("f.yaml:2"), std::string::npos) << e;
+  EXPECT_NE(e.find("valve"), std::string::npos) << e;
+  EXPECT_NE(e.find("1..3"), std::string::npos) << e;
+  e = ErrorOf("faults:\n  - {kind: sensor_melts}\n");
+  EXPECT_NE(e.find("kind"), std::string::npos) << e;
+  EXPECT_NE(e.find("crank_loss"), std::string::npos) << e;
+  e = ErrorOf("faults:\n  - {cycle: 1}\n");
+  EXPECT_NE(e.find("kind"), std::string::npos) << e;
+  e = ErrorOf("faults:\n  - {kind: valve_stuck_open, valve: 1}\n");
+  EXPECT_NE(e.find("edge"), std::string::npos) << e;
+  e = ErrorOf("faults:\n  - {kind: crank_loss, edge: supply}\n");
+  EXPECT_NE(e.find("no edge with kind: crank_loss"), std::string::npos) << e;
+  e = ErrorOf("faults:\n  - {kind: supply_drop}\n");
+  EXPECT_NE(e.find("drop_mpa"), std::string::npos) << e;
+  e = ErrorOf("faults:\n  - {kind: late_piston, delay_deg: 30, crank_deg: 800}\n");
+  EXPECT_NE(e.find("crank_deg"), std::string::npos) << e;
+  e = ErrorOf("faults:\n  - {kind: position_frozen, offset_mm: 1}\n");
+  EXPECT_NE(e.find("offset_mm"), std::string::npos) << e;
+  e = ErrorOf("faults:\n  - {kind: valve_stuck_open, edge: tank, valve: 1}\n", 0, 0);
+  EXPECT_NE(e.find("valves.kind: banks"), std::string::npos) << e;
+  e = ErrorOf("faults:\n  - {kind: crank_loss, durations_deg: 3}\n");
+  EXPECT_NE(e.find("unknown key"), std::string::npos) << e;
+}
+
+TEST(FaultInjectorTest, SensorFaultsActOnTheControlGridFromTheirAngle) {
+  FaultsConfig c = Load(
+      "faults:\n"
+      "  - {kind: position_offset, offset_mm: 2, cycle: 0, crank_deg: 54, duration_deg: 54}\n"
+      "  - {kind: position_frozen, cycle: 0, crank_deg: 162, duration_deg: 54}\n"
+      "  - {kind: crank_loss, cycle: 1, crank_deg: 0}\n");
+  FaultInjector inj(c, 900.0);  // 5400 deg/s: 54 deg = 10 ms
+  auto at = [&](double t, double y, double crank) {
+    inj.Update(t);
+    Measurements m;
+    m.time_s = t;
+    m.position_m = y;
+    m.crank_deg = crank;
+    inj.ApplyToMeasurements(&m);
+    return m;
+  };
+  EXPECT_DOUBLE_EQ(at(0.0099, 0.001, 53.5).position_m, 0.001);
+  EXPECT_DOUBLE_EQ(at(0.0100, 0.001, 54.0).position_m, 0.003);
+  ASSERT_EQ(inj.transitions().size(), 1u);
+  EXPECT_TRUE(inj.transitions()[0].starts);
+  EXPECT_DOUBLE_EQ(at(0.0199, 0.001, 107.5).position_m, 0.003);
+  EXPECT_DOUBLE_EQ(at(0.0200, 0.001, 108.0).position_m, 0.001);
+  EXPECT_FALSE(inj.transitions()[0].starts);
+  at(0.0299, 0.004, 161.5);
+  EXPECT_DOUBLE_EQ(at(0.0300, 0.005, 162.0).position_m, 0.004);  // held at the last reading
+  EXPECT_DOUBLE_EQ(at(0.0350, 0.009, 189.0).position_m, 0.004);
+  EXPECT_DOUBLE_EQ(at(0.0400, 0.009, 216.0).position_m, 0.009);
+  EXPECT_FALSE(inj.crank_lost());
+  at(0.1332, 0.0, 719.3);
+  const Measurements m = at(0.1334, 0.0, 0.36);
+  EXPECT_TRUE(inj.crank_lost());
+  EXPECT_DOUBLE_EQ(m.crank_deg, 719.3);
+}
+
+TEST(FaultInjectorTest, SupplyDropAndLatePistonAreReportedToTheRunner) {
+  FaultInjector inj(Load("faults:\n  - {kind: supply_drop, drop_mpa: 5, crank_deg: 100}\n"
+                         "  - {kind: late_piston, delay_deg: 20, crank_deg: 100}\n"),
+                    900.0);
+  inj.Update(0.0);
+  EXPECT_EQ(inj.supply_drop_pa(), 0.0);
+  inj.Update(100.0 / 5400.0);
+  EXPECT_DOUBLE_EQ(inj.supply_drop_pa(), 5e6);
+  EXPECT_DOUBLE_EQ(inj.reference_delay_deg(), 20.0);
+  EXPECT_EQ(inj.transitions().size(), 2u);
+}
+
+}  // namespace
+}  // namespace digihyd
