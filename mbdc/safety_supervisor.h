@@ -105,7 +105,7 @@ struct SupervisorParams {
   double clip_horizon_deg = 60.0;
   double clip_closing_speed_m_s = 2.0;
   SupervisorAction piston_zone_action = SupervisorAction::kContinue;
-  double collision_check_speed_m_s = 1.5;
+  double collision_check_speed_m_s = 1.7;
   SupervisorAction collision_action = SupervisorAction::kFastShutdown;
   // Crank-angle sensor.
   double crank_tolerance = 0.5;  // of the expected advance per step

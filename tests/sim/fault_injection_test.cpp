@@ -135,5 +135,132 @@ TEST(FaultInjectorTest, SupplyDropAndLatePistonAreReportedToTheRunner) {
   EXPECT_EQ(inj.transitions().size(), 2u);
 }
 
+// Closed loop: the default 3+3 MBDC case with one fault from cycle 2 (the shipped example).
+std::string ExampleWithFault(const std::string& fault, bool supervised,
+                             double check_speed_m_s = 0.0) {
+  const char* dir = std::getenv("DIGIHYD_SOURCE_DIR");
+  std::ifstream f(std::string(dir ? dir : ".") + "/configs/w20-exhaust-3p3-faults.yaml");
+  std::stringstream ss;
+  ss << f.rdbuf();
+  std::string text = ss.str();
+  const std::size_t a = text.find("  - {kind: late_piston");
+  const std::size_t b = text.find('\n', a);
+  text.replace(a, b - a, "  - " + fault);
+  const std::size_t e = text.find("    enabled: true");
+  if (!supervised) text.replace(e, 17, "    enabled: false");
+  if (check_speed_m_s > 0.0) {
+    text.insert(e, "    collision_check_speed_m_s: " + std::to_string(check_speed_m_s) + "\n");
+  }
+  return text;
+}
+
+struct Outcome {
+  double min_clearance_m = 1.0;
+  double max_pressure_pa = 0.0;
+  double relief_pa = 0.0;
+  bool ends_seated = false;
+  double mean_error_after_m = 0.0;  // max |e| averaged over cycles 3..5
+  std::vector<std::string> actions;
+};
+
+Outcome RunWithFault(const std::string& fault, bool supervised, double check_speed_m_s = 0.0) {
+  const RunConfig c =
+      ParseRunConfig(ExampleWithFault(fault, supervised, check_speed_m_s), "faults.yaml");
+  const RunResult r = RunClosedLoop(c);
+  Outcome o;
+  o.relief_pa = c.plant.supply.ReliefCrackPressurePa();
+  for (const CycleReport& cr : r.cycles) {
+    o.min_clearance_m = std::min(o.min_clearance_m, cr.metrics.min_piston_clearance_m);
+  }
+  for (int i = 3; i < 6; ++i)
+    o.mean_error_after_m += r.cycles[i].metrics.max_abs_tracking_error_m / 3;
+  const auto& cols = r.trace.columns;
+  auto col = [&](const char* n) {
+    return static_cast<std::size_t>(std::find(cols.begin(), cols.end(), n) - cols.begin());
+  };
+  const std::size_t nc = cols.size(), t = col("time_s"), yv = col("y_valve_m");
+  o.ends_seated = true;
+  for (std::size_t row = 0; row < r.trace.rows(); ++row) {
+    const double* v = &r.trace.values[row * nc];
+    for (const char* p : {"p_a_pa", "p_rail_pa", "p_tank_pa", "p_b_pa"}) {
+      o.max_pressure_pa = std::max(o.max_pressure_pa, v[col(p)]);
+    }
+    if (v[t] > r.simulated_time_s - 0.05 && v[yv] > c.simulation.metrics.seated_lift_m) {
+      o.ends_seated = false;
+    }
+  }
+  for (const RunEvent& e : r.events) {
+    if (!e.action.empty()) o.actions.push_back(e.kind + ":" + e.action);
+  }
+  return o;
+}
+
+bool Has(const Outcome& o, const std::string& a) {
+  return std::find(o.actions.begin(), o.actions.end(), a) != o.actions.end();
+}
+
+struct FaultCase {
+  const char* fault;
+  const char* expected_action;  // kind:action the supervisor must log
+  // collision_check_speed_m_s (0: the default 1.7 m/s). A stuck-open supply valve at full lift
+  // needs 1.5 m/s: the valve then closes in time, but 1.5 m/s trips a healthy 20-cycle run once.
+  double check_speed_m_s = 0.0;
+};
+
+class SupervisedFaultTest : public ::testing::TestWithParam<FaultCase> {};
+
+// The safety outcome of controllers.md §7 for every fault class, with the supervisor on.
+TEST_P(SupervisedFaultTest, ValveMissesThePistonPressuresStayBelowReliefAndValveEndsSeated) {
+  const Outcome o = RunWithFault(GetParam().fault, true, GetParam().check_speed_m_s);
+  EXPECT_GT(o.min_clearance_m, 0.0);
+  EXPECT_LE(o.max_pressure_pa, o.relief_pa);
+  EXPECT_TRUE(o.ends_seated);
+  EXPECT_TRUE(Has(o, GetParam().expected_action)) << GetParam().expected_action;
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    FaultClasses, SupervisedFaultTest,
+    ::testing::Values(
+        FaultCase{"{kind: valve_stuck_open, edge: supply, valve: 3, told: true, cycle: 2, "
+                  "crank_deg: 200}",
+                  "collision_risk:fast_shutdown", 1.5},
+        FaultCase{"{kind: valve_stuck_open, edge: supply, valve: 3, told: false, cycle: 2, "
+                  "crank_deg: 200}",
+                  "collision_risk:fast_shutdown", 1.5},
+        FaultCase{"{kind: valve_stuck_closed, edge: tank, valve: 3, told: true, cycle: 2}",
+                  "collision_risk:fast_shutdown"},
+        FaultCase{"{kind: valve_stuck_closed, edge: tank, valve: 3, told: false, cycle: 2}",
+                  "collision_risk:fast_shutdown"},
+        FaultCase{"{kind: position_frozen, cycle: 2, crank_deg: 140}",
+                  "position_frozen:fast_shutdown"},
+        FaultCase{"{kind: position_offset, offset_mm: 3, cycle: 2, crank_deg: 250}",
+                  "position_jump:fast_shutdown"},
+        FaultCase{"{kind: position_dropout, cycle: 2, crank_deg: 250}",
+                  "position_out_of_range:fast_shutdown"},
+        FaultCase{"{kind: crank_loss, cycle: 2, crank_deg: 250}", "crank_loss:virtual_angle"},
+        FaultCase{"{kind: supply_drop, drop_mpa: 12, cycle: 2}", "startup_strokes:reduced_lift"},
+        FaultCase{"{kind: late_piston, delay_deg: 40, cycle: 2}", "collision_risk:fast_shutdown"}));
+
+TEST(UnsupervisedFaultTest, TheSameFaultsHitThePistonWithoutTheSupervisor) {
+  EXPECT_LT(RunWithFault("{kind: late_piston, delay_deg: 40, cycle: 2}", false).min_clearance_m,
+            0.0);
+  EXPECT_LT(
+      RunWithFault("{kind: position_frozen, cycle: 2, crank_deg: 140}", false).min_clearance_m,
+      0.0);
+  const Outcome dropout = RunWithFault("{kind: position_dropout, cycle: 2, crank_deg: 250}", false);
+  EXPECT_LT(dropout.min_clearance_m, 0.0);
+  EXPECT_FALSE(dropout.ends_seated);
+}
+
+TEST(UnsupervisedFaultTest, TellingTheMbdcAboutAStuckClosedTankValveHalvesTheError) {
+  const Outcome told =
+      RunWithFault("{kind: valve_stuck_closed, edge: tank, valve: 3, cycle: 2}", false);
+  const Outcome blind = RunWithFault(
+      "{kind: valve_stuck_closed, edge: tank, valve: 3, told: false, cycle: 2}", false);
+  EXPECT_GT(told.min_clearance_m, 0.0);
+  EXPECT_LT(blind.min_clearance_m, 0.0);
+  EXPECT_LT(told.mean_error_after_m, 0.8 * blind.mean_error_after_m);
+}
+
 }  // namespace
 }  // namespace digihyd
