@@ -32,6 +32,7 @@
 #include "core/staging_dir.h"
 #include "mbdc/closed_phase.h"
 #include "mbdc/computation_delay.h"
+#include "mbdc/ilc.h"
 #include "mbdc/controller_config.h"
 #include "sim/closed_loop.h"
 #include "sim/run_config.h"
@@ -222,12 +223,14 @@ void Replay(Controller& c, const std::vector<ControllerInput>& inputs, int repea
             const StepClock& clock, Row* row) {
   const MbdcController* mbdc = nullptr;
   Controller* inner = &c;
-  // The searching controller sits inside the closed-phase and computation-delay wrappers.
+  // The searching controller sits inside the ILC, closed-phase and computation-delay wrappers.
   for (;;) {
     if (auto* d = dynamic_cast<ComputationDelayController*>(inner)) {
       inner = &d->inner();
     } else if (auto* cp = dynamic_cast<ClosedPhaseController*>(inner)) {
       inner = &cp->inner();
+    } else if (auto* il = dynamic_cast<IlcController*>(inner)) {
+      inner = &il->inner();
     } else {
       break;
     }

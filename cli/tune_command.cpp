@@ -179,6 +179,7 @@ int RunTune(const TuneCommandOptions& c) {
                                     config_file, o.cycles - o.settled_cycles + 1, o.cycles),
                         o.requirements.max_tracking_error_m * 1e3, stage.File("tuning.png"));
   stage.Commit();
+  std::error_code ec;
   fs::remove_all(partial, ec);
 
   fmt::print("digihyd tune: {} on grid {} ({} points), {} cycles, settled {}, budget {}\n",

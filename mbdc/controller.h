@@ -10,6 +10,7 @@
 #include <string_view>
 
 #include "core/lift_profile.h"
+#include "valvebank/on_off_valve.h"
 
 namespace digihyd {
 
@@ -63,6 +64,7 @@ struct CycleEndNote {
   double value = 0.0;     // the quantity behind it (ILC: the cycle's error sum, m)
   int segment = -1;
 };
+enum class ValveEdge { kSupply, kTank };  // P->A, A->T
 
 class Controller {
  public:
@@ -80,6 +82,13 @@ class Controller {
   // Step()): learning layers (ILC) update here. advance_moved: the delay compensation moved the
   // reference advance at this cycle's end (no learning from it). No allocation.
   virtual CycleEndNote EndCycle(bool /*advance_moved*/) { return {}; }
+  // Fault hook: valve `index` (0-based, bank order) of `edge` now has `fault` (kHealthy clears
+  // it; factor for kDegraded). A fault-tolerant controller stops using a stuck valve; wrappers
+  // record it in their own valve model and pass it on. Default: ignored (P, MBC). No allocation.
+  virtual void OnValveFault(ValveEdge edge, int index, ValveFault fault, double factor) {
+    static_cast<void>(edge), static_cast<void>(index), static_cast<void>(fault),
+        static_cast<void>(factor);
+  }
 };
 
 }  // namespace digihyd

@@ -37,6 +37,7 @@
 //           max_correction_mm: 3, event_threshold_mm: 0.1, correct_derivatives: true,
 //           store_file: "" (relative to the configuration file)}
 //                                              mbdc/ilc.h; over every kind (outermost layer)
+//     supervisor: {enabled: false, ...}        mbdc/safety_supervisor.h; every kind
 //
 // The mbc table and start_boost_lift_mm also serve MBDC (same velocity request). Every key is
 // read whatever the kind, so a valid key is never reported as unknown; the composer calls
@@ -56,6 +57,7 @@
 #include "mbdc/mbdc_controller.h"
 #include "mbdc/p_controller.h"
 #include "mbdc/state_feedback_controller.h"
+#include "mbdc/safety_supervisor.h"
 
 namespace digihyd {
 
@@ -77,6 +79,8 @@ struct ControllerConfig {
   ClosedPhaseParams closed_phase;
   bool ilc_enabled = false;
   IlcParams ilc;               // learning layer over the whole controller (mbdc/ilc.h)
+  // The safety supervisor (mbdc/safety_supervisor.h); the runner wraps the controller in it.
+  SupervisorParams supervisor;
   bool kp_open_given = false;  // p.kp_open_per_m was set in the file (else: placeholder)
 };
 

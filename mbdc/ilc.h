@@ -81,6 +81,9 @@ class IlcController final : public Controller {
   void FollowCommand(const Measurements& m, const ReferenceSample& ref,
                      const ValveCommand& applied) override;
   CycleEndNote EndCycle(bool advance_moved) override;
+  void OnValveFault(ValveEdge edge, int index, ValveFault fault, double factor) override {
+    inner_->OnValveFault(edge, index, fault, factor);
+  }
 
   Controller& inner() { return *inner_; }
   const IlcParams& params() const { return params_; }

@@ -5,6 +5,7 @@ digihyd_add_library(sim
     event_energy.cpp
     variability.cpp
     repeatability.cpp
+    fault_injection.cpp
     requirements.cpp
     run_config.cpp
     run_output.cpp

@@ -50,7 +50,8 @@ RunConfig Compose(const ConfigNode& root, const std::string& source, std::string
               LoadValveBanks(root),
               LoadControllerConfig(root),
               LoadSimulationSection(root.Section("simulation")),
-              {}};
+              VariabilityParams{},
+              FaultsConfig{}};
   const ConfigNode valves = root.Section("valves");
   const std::string kind = valves.Choice("kind", "proportional", {"proportional", "banks"});
   c.plant.valve_kind = kind == "banks" ? ValveKind::kBanks : ValveKind::kProportional;
@@ -58,6 +59,10 @@ RunConfig Compose(const ConfigNode& root, const std::string& source, std::string
       LoadLoadSection(root.Section("load"), c.engine.geometry, c.profile.OpenStartDeg());
   c.noise = LoadNoiseSection(root.Section("noise"), c.simulation.position_noise_m,
                              c.simulation.pressure_noise_pa, c.simulation.seed);
+  const bool banks = c.plant.valve_kind == ValveKind::kBanks;
+  c.faults =
+      LoadFaultsSection(root, banks ? static_cast<int>(c.banks.supply_bank.valves.size()) : 0,
+                        banks ? static_cast<int>(c.banks.tank_bank.valves.size()) : 0);
   if (c.simulation.step_s > c.controller.period_s) {
     root.Section("simulation").Fail("step_us", "a plant step no longer than the control period");
   }

@@ -240,8 +240,10 @@ json SummaryJson(const RunResult& r, const std::string& config_echo, int settled
   }
   json ev = json::array();
   for (const auto& e : r.events) {
-    ev.push_back(
-        {{"time_s", e.time_s}, {"crank_deg", e.crank_deg}, {"kind", e.kind}, {"detail", e.detail}});
+    json je = {
+        {"time_s", e.time_s}, {"crank_deg", e.crank_deg}, {"kind", e.kind}, {"detail", e.detail}};
+    if (!e.action.empty()) je["action"] = e.action;
+    ev.push_back(std::move(je));
   }
   j["events"] = ev;
   if (r.valve_kind == "banks") {

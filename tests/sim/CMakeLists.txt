@@ -7,3 +7,4 @@ digihyd_add_test(sim_event_energy_test SOURCES event_energy_test.cpp DEPS digihy
 digihyd_add_test(sim_closed_loop_controllers_test SOURCES closed_loop_controllers_test.cpp DEPS digihyd::sim)
 digihyd_add_test(sim_variability_test SOURCES variability_test.cpp DEPS digihyd::sim)
 digihyd_add_test(sim_repeatability_test SOURCES repeatability_test.cpp DEPS digihyd::sim)
+digihyd_add_test(sim_fault_injection_test SOURCES fault_injection_test.cpp DEPS digihyd::sim)
