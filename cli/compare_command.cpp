@@ -12,6 +12,7 @@
 
 #include <fmt/format.h>
 
+#include "cli/study_command.h"
 #include "core/config.h"
 #include "core/data_dir.h"
 #include "core/gnuplot.h"
@@ -22,7 +23,6 @@
 #include "study/interrupt.h"
 #include "study/operating_grid.h"
 #include "study/simulation_job.h"
-#include "cli/study_command.h"
 #include "study/study_runner.h"
 #include "valvebank/valve_bank.h"
 
@@ -336,8 +336,7 @@ int RunCompare(const CompareOptions& o) {
     outcome = RunStudy(jobs, RunCompareJob, so);
   }
   if (outcome.interrupted || !outcome.Complete()) {
-    ReportInterrupted("compare", outcome.Finished(), jobs.size(), "runs", partial,
-                      o.command_line);
+    ReportInterrupted("compare", outcome.Finished(), jobs.size(), "runs", partial, o.command_line);
     return 130;
   }
 
@@ -408,6 +407,7 @@ int RunCompare(const CompareOptions& o) {
     if (!RunGnuplot(script, &err)) plot_note = "learning curves skipped: " + err;
   }
   stage.Commit();
+  std::error_code ec;
   fs::remove_all(partial, ec);
 
   fmt::print("digihyd compare: {} controllers at {} points ({}), {} cycles, settled {}\n",

@@ -198,6 +198,7 @@ int RunSize(const SizeOptions& o) {
       plot_note += (plot_note.empty() ? "" : "; ") + ("pareto.png skipped: " + err);
   }
   stage.Commit();
+  std::error_code ec;
   fs::remove_all(partial, ec);
 
   fmt::print("digihyd size: {} {} {} on grid {}, faults {}, {}: {} candidates in {:.1f} s\n",

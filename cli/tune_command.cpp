@@ -164,7 +164,8 @@ int RunTune(const TuneCommandOptions& c) {
       "config's controller section with it)"};
   WriteTextFile(stage.File("tuned.yaml"), TunedControllerYaml(*base, result.schedule, comment));
   WriteTuningCsv(result, grid.name, base->name, stage.File("tuning.csv"));
-  WriteTextFile(stage.File("tuning.json"), TuningJson(result, base->name, grid.name, o).dump(2) + "\n");
+  WriteTextFile(stage.File("tuning.json"),
+                TuningJson(result, base->name, grid.name, o).dump(2) + "\n");
   std::vector<OperatingPoint> points;
   std::vector<double> worst_mm;
   for (const TunedNode& n : result.nodes) {

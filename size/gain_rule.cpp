@@ -32,12 +32,14 @@ RuleGains GainsFromRule(const BankCandidate& c) {
 }
 
 std::vector<ConfigOverride> RuleGainOverrides(const RuleGains& g) {
+  // controller.schedule rows [lift_mm, rpm, dp_evo_mpa, kp_open, kp_close, kff_open, kff_close,
+  // start_velocity_m_s]: one lift and one load, so the gains are constant along those keys.
   auto row = [&](double rpm, double start) {
-    return fmt::format("[0.017, {}, {:.4g}, {:.4g}, {:.4g}, {:.4g}, {}]", rpm, g.kp_open_per_s,
+    return fmt::format("[17, {}, 0, {:.4g}, {:.4g}, {:.4g}, {:.4g}, {}]", rpm, g.kp_open_per_s,
                        g.kp_close_per_s, g.kff_open, g.kff_close, start);
   };
-  return {{"controller.mbc.table", fmt::format("[{}, {}]", row(900, g.start_velocity_900_m_s),
-                                               row(400, g.start_velocity_400_m_s))}};
+  return {{"controller.schedule", fmt::format("[{}, {}]", row(400, g.start_velocity_400_m_s),
+                                              row(900, g.start_velocity_900_m_s))}};
 }
 
 }  // namespace digihyd

@@ -42,7 +42,8 @@ struct RuleGains {
 
 RuleGains GainsFromRule(const BankCandidate& candidate);
 
-// controller.mbc.table with one row at 900 rpm and one at 400 rpm (17 mm lift).
+// controller.schedule with one row at 400 rpm and one at 900 rpm (17 mm lift, every load). The
+// configuration's own gain table is taken out of the base first (size/sizing_study.cpp).
 std::vector<ConfigOverride> RuleGainOverrides(const RuleGains& gains);
 
 }  // namespace digihyd

@@ -11,6 +11,7 @@
 #include "sim/requirements.h"
 #include "size/gain_rule.h"
 #include "study/simulation_job.h"
+#include "study/tune.h"
 
 namespace digihyd {
 
@@ -118,6 +119,13 @@ std::vector<ConfigOverride> CandidateScenarioOverrides(const SizingSettings& s,
 std::vector<StudyJob> CandidateJobs(const SizingSettings& s, const BankCandidate& c) {
   std::vector<StudyJob> jobs;
   const std::string cid = CandidateId(c);
+  // With rule gains the file's own table (controller.schedule or mbc.table) goes: the rule's
+  // schedule replaces it.
+  const std::shared_ptr<const ConfigSource> base =
+      s.gains == GainsSource::kRule
+          ? std::make_shared<const ConfigSource>(
+                ConfigSource{s.base->name, WithoutGainTable(s.base->yaml_text, s.base->name)})
+          : s.base;
   for (const FaultScenario& f : FaultScenarios(s.faults, static_cast<int>(c.supply_lpm.size()),
                                                static_cast<int>(c.tank_lpm.size()))) {
     const std::vector<ConfigOverride> overrides = CandidateScenarioOverrides(s, c, f);
@@ -125,7 +133,7 @@ std::vector<StudyJob> CandidateJobs(const SizingSettings& s, const BankCandidate
       StudyJob job;
       job.point = s.grid.points[i];
       job.id = cid + "|fault=" + f.name + "|" + PointId(s.grid.points[i]);
-      job.base = s.base;
+      job.base = base;
       job.overrides = overrides;
       job.cycles = s.cycles;
       job.cost_hint = SimulationCostHint(s.cycles, s.grid.points[i].rpm);

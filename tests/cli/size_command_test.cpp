@@ -89,9 +89,10 @@ TEST_F(SizeCommandTest, EvaluateOfTheDefaultBankReproducesSimulate) {
   for (std::size_t i = per.size() - 3; i < per.size(); ++i) {
     worst = std::max(worst, per[i].at("max_abs_tracking_error_m").get<double>());
   }
-  const Result r = Run("--config " + Config() + " --evaluate \"P=2.5,5,10;T=4.5,9,18\" --grid " +
-                       Grid("17,900,2.0,25\n").string() +
-                       " --faults none --cycles 6 --settled 3 --out " + (dir_ / "size").string());
+  const Result r =
+      Run("--config " + Config() + " --evaluate \"P=2.5,5,10;T=4.5,9,18\" --grid " +
+          Grid("17,900,2.0,25\n").string() +
+          " --faults none --gains config --cycles 6 --settled 3 --out " + (dir_ / "size").string());
   ASSERT_EQ(r.status, 0) << r.err;
   std::istringstream csv(Slurp(dir_ / "size" / "ranking.csv"));
   std::string header, row;

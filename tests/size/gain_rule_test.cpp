@@ -3,6 +3,7 @@
 // (settled max |e| at the default point: 17 mm, 900 rpm, dp_evo 2 MPa, 25 MPa).
 
 #include "size/gain_rule.h"
+#include "study/tune.h"
 
 #include <algorithm>
 #include <cmath>
@@ -39,7 +40,8 @@ TEST(GainRuleTest, CoarserSupplyEdgeLowersTheOpeningGain) {
   EXPECT_LT(coarse.kff_open, 1.0);
   // The overrides are a valid two-row table.
   const ConfigSource base = ConfigSource::FromFile(SourceDir() + "/configs/w20-exhaust-3p3.yaml");
-  const RunConfig r = ParseRunConfig(base.yaml_text, base.name, RuleGainOverrides(coarse));
+  const RunConfig r = ParseRunConfig(WithoutGainTable(base.yaml_text, base.name), base.name,
+                                     RuleGainOverrides(coarse));
   ASSERT_EQ(r.controller.mbc.gain_rows.size(), 2u);
 }
 
@@ -66,8 +68,8 @@ TEST_P(GainRuleShippedBankTest, RuleLandsWithinATenthOfAMillimetreOfHandTuned) {
     bank.supply_lpm.push_back(units::ToLpm(v.rating_m3s));
   for (const auto& v : tuned.banks.tank_bank.valves)
     bank.tank_lpm.push_back(units::ToLpm(v.rating_m3s));
-  const RunConfig rule =
-      ParseRunConfig(base.yaml_text, base.name, RuleGainOverrides(GainsFromRule(bank)));
+  const RunConfig rule = ParseRunConfig(WithoutGainTable(base.yaml_text, base.name), base.name,
+                                        RuleGainOverrides(GainsFromRule(bank)));
   const double e_tuned = SettledWorst(tuned, 12, 5);
   const double e_rule = SettledWorst(rule, 12, 5);
   RecordProperty("tuned_mm", std::to_string(e_tuned * 1e3));
