@@ -71,7 +71,8 @@ if(DIGIHYD_BUILD_TESTS)
   add_subdirectory(tests)
 endif()
 
-if(DIGIHYD_BUILD_FUZZ)
+# The libFuzzer targets, or in a test build their replay of fuzz/regressions as ctests.
+if(DIGIHYD_BUILD_FUZZ OR DIGIHYD_BUILD_TESTS)
   add_subdirectory(fuzz)
 endif()
 

@@ -6,8 +6,8 @@
 
 Each speed is one closed-loop run with the override engine.rpm; the runs go to a thread pool
 (digihyd releases the GIL). The plot shows the mean and the worst of the settled cycles'
-max |tracking error| against the +-0.5 mm requirement. Needs matplotlib
-(apt-get install python3-matplotlib) for the plot only.
+max |tracking error| against the +-0.5 mm requirement. The plot needs matplotlib
+(apt-get install python3-matplotlib); without it the script prints the table only.
 """
 
 import argparse
@@ -50,7 +50,11 @@ def main():
         print("%6.0f rpm  settled max |e| mean %.3f mm, worst %.3f mm, seating %.3f m/s"
               % (rpm, m, w, v))
 
-    import matplotlib
+    try:
+        import matplotlib
+    except ImportError:
+        print("matplotlib not found (apt-get install python3-matplotlib): plot skipped")
+        return
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     fig, ax = plt.subplots(figsize=(7, 4))

@@ -202,3 +202,21 @@ def test_a_run_releases_the_gil():
         last = now
     worker.join()
     assert longest_stall < 0.5 * (time.perf_counter() - start)
+
+
+def test_the_envelope_example_sweeps_speeds_like_single_runs():
+    # examples/python/envelope.py without its plot: a thread-pool sweep equals one run per rpm.
+    import importlib.util
+    spec = importlib.util.spec_from_file_location(
+        "envelope", os.path.join(SOURCE, "examples", "python", "envelope.py"))
+    envelope = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(envelope)
+    cfg = digihyd.load_config(config("w20-exhaust-3p3.yaml"))
+    rpms = [600.0, 900.0]
+    mean, worst, seating = envelope.sweep(cfg, rpms, cycles=4, workers=2)
+    assert mean.shape == worst.shape == seating.shape == (2,)
+    for i, rpm in enumerate(rpms):
+        settled = digihyd.simulate(cfg, cycles=4, overrides={"engine.rpm": rpm}).summary["settled"]
+        assert worst[i] == pytest.approx(1e3 * settled["max_abs_tracking_error_m"]["worst"])
+        assert mean[i] == pytest.approx(1e3 * settled["max_abs_tracking_error_m"]["mean"])
+        assert mean[i] <= worst[i]
