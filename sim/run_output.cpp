@@ -10,9 +10,9 @@
 #include "core/config.h"
 #include "core/csv.h"
 #include "core/gnuplot.h"
+#include "core/number_format.h"
 #include "core/version.h"
 #include "sim/requirements.h"
-#include "core/number_format.h"
 
 namespace digihyd {
 
@@ -330,8 +330,9 @@ std::string RunPlotScript(const RunResult& r, const std::string& dir) {
   s += fmt::format("set output {}\n", GnuplotQuote(dir + "/valves.png"));
   if (r.valve_kind == "banks") {
     s += "set title 'Last cycle: valve openings (raster, one row per valve)'\n";
-    s += "set ylabel ''\nset yrange [0:*]\nset ytics (";
     const int n = r.supply_valves + r.tank_valves;
+    // Row i spans i .. i + 1 (open at i + 0.9): a fixed range, so the top row is not clipped.
+    s += fmt::format("set ylabel ''\nset yrange [0:{}]\nset ytics (", n);
     for (int i = 0; i < n; ++i) {
       const bool sup = i < r.supply_valves;
       s += fmt::format("{}'{}{}' {}", i ? ", " : "", sup ? "P" : "T",
