@@ -42,12 +42,7 @@ std::string WriteErrorHeatmap(const std::vector<OperatingPoint>& points,
 }
 
 int RunEnvelope(const EnvelopeOptions& o) {
-  if (o.settled_cycles > o.cycles) {
-    throw InputError(
-        fmt::format("--settled {} is more than --cycles {}: the settled cycles are "
-                    "the last K of the run",
-                    o.settled_cycles, o.cycles));
-  }
+  CheckSettledCycles(o.settled_cycles, o.cycles);
   std::unique_ptr<RankGroup> ranks = JoinLaunchRanks();
   const bool lead = ranks->rank() == 0;
 

@@ -30,11 +30,7 @@ namespace digihyd {
 namespace fs = std::filesystem;
 
 int RunSize(const SizeOptions& o) {
-  if (o.settled_cycles > o.cycles) {
-    throw InputError(fmt::format(
-        "--settled {} is more than --cycles {}: the settled cycles are the last K of the run",
-        o.settled_cycles, o.cycles));
-  }
+  CheckSettledCycles(o.settled_cycles, o.cycles);
   if (o.budget < 1) throw InputError(fmt::format("--budget {}: at least 1 candidate", o.budget));
   const FaultSet faults = ParseFaultSet(o.faults);
   if (o.search != "optimizer" && o.search != "exhaustive") {

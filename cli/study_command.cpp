@@ -35,6 +35,14 @@ void CheckNoLeftoverResults(const std::string& partial, bool resume, const std::
   }
 }
 
+void CheckSettledCycles(int settled_cycles, int cycles) {
+  if (settled_cycles > cycles) {
+    throw InputError(fmt::format(
+        "--settled {} is more than --cycles {}: the settled cycles are the last K of the run",
+        settled_cycles, cycles));
+  }
+}
+
 std::string ResumeCommand(const std::string& command_line) {
   return command_line.find(" --resume") != std::string::npos ? command_line
                                                              : command_line + " --resume";

@@ -17,6 +17,9 @@ std::string PartialDir(const std::string& out_dir);
 // run", "sweep").
 void CheckNoLeftoverResults(const std::string& partial, bool resume, const std::string& what);
 
+// Throws InputError when --settled asks for more cycles than --cycles runs.
+void CheckSettledCycles(int settled_cycles, int cycles);
+
 // The command line with --resume added (once).
 std::string ResumeCommand(const std::string& command_line);
 

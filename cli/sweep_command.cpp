@@ -62,12 +62,7 @@ class StreamedCsv {
 }  // namespace
 
 int RunSweep(const SweepOptions& o) {
-  if (o.settled_cycles > o.cycles) {
-    throw InputError(
-        fmt::format("--settled {} is more than --cycles {}: the settled cycles are "
-                    "the last K of the run",
-                    o.settled_cycles, o.cycles));
-  }
+  CheckSettledCycles(o.settled_cycles, o.cycles);
   const std::vector<std::string> plots = SplitList(o.plot);
   CheckSweepMetricNames(plots);
   std::vector<SweepAxis> axes;

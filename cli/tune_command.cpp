@@ -100,11 +100,7 @@ int RunTune(const TuneCommandOptions& c) {
   o.budget = c.budget;
   o.threads = c.jobs;
   o.resume = c.resume;
-  if (o.settled_cycles > o.cycles) {
-    throw InputError(fmt::format(
-        "--settled {} is more than --cycles {}: the settled cycles are the last K of the run",
-        o.settled_cycles, o.cycles));
-  }
+  CheckSettledCycles(o.settled_cycles, o.cycles);
   std::unique_ptr<RankGroup> ranks = JoinLaunchRanks();
   const bool lead = ranks->rank() == 0;
 
