@@ -1,5 +1,9 @@
 #include "mbdc/mbdc_controller.h"
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 #include <algorithm>
 #include <bit>
 #include <cmath>
@@ -53,6 +57,23 @@ const MbdcParams& Validated(const MbdcParams& p) {
         "to 0, or use exhaustive, crossfree or neighbourhood");
   }
   return p;
+}
+
+// OrificeG (core/orifice.h) of both edges in one pair of lanes: the two chained square roots
+// and the division are the step's longest latency, and IEEE sqrt and division round the same
+// in every lane, so the values are bit-equal to two scalar calls.
+void OrificeGPair(double dp_supply, double dp_tank, double dp_t, double* g_supply, double* g_tank) {
+#if defined(__SSE2__)
+  const __m128d dp = _mm_set_pd(dp_tank, dp_supply);
+  const __m128d t = _mm_set1_pd(dp_t);
+  const __m128d s = _mm_add_pd(_mm_mul_pd(dp, dp), _mm_mul_pd(t, t));
+  const __m128d g = _mm_div_pd(dp, _mm_sqrt_pd(_mm_sqrt_pd(s)));
+  *g_supply = _mm_cvtsd_f64(g);
+  *g_tank = _mm_cvtsd_f64(_mm_unpackhi_pd(g, g));
+#else
+  *g_supply = OrificeG(dp_supply, dp_t);
+  *g_tank = OrificeG(dp_tank, dp_t);
+#endif
 }
 
 bool IsStuck(ValveFault f) { return f == ValveFault::kStuckClosed || f == ValveFault::kStuckOpen; }
@@ -227,8 +248,8 @@ void MbdcController::Prepare(const MbdcSearchInput& in) const {
   const double t_apply = in.time_s + params_.command_latency_s;
   s.v_req = in.v_req_m_s;
   if (!s.g_valid) {  // (Step() may have computed them for the same pressures)
-    s.g_p = OrificeG(in.p_supply_pa - in.p_a_pa, params_.transition_dp_pa);
-    s.g_t = OrificeG(in.p_a_pa - in.p_tank_pa, params_.transition_dp_pa);
+    OrificeGPair(in.p_supply_pa - in.p_a_pa, in.p_a_pa - in.p_tank_pa, params_.transition_dp_pa,
+                 &s.g_p, &s.g_t);
   }
   s.g_valid = false;
 
@@ -369,6 +390,7 @@ void MbdcController::CrossFree(std::uint32_t* cp, std::uint32_t* ct) const {
   const std::uint32_t all_p = (1u << n_p_) - 1u, all_t = (1u << n_t_) - 1u;
   if (s.base_p == 0 && s.free_p == all_p && s.base_t == 0 && s.free_t == all_t) {
     const int np = 1 << n_p_, nt = 1 << n_t_;
+    double* jb = s_.j_buffer.data();
     if (has_pressure_) {
       CrossFreeSearch<true>(s.terms_p, np, s.terms_t, nt, cp, ct);
     } else {
@@ -547,8 +569,9 @@ void MbdcController::Step(const Measurements& m, const ReferenceSample& ref, Val
     ReferenceSample ahead = ref;
     ahead.position_m = ref.position_m + tau * (ref.velocity_m_s + 0.5 * tau * ref.accel_m_s2);
     ahead.velocity_m_s = ref.velocity_m_s + tau * ref.accel_m_s2;
-    const double g_p = s_.g_p = OrificeG(m.p_supply_pa - m.p_a_pa, params_.transition_dp_pa);
-    const double g_t = s_.g_t = OrificeG(m.p_a_pa - m.p_tank_pa, params_.transition_dp_pa);
+    OrificeGPair(m.p_supply_pa - m.p_a_pa, m.p_a_pa - m.p_tank_pa, params_.transition_dp_pa,
+                 &s_.g_p, &s_.g_t);
+    const double g_p = s_.g_p, g_t = s_.g_t;
     s_.g_valid = true;
     const double t0 = m.time_s, t1 = m.time_s + tau;
     const double k_p = paths_p_.Mean(bank_p_, state_p_, t0, t1);

@@ -35,6 +35,17 @@ constexpr std::array<double, kMaxBankCodes> kPopCount = [] {
   return a;
 }();
 
+// popcount(j ^ low) for the lanes j of a block, per low bits `low` of the previous code.
+constexpr std::array<std::array<double, kMaxCostLanes>, kMaxCostLanes> kLanePopCount = [] {
+  std::array<std::array<double, kMaxCostLanes>, kMaxCostLanes> a{};
+  for (int low = 0; low < kMaxCostLanes; ++low) {
+    for (int j = 0; j < kMaxCostLanes; ++j) {
+      a[low][j] = static_cast<double>(std::popcount(static_cast<unsigned>(j ^ low)));
+    }
+  }
+  return a;
+}();
+
 template <int kLanes>
 [[gnu::always_inline]] inline typename LanesOf<kLanes>::type Load(
     const std::array<double, kMaxBankCodes>& a, int k) {
@@ -256,8 +267,9 @@ template <int kLanes>
   const V kp = Broadcast<kLanes>(supply_edge ? k.pressure_per_flow : -k.pressure_per_flow);
   const V ks = Broadcast<kLanes>(k.switching);
   const std::uint32_t low = prev & static_cast<std::uint32_t>(kLanes - 1);
-  V pattern;
-  for (int j = 0; j < kLanes; ++j) pattern[j] = kPopCount[static_cast<std::uint32_t>(j) ^ low];
+  // (Loaded whole: a pattern assembled lane by lane on the stack and read back as one vector
+  // missed store forwarding, 40 % of the fill.)
+  const V pattern = load(kLanePopCount[low].data());
   const std::uint32_t high = prev & ~static_cast<std::uint32_t>(kLanes - 1);
   for (int c = 0; c < count; c += kLanes) {
     const V qc = load(code_k + c) * gv;
