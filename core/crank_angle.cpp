@@ -9,9 +9,18 @@
 namespace digihyd {
 
 double WrapCrankAngleDeg(double theta_deg) {
-  double w = std::fmod(theta_deg, kDegPerCycle);
+  if (theta_deg >= 0.0 && theta_deg < kDegPerCycle) return theta_deg;
+  if (!std::isfinite(theta_deg)) return std::fmod(theta_deg, kDegPerCycle);  // NaN
+  // theta - k 720 with k = floor(theta / 720), the value fmod() gives (+720 below zero), at a
+  // fraction of its cost (it runs in every derivative of the plant, via the cylinder pressure).
+  // Exact: k 720 is an exact integer and theta lies within a factor 2 of it (Sterbenz), or
+  // k = -1 and the one addition rounds as `fmod + 720` does; a k off by one from the rounded
+  // quotient is corrected by one exact step to the representable remainder.
+  const double k = std::floor(theta_deg / kDegPerCycle);
+  double w = theta_deg - k * kDegPerCycle;
   if (w < 0.0) w += kDegPerCycle;
-  if (w >= kDegPerCycle) w = 0.0;  // -1e-18 + 720 rounds to 720
+  if (w >= kDegPerCycle) w -= kDegPerCycle;
+  if (w >= kDegPerCycle || w < 0.0) w = 0.0;  // -1e-18 + 720 rounds to 720
   return w;
 }
 

@@ -12,13 +12,6 @@ namespace {
 // Minimum width of a blend window [deg] when the plateau is too short for both advances.
 constexpr double kMinBlendWidthDeg = 2.0;
 
-double Wrap720(double theta_deg) {
-  double r = std::fmod(theta_deg, kDegPerCycle);
-  if (r < 0.0) r += kDegPerCycle;
-  if (r >= kDegPerCycle) r -= kDegPerCycle;
-  return r;
-}
-
 // 3-4-5 polynomial s(tau) and its derivatives on [0, 1].
 void SmoothStep(double tau, double* s, double* ds, double* d2s) {
   const double t2 = tau * tau;
@@ -40,9 +33,9 @@ ReferenceGenerator::ReferenceGenerator(LiftProfile profile, ReferenceAdvance adv
     : profile_(std::move(profile)), advance_(advance) {
   CheckAdvance(advance_);
   open_start_deg_ = profile_.OpenStartDeg();
-  open_end_deg_ = open_start_deg_ + Wrap720(profile_.OpenEndDeg() - open_start_deg_);
-  close_start_deg_ = open_end_deg_ + Wrap720(profile_.CloseStartDeg() - open_end_deg_);
-  close_end_deg_ = close_start_deg_ + Wrap720(profile_.CloseEndDeg() - close_start_deg_);
+  open_end_deg_ = open_start_deg_ + WrapCrankAngleDeg(profile_.OpenEndDeg() - open_start_deg_);
+  close_start_deg_ = open_end_deg_ + WrapCrankAngleDeg(profile_.CloseStartDeg() - open_end_deg_);
+  close_end_deg_ = close_start_deg_ + WrapCrankAngleDeg(profile_.CloseEndDeg() - close_start_deg_);
   if (close_end_deg_ - open_start_deg_ > kDegPerCycle)
     close_end_deg_ = open_start_deg_ + kDegPerCycle;
 }
@@ -80,8 +73,8 @@ void ReferenceGenerator::BlendWeight(double theta_deg, double rpm, double* w, do
     start2 = centre - 0.5 * width2;
   }
   // Positions relative to the start of window 1, in [0, 720).
-  const double d = Wrap720(theta_deg - start1);
-  double gap = Wrap720(start2 - start1);  // start of window 2
+  const double d = WrapCrankAngleDeg(theta_deg - start1);
+  double gap = WrapCrankAngleDeg(start2 - start1);  // start of window 2
   gap = std::max(gap, width1);
   width2 = std::min(width2, kDegPerCycle - gap);
 

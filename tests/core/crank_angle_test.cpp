@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <random>
 
 #include "core/config.h"
 
@@ -27,6 +28,29 @@ TEST(CrankAngleTest, Wrap) {
   const double tiny = WrapCrankAngleDeg(-1e-18);
   EXPECT_GE(tiny, 0.0);
   EXPECT_LT(tiny, 720.0);
+}
+
+// The floor-based wrap gives fmod's value bit for bit (fmod, plus 720 below zero), over
+// angles of many cycles in both directions and near every multiple of 720.
+TEST(CrankAngleTest, WrapEqualsFmodBitForBit) {
+  auto by_fmod = [](double x) {
+    double w = std::fmod(x, 720.0);
+    if (w < 0.0) w += 720.0;
+    if (w >= 720.0) w = 0.0;
+    return w;
+  };
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> unit(-1.0, 1.0);
+  for (int i = 0; i < 200000; ++i) {
+    const double scale = std::pow(10.0, (i % 13) - 2);  // 0.01 .. 1e10 deg
+    const double x = unit(rng) * scale;
+    ASSERT_EQ(WrapCrankAngleDeg(x), by_fmod(x)) << x;
+    const double k = std::round(x / 720.0) * 720.0;  // next to a multiple of 720
+    for (const double near : {std::nextafter(k, -1e300), k, std::nextafter(k, 1e300)}) {
+      ASSERT_EQ(WrapCrankAngleDeg(near), by_fmod(near)) << near;
+    }
+  }
+  EXPECT_TRUE(std::isnan(WrapCrankAngleDeg(NAN)));
 }
 
 TEST(CrankAngleTest, ClockRoundTrip) {
