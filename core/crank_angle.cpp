@@ -1,6 +1,7 @@
 #include "core/crank_angle.h"
 
 #include <cmath>
+#include <cstdint>
 #include <string>
 
 #include "core/config.h"
@@ -10,13 +11,21 @@ namespace digihyd {
 
 double WrapCrankAngleDeg(double theta_deg) {
   if (theta_deg >= 0.0 && theta_deg < kDegPerCycle) return theta_deg;
-  if (!std::isfinite(theta_deg)) return std::fmod(theta_deg, kDegPerCycle);  // NaN
   // theta - k 720 with k = floor(theta / 720), the value fmod() gives (+720 below zero), at a
   // fraction of its cost (it runs in every derivative of the plant, via the cylinder pressure).
   // Exact: k 720 is an exact integer and theta lies within a factor 2 of it (Sterbenz), or
   // k = -1 and the one addition rounds as `fmod + 720` does; a k off by one from the rounded
-  // quotient is corrected by one exact step to the representable remainder.
-  const double k = std::floor(theta_deg / kDegPerCycle);
+  // quotient is corrected by one exact step to the representable remainder. Positive angles
+  // below 2^53 deg truncate through an integer (floor is a library call without SSE4.1).
+  const double q = theta_deg / kDegPerCycle;
+  double k;
+  if (q > 0.0 && q < 9.0e15) {
+    k = static_cast<double>(static_cast<std::int64_t>(q));
+  } else if (std::isfinite(q)) {
+    k = std::floor(q);
+  } else {
+    return std::fmod(theta_deg, kDegPerCycle);  // NaN for NaN and infinities, as fmod
+  }
   double w = theta_deg - k * kDegPerCycle;
   if (w < 0.0) w += kDegPerCycle;
   if (w >= kDegPerCycle) w -= kDegPerCycle;
