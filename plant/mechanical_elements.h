@@ -44,6 +44,9 @@ ContactForce<T> EvaluateContact(const ContactParams& c, const T& x, const T& v) 
 // body neither drifts nor chatters. Breakaway and slip meet continuously at the band edge.
 // With F_s = F_c = 0 the law is purely viscous (b*v), which the linearization of the lumped
 // mode relies on.
+// Above this exponent exp(-x) underflows to exactly 0.0 (IEEE double: e^-745.2 < 2^-1075).
+inline constexpr double kStribeckUnderflow = 746.0;
+
 template <typename T>
 T KarnoppFriction(const FrictionParams& f, double mass_kg, double restoring_time_s, const T& v,
                   const T& f_applied) {
@@ -52,7 +55,12 @@ T KarnoppFriction(const FrictionParams& f, double mass_kg, double restoring_time
   if (vv >= f.stick_velocity_m_s || vv <= -f.stick_velocity_m_s) {
     const double sign = internal::Sign(v);
     T excess = (sign * v - f.stick_velocity_m_s) / f.stribeck_velocity_m_s;
-    const T level = f.coulomb_n + (f.stiction_n - f.coulomb_n) * exp(-excess * excess);
+    const T e2 = excess * excess;
+    // exp(-e2) is exactly 0 in double from e2 > 745.2 on (|v| above the band by 27 v_st):
+    // the same level without the library call, in most of every stroke.
+    if (internal::Value(e2) > kStribeckUnderflow)
+      return sign * T(f.coulomb_n) + f.viscous_n_s_per_m * v;
+    const T level = f.coulomb_n + (f.stiction_n - f.coulomb_n) * exp(-e2);
     return sign * level + f.viscous_n_s_per_m * v;
   }
   const double fa = internal::Value(f_applied);

@@ -486,14 +486,17 @@ void RosenbrockIntegrator::TryStep(const Tableau& tb, const WMatrix& w, double t
                                    const PlantInput& u, const StateVector& x, const StateVector& f0,
                                    StateVector* next, StateVector* err) {
   const double gh = tb.gamma * h;
-  StateVector y, r;
+  // The derivative reads only the dynamic states (y_a .. spool_v): the stage arguments and the
+  // error estimate are formed on those; the energy accumulators (two thirds of the vector)
+  // keep x in y and get their increments from the stages' u below.
+  StateVector y = x, r;
   for (int i = 0; i < tb.stages; ++i) {
     // r = f(t + c_i h, x + sum a_ij u_j) + sum (C_ij / h) u_j
     if (i == 0) {
       r = f0;
     } else {
-      y = x;
-      for (int j = 0; j < i; ++j) y += tb.a[i][j] * stage_u_[j];
+      y.head<kD>() = x.head<kD>();
+      for (int j = 0; j < i; ++j) y.head<kD>() += tb.a[i][j] * stage_u_[j].head<kD>();
       plant_.Derivative(t + tb.c[i] * h, y, u, &r, &last_stage_eval_);
       ++stats_.derivative_calls;
       for (int j = 0; j < i; ++j) r += (tb.c_coupling[i][j] / h) * stage_u_[j];
@@ -507,10 +510,10 @@ void RosenbrockIntegrator::TryStep(const Tableau& tb, const WMatrix& w, double t
     for (int k = 0; k < kN; ++k) ui[kImplicitStates[k]] = b[k];
   }
   *next = x;
-  err->setZero();
+  err->setZero();  // (ErrorNorm reads the dynamic states only)
   for (int i = 0; i < tb.stages; ++i) {
     *next += tb.m[i] * stage_u_[i];
-    *err += tb.e[i] * stage_u_[i];
+    err->head<kD>() += tb.e[i] * stage_u_[i].head<kD>();
   }
 }
 
