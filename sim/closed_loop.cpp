@@ -131,8 +131,11 @@ class Runner final : public StepObserver {
       while (t < t_end - 1e-12) {
         // Controller step at its own period; commands are held in between.
         if (t >= static_cast<double>(k_ctrl) * tc - 1e-12) {
-          variability_.AtControlStep(t, &plant_);
           ControlStep(t, x, &cmd_, &u);
+          // The compensator's setting: an injected supply drop, and the ripple (a raise is a
+          // negative drop).
+          u.supply_set_pressure_drop_pa =
+              faults_->supply_drop_pa() - variability_.SupplyRipplePa(t);
           ++k_ctrl;
         }
         // One smooth segment: up to the next control instant, valve-ramp kink or fault.

@@ -90,11 +90,10 @@ void RunVariability::BeginCycle(ActuatorPlant* plant) {
   Rebuild(supply_pa_, plant);
 }
 
-void RunVariability::AtControlStep(double t, ActuatorPlant* plant) {
-  if (!(params_.supply_ripple_pa > 0.0)) return;
-  const double ripple = params_.supply_ripple_pa *
-                        std::sin(2.0 * units::kPi * params_.supply_ripple_hz * t + ripple_phase_);
-  Rebuild(supply_pa_ + ripple, plant);
+double RunVariability::SupplyRipplePa(double t) const {
+  if (!(params_.supply_ripple_pa > 0.0)) return 0.0;
+  return params_.supply_ripple_pa *
+         std::sin(2.0 * units::kPi * params_.supply_ripple_hz * t + ripple_phase_);
 }
 
 }  // namespace digihyd

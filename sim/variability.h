@@ -16,9 +16,11 @@
 //
 //   p_set(t) = p_set + sigma_s n_i + A sin(2 pi f t + phi)
 //
-// The plant has no input for a varying supply or load, so the run rebuilds it (an immutable
-// model) with the cycle's table and, with ripple, at every control instant with that instant's
-// setting (precharge pressure and relief crack pressure kept at their nominal values). The
+// The plant has no input for a varying load, so the run rebuilds it (an immutable model) once
+// per cycle with the cycle's table and supply setting (precharge pressure and relief crack
+// pressure kept at their nominal values). The ripple is a plant input instead: it moves the
+// pump compensator's setting at every control instant (PlantInput::supply_set_pressure_drop_pa,
+// the input a supply-pressure fault uses) instead of a rebuilt model at every control instant.
 // sensor noise of the `simulation` keys position_noise_um / pressure_noise_kpa is the default of
 // position_um / pressure_kpa. The `default` preset: 5 um, 20 kPa, 3 % cylinder pressure, 0.1
 // MPa supply per cycle, 0.2 MPa ripple at 225 Hz.
@@ -63,8 +65,9 @@ class RunVariability {
   const VariabilityParams& params() const { return params_; }
   // Start of a cycle: draws its load scale and supply setting; rebuilds *plant when they vary.
   void BeginCycle(ActuatorPlant* plant);
-  // At a control instant: with ripple, rebuilds *plant with the setting at t.
-  void AtControlStep(double t, ActuatorPlant* plant);
+  // The ripple A sin(2 pi f t + phi) of the supply setting at t [Pa] (0 without ripple): the
+  // run subtracts it from PlantInput::supply_set_pressure_drop_pa at each control instant.
+  double SupplyRipplePa(double t) const;
   double PositionNoiseM() { return Draw(params_.position_noise_m); }
   double PressureNoisePa() { return Draw(params_.pressure_noise_pa); }
   double cycle_load_scale() const { return load_scale_; }

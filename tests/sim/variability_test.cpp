@@ -1,5 +1,6 @@
 #include "sim/variability.h"
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 
@@ -85,12 +86,44 @@ TEST(VariabilityTest, RippleFollowsTheSinusoid) {
   v.BeginCycle(&plant);
   double lo = 1e99, hi = -1e99;
   for (int k = 0; k < 100; ++k) {  // one period at 0.1 ms
-    v.AtControlStep(k * 1e-4, &plant);
-    lo = std::min(lo, plant.params().supply.set_pressure_pa);
-    hi = std::max(hi, plant.params().supply.set_pressure_pa);
+    const double r = v.SupplyRipplePa(k * 1e-4);
+    lo = std::min(lo, r);
+    hi = std::max(hi, r);
   }
   EXPECT_NEAR(hi - lo, 0.4e6, 0.01e6);
-  EXPECT_NEAR(0.5 * (hi + lo), cfg.plant.supply.set_pressure_pa, 0.01e6);
+  EXPECT_NEAR(0.5 * (hi + lo), 0.0, 0.01e6);
+  // One period later the same value (the phase is fixed per run).
+  EXPECT_NEAR(v.SupplyRipplePa(0.0123), v.SupplyRipplePa(0.0123 + 0.01), 1e-3);
+  // Without ripple: nothing.
+  const RunConfig quiet = NoisyP("  supply_ripple_mpa: 0\n");
+  RunVariability none(quiet.noise, quiet.plant, quiet.cylinder_pressure);
+  EXPECT_EQ(none.SupplyRipplePa(0.0042), 0.0);
+}
+
+// The ripple reaches the plant as its compensator setting: in a closed-loop run with only a
+// ripple the supply rail follows it: a 0.5 MPa ripple widens the rail pressure's spread over a
+// cycle by 0.27 MPa (the accumulator filters it; the former plant rebuild gave the same).
+TEST(VariabilityTest, RippleMovesTheSupplyRail) {
+  auto rail_spread = [](const std::string& noise) {
+    RunConfig cfg = NoisyP(noise);
+    RunOptions o;
+    o.cycles = 2;
+    o.record_trace = true;
+    const RunResult r = RunClosedLoop(cfg, o);
+    const auto it = std::find(r.trace.columns.begin(), r.trace.columns.end(), "p_rail_pa");
+    EXPECT_NE(it, r.trace.columns.end());
+    const std::size_t col = static_cast<std::size_t>(it - r.trace.columns.begin());
+    const std::size_t width = r.trace.columns.size();
+    double lo = 1e99, hi = -1e99;
+    for (std::size_t i = r.trace.rows() / 2; i < r.trace.rows(); ++i) {  // the second cycle
+      lo = std::min(lo, r.trace.values[i * width + col]);
+      hi = std::max(hi, r.trace.values[i * width + col]);
+    }
+    return hi - lo;
+  };
+  const double calm = rail_spread("  supply_ripple_mpa: 0\n");
+  const double rippled = rail_spread("  supply_ripple_mpa: 0.5\n  supply_ripple_hz: 225\n");
+  EXPECT_GT(rippled, calm + 0.2e6) << "calm " << calm << " Pa, rippled " << rippled << " Pa";
 }
 
 }  // namespace
