@@ -21,9 +21,9 @@
 // pressure kept at their nominal values). The ripple is a plant input instead: it moves the
 // pump compensator's setting at every control instant (PlantInput::supply_set_pressure_drop_pa,
 // the input a supply-pressure fault uses) instead of a rebuilt model at every control instant.
-// The sensor noise of the `simulation` keys position_noise_um / pressure_noise_kpa is the default of
-// position_um / pressure_kpa. The `default` preset: 5 um, 20 kPa, 3 % cylinder pressure, 0.1
-// MPa supply per cycle, 0.2 MPa ripple at 225 Hz.
+// The sensor noise of the `simulation` keys position_noise_um / pressure_noise_kpa is the default
+// of position_um / pressure_kpa. The `default` preset: 5 um, 20 kPa, 3 % cylinder pressure, 0.1 MPa
+// supply per cycle, 0.2 MPa ripple at 225 Hz.
 //
 // Two independent streams (std::mt19937_64): one for the sensors, one for the per-cycle draws
 // and the ripple phase, both from the seed, so the same seed gives the same run.
