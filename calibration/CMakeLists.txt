@@ -3,6 +3,9 @@ digihyd_add_library(calibration
   SOURCES
     rig_log.cpp
     signal_conditioning.cpp
+    log_conditioning.cpp
+    fit_residual_model.cpp
+    fit_solve.cpp
     valve_fit.cpp
     fit_uncertainty.cpp
     valve_diagnosis.cpp

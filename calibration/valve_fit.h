@@ -14,6 +14,10 @@
 // Parameters: per valve the rating Q_N (reported at the configured dp_N) and the four
 // switching times; the effective bulk modulus B; optionally V_A0 and dp_t.
 //
+// Code: calibration/log_conditioning.h (the log), fit_residual_model.h (the model, from the
+// plant's and the valve bank's templated elements), fit_solve.h (solve and covariance),
+// fit_report.h (table, JSON, YAML, folder).
+//
 // Stage 1, equation error (fast, well conditioned, linear in K_i and 1/B for fixed times): per
 // sample, from smoothed signals (local-polynomial / Savitzky-Golay value and slope),
 //   r_k = V(y_k)/B * dp_A/dt + A_A*v - Q_in + Q_out        [m^3/s]
@@ -84,7 +88,11 @@ struct FitOptions {
   bool fit_timing = true;                // the four switching times of every valve
   bool fit_dead_volume = false;          // V_A0
   bool fit_transition_pressure = false;  // dp_t
-  bool output_error = true;              // run stage 2 after stage 1
+  // Several logs: one effective bulk modulus per log (default: the oil's temperature and air
+  // content differ between runs), or one shared by all (`--share bulk_modulus`). The valve
+  // parameters are always shared.
+  bool share_bulk_modulus = false;
+  bool output_error = true;  // run stage 2 after stage 1
   // Stage 1 smoothing (local polynomial over 2*half_width+1 samples).
   int derivative_half_width = 6;
   int derivative_order = 3;
@@ -133,7 +141,7 @@ struct FitParameter {
   std::string name;  // e.g. "rating_p1", "delay_on_t2", "bulk_modulus"
   std::string unit;  // display unit: "L/min", "ms", "MPa", "cm^3"
   double estimate = 0.0;
-  double sigma = 0.0;           // 1 sigma (Gauss-Newton), NaN when not available
+  double sigma = 0.0;  // 1 sigma (Gauss-Newton), NaN when not available
   double initial = 0.0;
   bool fitted = true;
   double sigma_sandwich = 0.0;  // 1 sigma (HAC sandwich), NaN when not available
@@ -174,14 +182,19 @@ struct ResidualWindow {
 
 // Per-log statistics (several logs side by side).
 struct FitLogStatistics {
+  std::string file;  // RigLog::file
   std::size_t samples_used = 0;
   double residual_rms = 0.0;      // final stage, non-discounted samples
   double noise_floor_pa = 0.0;    // p_A sensor noise estimated from the log (quiet samples)
   std::size_t quiet_samples = 0;  // samples the noise floor was estimated on (0: all samples)
+  // The log's bulk modulus (its own, or the shared one) with both sigmas.
+  double bulk_modulus_pa = 0.0, bulk_modulus_pa_sigma = 0.0, bulk_modulus_pa_sigma_sandwich = 0.0;
 };
 
 struct FitSummary {
   std::vector<FitValveEstimate> valves;  // P valves then T valves, bank order
+  // B of the first log (or the shared one); per log in `logs` when bulk_modulus_per_log.
+  bool bulk_modulus_per_log = false;
   double bulk_modulus_pa = 0.0, bulk_modulus_pa_sigma = 0.0;
   double bulk_modulus_pa_sigma_sandwich = 0.0;
   double dead_volume_a_m3 = 0.0, dead_volume_a_m3_sigma = 0.0;
@@ -215,7 +228,8 @@ struct FitSummary {
   FitResidualTrace trace;
 };
 
-// Fits `logs` (one or more, sharing the parameters). Throws InputError for invalid options or
+// Fits `logs` (one or more, sharing the valve parameters; B per log or shared, see
+// FitOptions::share_bulk_modulus). Throws InputError for invalid options or
 // model, a log whose layout does not match the model's banks, or too little usable data.
 FitSummary FitValveBanks(const FitModel& model, const std::vector<RigLog>& logs,
                          const FitOptions& options);

@@ -4,6 +4,7 @@
 #include <sstream>
 
 #include "core/config.h"
+#include "plant/rk4_step.h"
 
 namespace digihyd {
 
@@ -28,15 +29,11 @@ Rk4Integrator::Rk4Integrator(const ActuatorPlant& plant, double step_s, int cont
 
 void Rk4Integrator::Rk4(double t, double h, const PlantInput& u, const StateVector& x0,
                         StateVector* next) const {
-  StateVector k1, k2, k3, k4, stage;
-  plant_.Derivative(t, x0, u, &k1);
-  stage = x0 + (0.5 * h) * k1;
-  plant_.Derivative(t + 0.5 * h, stage, u, &k2);
-  stage = x0 + (0.5 * h) * k2;
-  plant_.Derivative(t + 0.5 * h, stage, u, &k3);
-  stage = x0 + h * k3;
-  plant_.Derivative(t + h, stage, u, &k4);
-  *next = x0 + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+  *next = Rk4Step(t, h, x0, [&](double ts, const StateVector& x) {
+    StateVector k;
+    plant_.Derivative(ts, x, u, &k);
+    return k;
+  });
 }
 
 IntegrationReport Rk4Integrator::Step(double t, double h, const PlantInput& u,

@@ -8,6 +8,7 @@
 #include "core/config.h"
 #include "core/crank_angle.h"
 #include "core/orifice.h"
+#include "valvebank/valve_switching.h"
 
 namespace digihyd {
 
@@ -27,6 +28,12 @@ void RequireFinitePositive(double v, const char* name) {
     throw InputError(std::string("on/off valve: ") + name + " must be finite and > 0, got " +
                      std::to_string(v));
   }
+}
+
+// The switching law of valvebank/valve_switching.h with this valve's times and ramp.
+SwitchingLaw<double> LawOf(const OnOffValveParams& p) {
+  return {{p.delay_on_s, p.transition_on_s, p.delay_off_s, p.transition_off_s},
+          p.ramp == ValveRamp::kSmooth};
 }
 
 }  // namespace
@@ -57,48 +64,11 @@ OnOffValve::OnOffValve(const OnOffValveParams& params) : params_(params), k_nomi
   k_nominal_ = FlowCoefficientFromRating(params.rating_m3s, params.rating_dp_pa);
 }
 
-// One constant-force segment: from x0 at t0 toward 1 (open) or 0 at a full stroke per
-// transition time; a partial stroke |target - x0| takes transition * |target - x0|.
+// One constant-force segment (valvebank/valve_switching.h, the law the fit replays with Jets).
 void OnOffValve::MotionAt(bool toward_open, double t0, double x0, double t, double* x,
                           double* rate) const {
-  const double target = toward_open ? 1.0 : 0.0;
-  const double stroke = target - x0;
-  const double duration = TransitionS(toward_open) * std::abs(stroke);
-  if (stroke == 0.0) {
-    *x = x0;
-    *rate = 0.0;
-    return;
-  }
-  if (t < t0) {  // before the segment starts (only reachable when asked about the past)
-    *x = x0;
-    *rate = 0.0;
-    return;
-  }
-  if (duration <= 0.0) {  // zero transition time: a jump at t0
-    *x = target;
-    *rate = 0.0;
-    return;
-  }
-  // The same expression as MotionEnd(), so that at the kink time NextKinkTime() reports the
-  // motion has ended exactly (rate 0), whatever the rounding.
-  if (t >= t0 + duration) {
-    *x = target;
-    *rate = 0.0;
-    return;
-  }
-  const double tau = std::min((t - t0) / duration, 1.0);
-  if (params_.ramp == ValveRamp::kLinear) {
-    *x = x0 + stroke * tau;
-    *rate = stroke / duration;
-  } else {
-    // 3-4-5 polynomial s(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5.
-    const double tau2 = tau * tau;
-    const double s = tau2 * tau * (10.0 + tau * (-15.0 + 6.0 * tau));
-    const double ds = 30.0 * tau2 * (1.0 + tau * (-2.0 + tau));
-    *x = x0 + stroke * s;
-    *rate = stroke / duration * ds;
-  }
-  *x = std::clamp(*x, 0.0, 1.0);
+  *x = SwitchingMotion(toward_open, t0, x0, t, TransitionS(toward_open),
+                       params_.ramp == ValveRamp::kSmooth, rate);
 }
 
 double OnOffValve::MotionEnd(bool toward_open, double t0, double x0) const {
@@ -108,40 +78,13 @@ double OnOffValve::MotionEnd(bool toward_open, double t0, double x0) const {
 
 // The motion command dynamics give at t, faults not included.
 void OnOffValve::ActiveMotion(double t, const OnOffValveState& s, double* x, double* rate) const {
-  if (s.pending && t >= s.pending_effective_s) {
-    // The pending edge has taken over: its motion starts where the old one was at t_p.
-    double x_p = 0.0, rate_p = 0.0;
-    MotionAt(s.motion_toward_open, s.motion_start_s, s.motion_start_x, s.pending_effective_s, &x_p,
-             &rate_p);
-    MotionAt(s.commanded_open, s.pending_effective_s, x_p, t, x, rate);
-    return;
-  }
-  MotionAt(s.motion_toward_open, s.motion_start_s, s.motion_start_x, t, x, rate);
+  *x = SwitchingOpening(s, t, LawOf(params_), rate);
 }
 
 bool OnOffValve::Command(bool open, double t, OnOffValveState* s) const {
-  if (open == s->commanded_open) return false;
-  // An edge whose delay has elapsed becomes the motion in force.
-  if (s->pending && t >= s->pending_effective_s) {
-    double x_p = 0.0, rate_p = 0.0;
-    MotionAt(s->motion_toward_open, s->motion_start_s, s->motion_start_x, s->pending_effective_s,
-             &x_p, &rate_p);
-    s->motion_toward_open = s->commanded_open;
-    s->motion_start_s = s->pending_effective_s;
-    s->motion_start_x = x_p;
-    s->pending = false;
-  }
+  if (!SwitchingCommand(open, t, LawOf(params_), s)) return false;
   ++s->switch_count;
   s->last_edge_s = t;
-  s->commanded_open = open;
-  if (s->pending) {
-    // The previous edge is withdrawn before its force took effect: cancelled. The command is
-    // now again the direction of the motion in force (edges alternate).
-    s->pending = false;
-  } else {
-    s->pending = true;
-    s->pending_effective_s = t + (open ? params_.delay_on_s : params_.delay_off_s);
-  }
   return true;
 }
 

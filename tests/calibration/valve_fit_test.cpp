@@ -165,7 +165,7 @@ TEST(ValveFitTest, UnusableSamplesAreSkippedAndCounted) {
   EXPECT_LT(e.bulk, 0.05);
 }
 
-TEST(ValveFitTest, SeveralLogsShareTheParameters) {
+TEST(ValveFitTest, SeveralLogsShareTheParametersAndOnSharedBulkModulus) {
   const Case a{2, true, 0, 8};
   RigLogSynthesisOptions o;
   o.duration_s = 0.3;
@@ -177,8 +177,13 @@ TEST(ValveFitTest, SeveralLogsShareTheParameters) {
   plant.oil.bulk_modulus_pa = first.true_bulk_modulus_pa;
   const SynthesizedRigLog second = SynthesizeRigLog(plant, first.true_banks, o);
   const FitModel model = FitModelFromConfig(PlantParams{}, Banks(2));
-  const FitSummary fit = FitValveBanks(model, {first.log, second.log}, FitOptions{});
+  FitOptions shared;
+  shared.share_bulk_modulus = true;
+  const FitSummary fit = FitValveBanks(model, {first.log, second.log}, shared);
   EXPECT_EQ(fit.samples_total, first.log.size() + second.log.size());
+  EXPECT_FALSE(fit.bulk_modulus_per_log);
+  ASSERT_EQ(fit.logs.size(), 2u);
+  EXPECT_DOUBLE_EQ(fit.logs[1].bulk_modulus_pa, fit.bulk_modulus_pa);
   const Errors e = Compare(fit, first);
   EXPECT_LT(e.worst_rating, 0.02);
   EXPECT_LT(e.bulk, 0.05);

@@ -1,5 +1,5 @@
 # One GoogleTest executable per source file of plant/.
-foreach(name actuator_plant integrator rosenbrock_integrator plant_config plant_params hydraulic_elements
+foreach(name actuator_plant integrator rk4_step rosenbrock_integrator plant_config plant_params hydraulic_elements
              mechanical_elements)
   digihyd_add_test(plant_${name}_test SOURCES ${name}_test.cpp DEPS digihyd::plant)
 endforeach()

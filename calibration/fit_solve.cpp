@@ -1,0 +1,312 @@
+#include "calibration/fit_solve.h"
+
+#include <ceres/dynamic_autodiff_cost_function.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <limits>
+
+#include "calibration/fit_uncertainty.h"
+#include "calibration/log_conditioning.h"
+
+namespace digihyd::fit {
+
+namespace {
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+}  // namespace
+
+template <typename Functor, int kWidth>
+ceres::CostFunction* StageProblem::MakeCostWithStride(const Segment& s, int residuals) {
+  auto* c =
+      new ceres::DynamicAutoDiffCostFunction<Functor, kWidth>(new Functor{&s, mc_, &context_});
+  c->AddParameterBlock(1);
+  c->AddParameterBlock(1);
+  c->AddParameterBlock(1);
+  for (std::size_t j = 0; j < s.tracks.size(); ++j) {
+    c->AddParameterBlock(1);
+    if (s.timing_block[j] >= 0) c->AddParameterBlock(4);
+  }
+  c->SetNumResiduals(residuals);
+  return c;
+}
+template <typename Functor>
+ceres::CostFunction* StageProblem::MakeCost(int active, const Segment& s, int residuals) {
+  if (active <= 4) return MakeCostWithStride<Functor, 4>(s, residuals);
+  if (active <= 8) return MakeCostWithStride<Functor, 8>(s, residuals);
+  if (active <= 16) return MakeCostWithStride<Functor, 16>(s, residuals);
+  return MakeCostWithStride<Functor, 32>(s, residuals);
+}
+
+StageProblem::StageProblem(bool output_error, std::vector<Segment>* segments,
+                           const ModelConstants* mc, ParameterStore* store, const FitOptions& o,
+                           const FitModel& model)
+    : output_error_(output_error), segments_(segments), mc_(mc), store_(store) {
+  ceres::Problem::Options po;
+  po.cost_function_ownership = ceres::TAKE_OWNERSHIP;
+  po.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  problem_ = std::make_unique<ceres::Problem>(po);
+  for (Segment& s : *segments_) {
+    std::vector<double*> blocks = {&store_->bulk[s.bulk_index], &store_->dead_volume, &store_->dpt};
+    s.rating_block.clear();
+    s.timing_block.clear();
+    for (const ValveTrack& tr : s.tracks) {
+      s.rating_block.push_back(static_cast<int>(blocks.size()));
+      blocks.push_back(store_->rating[static_cast<std::size_t>(tr.valve)].data());
+      if (tr.count > 0) {
+        s.timing_block.push_back(static_cast<int>(blocks.size()));
+        blocks.push_back(store_->timing[static_cast<std::size_t>(tr.valve)].data());
+      } else {
+        s.timing_block.push_back(-1);
+      }
+    }
+    const int residuals = static_cast<int>(output_error_ ? s.end - s.begin - 1 : s.end - s.begin);
+    // Jet width from the number of parameters that get derivatives in this segment.
+    int active = 1 + (o.fit_dead_volume ? 1 : 0) + (o.fit_transition_pressure ? 1 : 0);
+    for (std::size_t j = 0; j < s.tracks.size(); ++j) {
+      active += 1 + (s.timing_block[j] >= 0 && o.fit_timing ? 4 : 0);
+    }
+    ceres::CostFunction* cost = output_error_ ? MakeCost<OutputErrorCost>(active, s, residuals)
+                                              : MakeCost<EquationErrorCost>(active, s, residuals);
+    ids_.push_back(problem_->AddResidualBlock(cost, nullptr, blocks));
+  }
+  // Constant and bounded parameters.
+  auto bound = [&](double* block, int index, double lo, double hi) {
+    if (!problem_->HasParameterBlock(block)) return;
+    problem_->SetParameterLowerBound(block, index, lo);
+    problem_->SetParameterUpperBound(block, index, hi);
+  };
+  for (double& b : store_->bulk) bound(&b, 0, 50.0, 20000.0);
+  if (problem_->HasParameterBlock(&store_->dead_volume)) {
+    if (o.fit_dead_volume) {
+      bound(&store_->dead_volume, 0, 0.2 * model.dead_volume_a_m3 / kM3PerSolverVolume,
+            5.0 * model.dead_volume_a_m3 / kM3PerSolverVolume);
+    } else {
+      problem_->SetParameterBlockConstant(&store_->dead_volume);
+    }
+  }
+  if (problem_->HasParameterBlock(&store_->dpt)) {
+    if (o.fit_transition_pressure) {
+      bound(&store_->dpt, 0, 0.002, 2.0);
+    } else {
+      problem_->SetParameterBlockConstant(&store_->dpt);
+    }
+  }
+  for (std::size_t v = 0; v < store_->rating.size(); ++v) {
+    const double initial = store_->rating[v][0];
+    bound(store_->rating[v].data(), 0, 0.05 * initial, 20.0 * initial);
+    double* tb = store_->timing[v].data();
+    if (!problem_->HasParameterBlock(tb)) continue;
+    if (!o.fit_timing) {
+      problem_->SetParameterBlockConstant(tb);
+      continue;
+    }
+    const double max_delay = o.max_delay_s / kSPerSolverTime;
+    const double max_transition = o.max_transition_s / kSPerSolverTime;
+    bound(tb, 0, 0.0, max_delay);
+    bound(tb, 1, 0.01, max_transition);
+    bound(tb, 2, 0.0, max_delay);
+    bound(tb, 3, 0.01, max_transition);
+  }
+}
+
+std::vector<double> StageProblem::RawResiduals() {
+  const ResidualContext saved = context_;
+  context_.scale = 1.0;
+  context_.loss = nullptr;
+  ceres::Problem::EvaluateOptions eo;
+  eo.residual_blocks = ids_;
+  double cost = 0.0;
+  std::vector<double> r;
+  problem_->Evaluate(eo, &cost, &r, nullptr, nullptr);
+  context_ = saved;
+  return r;
+}
+
+std::vector<std::uint8_t> StageProblem::ResidualExists() const {
+  std::vector<std::uint8_t> m;
+  for (const Segment& s : *segments_) {
+    const PreparedLog& log = *s.log;
+    const std::size_t first = output_error_ ? s.begin + 1 : s.begin;
+    for (std::size_t i = first; i < s.end; ++i) {
+      bool ok = log.usable[i] != 0;
+      if (output_error_) {
+        ok = ok && std::isfinite(log.pa_meas[i]);
+      } else {
+        ok = ok && std::isfinite(log.dpa1[i]) && std::isfinite(log.v1[i]) &&
+             std::isfinite(log.pa1[i]) && std::isfinite(log.y1[i]);
+      }
+      m.push_back(ok ? 1 : 0);
+    }
+  }
+  return m;
+}
+
+std::unique_ptr<ceres::LossFunction> MakeLoss(FitLoss loss, double scale) {
+  switch (loss) {
+    case FitLoss::kNone:
+      return nullptr;
+    case FitLoss::kHuber:
+      return std::make_unique<ceres::HuberLoss>(scale);
+    case FitLoss::kCauchy:
+      return std::make_unique<ceres::CauchyLoss>(scale);
+  }
+  return nullptr;
+}
+
+double RobustScale(const std::vector<double>& r, const std::vector<std::uint8_t>& exists) {
+  std::vector<double> v;
+  v.reserve(r.size());
+  for (std::size_t i = 0; i < r.size(); ++i) {
+    if (exists[i]) v.push_back(r[i]);
+  }
+  return kMadToSigma * MedianAbs(std::move(v));
+}
+
+StageResult SolveStage(StageProblem* stage, const FitOptions& o, int max_iterations, int passes) {
+  StageResult result;
+  const std::vector<std::uint8_t> exists = stage->ResidualExists();
+  std::unique_ptr<ceres::LossFunction> loss;
+  for (int pass = 0; pass < std::max(1, passes); ++pass) {
+    const double scale = RobustScale(stage->RawResiduals(), exists);
+    if (!(scale > 0.0) || !std::isfinite(scale)) break;  // an exact fit: nothing to do
+    loss = MakeLoss(o.loss, o.loss_scale);
+    stage->context().scale = scale;
+    stage->context().loss = loss.get();
+    ceres::Solver::Options so;
+    so.linear_solver_type = ceres::DENSE_QR;
+    so.max_num_iterations = max_iterations;
+    so.num_threads = o.num_threads;
+    so.function_tolerance = o.function_tolerance;
+    so.parameter_tolerance = 1e-8;
+    so.gradient_tolerance = 1e-10;
+    so.logging_type = ceres::SILENT;
+    if (std::getenv("DIGIHYD_FIT_TRACE") != nullptr) {
+      so.logging_type = ceres::PER_MINIMIZER_ITERATION;
+      so.minimizer_progress_to_stdout = true;
+    }
+    ceres::Solver::Summary summary;
+    ceres::Solve(so, &stage->problem(), &summary);
+    result.iterations += static_cast<int>(summary.iterations.size());
+    result.converged = summary.termination_type == ceres::CONVERGENCE;
+    result.message = summary.message;
+    result.final_cost = summary.final_cost;
+  }
+  stage->context().loss = nullptr;  // `loss` dies here; callers install their own
+  return result;
+}
+
+ParameterUncertainty EstimateUncertainty(StageProblem* final_stage,
+                                         const std::vector<ParameterEntry>& entries,
+                                         const std::vector<int>& series, std::size_t samples_used,
+                                         double scale, const FitOptions& options) {
+  ParameterUncertainty out;
+  ceres::Problem& problem = final_stage->problem();
+  auto fitted = [&](double* block) {
+    return problem.HasParameterBlock(block) && !problem.IsParameterBlockConstant(block);
+  };
+  std::vector<double*> cov_blocks;
+  for (const ParameterEntry& e : entries) {
+    if (fitted(e.block) &&
+        std::find(cov_blocks.begin(), cov_blocks.end(), e.block) == cov_blocks.end()) {
+      cov_blocks.push_back(e.block);
+    }
+  }
+  std::vector<double> sigma(entries.size(), kNaN);
+  std::vector<double> sigma_sandwich(entries.size(), kNaN);
+  if (options.compute_covariance && !cov_blocks.empty() && scale > 0.0) {
+    std::unique_ptr<ceres::LossFunction> loss = MakeLoss(options.loss, options.loss_scale);
+    final_stage->context().scale = scale;
+    final_stage->context().loss = loss.get();
+    ceres::Covariance::Options co;
+    co.algorithm_type = ceres::DENSE_SVD;
+    co.null_space_rank = -1;
+    co.num_threads = options.num_threads;
+    ceres::Covariance covariance(co);
+    std::vector<std::pair<const double*, const double*>> pairs;
+    for (std::size_t a = 0; a < cov_blocks.size(); ++a) {
+      for (std::size_t b = a; b < cov_blocks.size(); ++b)
+        pairs.emplace_back(cov_blocks[a], cov_blocks[b]);
+    }
+    if (covariance.Compute(pairs, &problem)) {
+      // Offsets of each block in the full matrix.
+      std::vector<int> offset(cov_blocks.size());
+      int total = 0;
+      for (std::size_t a = 0; a < cov_blocks.size(); ++a) {
+        offset[a] = total;
+        total += problem.ParameterBlockSize(cov_blocks[a]);
+      }
+      std::vector<const double*> const_blocks(cov_blocks.begin(), cov_blocks.end());
+      std::vector<double> c(static_cast<std::size_t>(total) * total);
+      covariance.GetCovarianceMatrix(const_blocks, c.data());
+      // Scale by the residual variance of the robust objective (reduced chi-square).
+      double cost = 0.0;
+      problem.Evaluate(ceres::Problem::EvaluateOptions(), &cost, nullptr, nullptr, nullptr);
+      const double dof = static_cast<double>(samples_used) - total;
+      const double s2 = dof > 0 ? 2.0 * cost / dof : 1.0;
+      std::vector<int> position(entries.size(), -1);
+      for (std::size_t e = 0; e < entries.size(); ++e) {
+        auto it = std::find(cov_blocks.begin(), cov_blocks.end(), entries[e].block);
+        if (it == cov_blocks.end()) continue;
+        position[e] = offset[static_cast<std::size_t>(it - cov_blocks.begin())] + entries[e].index;
+        const double var = c[static_cast<std::size_t>(position[e]) * total + position[e]] * s2;
+        sigma[e] = var >= 0.0 ? std::sqrt(var) : kNaN;
+      }
+      for (std::size_t a = 0; a < entries.size(); ++a) {
+        for (std::size_t b = a + 1; b < entries.size(); ++b) {
+          if (position[a] < 0 || position[b] < 0) continue;
+          const double caa = c[static_cast<std::size_t>(position[a]) * total + position[a]];
+          const double cbb = c[static_cast<std::size_t>(position[b]) * total + position[b]];
+          const double cab = c[static_cast<std::size_t>(position[a]) * total + position[b]];
+          if (caa > 0.0 && cbb > 0.0) {
+            out.correlations.push_back(
+                {entries[a].name, entries[b].name, cab / std::sqrt(caa * cbb)});
+          }
+        }
+      }
+      std::sort(out.correlations.begin(), out.correlations.end(),
+                [](const CorrelatedPair& x, const CorrelatedPair& y) {
+                  return std::abs(x.correlation) > std::abs(y.correlation);
+                });
+      if (out.correlations.size() > static_cast<std::size_t>(options.correlation_pairs)) {
+        out.correlations.resize(static_cast<std::size_t>(options.correlation_pairs));
+      }
+    }
+    // HAC (Newey-West) sandwich with the same robust weighting.
+    {
+      ceres::Problem::EvaluateOptions eo;
+      eo.residual_blocks = final_stage->ids();
+      eo.parameter_blocks = cov_blocks;
+      double cost = 0.0;
+      std::vector<double> psi;
+      ceres::CRSMatrix jacobian;
+      problem.Evaluate(eo, &cost, &psi, nullptr, &jacobian);
+      // Rows without a sample have psi = 0 and a zero Jacobian row; they keep the lag spacing.
+      const Eigen::MatrixXd sandwich =
+          HacCovariance(jacobian, psi, series, options.hac_bandwidth, &out.hac_bandwidth);
+      std::vector<int> offset(cov_blocks.size());
+      int total = 0;
+      for (std::size_t a = 0; a < cov_blocks.size(); ++a) {
+        offset[a] = total;
+        total += problem.ParameterBlockSize(cov_blocks[a]);
+      }
+      if (sandwich.rows() == total) {
+        for (std::size_t e = 0; e < entries.size(); ++e) {
+          auto it = std::find(cov_blocks.begin(), cov_blocks.end(), entries[e].block);
+          if (it == cov_blocks.end()) continue;
+          const int pos =
+              offset[static_cast<std::size_t>(it - cov_blocks.begin())] + entries[e].index;
+          const double var = sandwich(pos, pos);
+          sigma_sandwich[e] = var >= 0.0 ? std::sqrt(var) : kNaN;
+        }
+      }
+    }
+    final_stage->context().loss = nullptr;
+  }
+
+  out.sigma = std::move(sigma);
+  out.sigma_sandwich = std::move(sigma_sandwich);
+  return out;
+}
+
+}  // namespace digihyd::fit
