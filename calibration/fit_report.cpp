@@ -92,14 +92,18 @@ std::string FitSummaryTable(const FitSummary& s) {
   }
   if (s.model_mismatch) out << ModelMismatchWarning(s) << "\n";
   if (s.logs.size() > 1) {
-    out << "per log:      samples used   residual RMS [Pa]   noise floor [Pa]   ratio\n";
+    // The logs side by side: residual against its own noise floor, and each log's B.
+    out << "per log:      samples used   residual RMS [Pa]   noise floor [Pa]   ratio   "
+        << (s.bulk_modulus_per_log ? "B own" : "B shared") << " [MPa] +-1 sigma HAC   file\n";
     for (std::size_t i = 0; i < s.logs.size(); ++i) {
       const FitLogStatistics& l = s.logs[i];
       std::snprintf(
-          line, sizeof(line), "  log %-3zu %16zu %18s %18s %7s\n", i + 1, l.samples_used,
+          line, sizeof(line), "  log %-3zu %16zu %18s %18s %7s %14s %10s", i + 1, l.samples_used,
           Number(l.residual_rms, "%.4g").c_str(), Number(l.noise_floor_pa, "%.4g").c_str(),
-          Number(l.noise_floor_pa > 0 ? l.residual_rms / l.noise_floor_pa : NAN, "%.2f").c_str());
-      out << line;
+          Number(l.noise_floor_pa > 0 ? l.residual_rms / l.noise_floor_pa : NAN, "%.2f").c_str(),
+          Number(units::ToMPa(l.bulk_modulus_pa), "%.5g").c_str(),
+          Number(units::ToMPa(l.bulk_modulus_pa_sigma_sandwich), "%.3g").c_str());
+      out << line << "   " << l.file << "\n";  // a path may be longer than the line buffer
     }
   }
   out << "samples: " << s.samples_total << " in the logs, " << s.samples_used << " used, "
@@ -139,6 +143,7 @@ std::string FitSummaryJson(const FitSummary& s, int indent) {
                       {"transition_off_s_sigma", JsonNumber(v.transition_off_s_sigma)}});
   }
   j["valves"] = valves;
+  j["bulk_modulus_per_log"] = s.bulk_modulus_per_log;
   j["bulk_modulus_pa"] = s.bulk_modulus_pa;
   j["bulk_modulus_pa_sigma"] = JsonNumber(s.bulk_modulus_pa_sigma);
   j["bulk_modulus_pa_sigma_sandwich"] = JsonNumber(s.bulk_modulus_pa_sigma_sandwich);
@@ -157,10 +162,15 @@ std::string FitSummaryJson(const FitSummary& s, int indent) {
   j["largest_residual_windows"] = windows;
   nlohmann::json logs = nlohmann::json::array();
   for (const FitLogStatistics& l : s.logs) {
-    logs.push_back({{"samples_used", l.samples_used},
-                    {"residual_rms", l.residual_rms},
-                    {"noise_floor_pa", l.noise_floor_pa},
-                    {"quiet_samples", l.quiet_samples}});
+    logs.push_back(
+        {{"file", l.file},
+         {"bulk_modulus_pa", l.bulk_modulus_pa},
+         {"bulk_modulus_pa_sigma", JsonNumber(l.bulk_modulus_pa_sigma)},
+         {"bulk_modulus_pa_sigma_sandwich", JsonNumber(l.bulk_modulus_pa_sigma_sandwich)},
+         {"samples_used", l.samples_used},
+         {"residual_rms", l.residual_rms},
+         {"noise_floor_pa", l.noise_floor_pa},
+         {"quiet_samples", l.quiet_samples}});
   }
   j["logs"] = logs;
   j["dead_volume_a_m3"] = s.dead_volume_a_m3;
@@ -202,8 +212,9 @@ std::string FitYamlFragment(const FitSummary& s, const FitModel& model) {
   std::ostringstream out;
   out << "# Valve banks fitted by `digihyd fit` (" << s.final_stage << ", residual RMS "
       << Number(s.residual_rms, "%.4g") << " " << s.residual_unit << ").\n"
-      << "# Effective bulk modulus " << Number(units::ToMPa(s.bulk_modulus_pa), "%.6g")
-      << " MPa: plant.bulk_modulus_mpa.\n"
+      << "# Effective bulk modulus " << Number(units::ToMPa(s.bulk_modulus_pa), "%.6g") << " MPa"
+      << (s.bulk_modulus_per_log ? " (log 1; each log has its own, see fit.json)" : "")
+      << ": plant.bulk_modulus_mpa.\n"
       << "valves:\n  kind: banks\n";
   auto bank = [&](const char* name, char edge, const std::vector<FitValveInitial>& initial) {
     std::vector<const FitValveEstimate*> v;

@@ -4,8 +4,10 @@
 //
 // JSON: {valves: [{edge: "P"|"T", index (1-based), rating_lpm, rating_dp_mpa, rating_lpm_sigma,
 //        delay_on_s, transition_on_s, delay_off_s, transition_off_s, ..._sigma}],
-//        bulk_modulus_pa, bulk_modulus_pa_sigma, samples_used, samples_discounted, residual_rms,
-//        residual_unit, ...}. Unknown sigmas are null.
+//        bulk_modulus_per_log, bulk_modulus_pa (the first log's or the shared one),
+//        bulk_modulus_pa_sigma, logs: [{file, bulk_modulus_pa, bulk_modulus_pa_sigma[_sandwich],
+//        samples_used, residual_rms, noise_floor_pa, quiet_samples}], samples_used,
+//        samples_discounted, residual_rms, residual_unit, ...}. Unknown sigmas are null.
 //
 // YAML: valves: {kind: banks, supply_bank: {coding: custom, ratings_lpm: [...], rating_dp_mpa,
 //        delay_on_ms, transition_on_ms, delay_off_ms, transition_off_ms, ramp}, tank_bank: ...}.

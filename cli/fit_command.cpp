@@ -32,6 +32,14 @@ int RunFit(const FitCommandOptions& o) {
   fo.num_threads = o.threads > 0
                        ? o.threads
                        : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  for (const std::string& name : o.share) {
+    if (name != "bulk_modulus") {
+      throw InputError(
+          "fit: --share takes bulk_modulus (the valve parameters are always shared), got '" + name +
+          "'");
+    }
+    fo.share_bulk_modulus = true;
+  }
   std::string why;
   if (!fo.IsValid(&why)) throw InputError("fit: " + why);
 

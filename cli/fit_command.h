@@ -1,14 +1,17 @@
 #pragma once
 // `digihyd fit --config FILE --log A.csv [--log B.csv ...] [--json] [--out DIR]
 //               [--loss huber|cauchy|none] [--loss-scale 3] [--fit-dead-volume]
-//               [--fit-transition-pressure] [--equation-error-only] [--threads N]`
+//               [--fit-transition-pressure] [--equation-error-only] [--threads N]
+//               [--share bulk_modulus]`
 //
 // Fits the valve banks (ratings at the configured rating dp, switching times) and the effective
 // bulk modulus to rig logs (rig-log-format.md) with the geometry and bank layout of the YAML
 // configuration (calibration/valve_fit.h). Prints the table, or with --json one JSON object;
 // --out writes fit.json, valves_fit.yaml (drops into the configuration's `valves` section),
 // residuals.csv, fit_table.txt and residuals.png. Every log is read and checked before
-// anything is written.
+// anything is written. Several logs share the valve parameters and get one bulk modulus each
+// (the oil's temperature differs between runs) unless `--share bulk_modulus`; the table shows
+// the logs side by side (residual, noise floor, B, file).
 
 #include <string>
 #include <vector>
@@ -25,7 +28,8 @@ struct FitCommandOptions {
   bool fit_dead_volume = false;
   bool fit_transition_pressure = false;
   bool equation_error_only = false;
-  int threads = 0;  // 0: every core
+  int threads = 0;                 // 0: every core
+  std::vector<std::string> share;  // parameters shared by every log: "bulk_modulus"
 };
 
 // Returns the exit status (0). Throws InputError (exit 2) for bad input.

@@ -104,6 +104,8 @@ int main(int argc, char** argv) {
                     "Skip the output-error refinement");
   fit_cmd->add_option("--threads", fit.threads, "Solver threads (0: every core)")
       ->check(CLI::NonNegativeNumber);
+  fit_cmd->add_option("--share", fit.share,
+                      "Share between the logs (bulk_modulus; default: one B per log)");
   digihyd::DiagnoseCommandOptions diagnose;
   diagnose.config_path = digihyd::ShippedConfigPath("w20-exhaust-3p3.yaml");
   auto* diagnose_cmd = app.add_subcommand(

@@ -120,6 +120,40 @@ TEST(FitReportTest, TableListsFittedParametersWithSigmaAndInitialValue) {
   EXPECT_NE(table.find("residual RMS 2.1e+04 Pa"), std::string::npos) << table;
 }
 
+// Several logs side by side: one row per log with its residual, noise floor and B (its own or
+// the shared one), and the same in the JSON's logs array.
+TEST(FitReportTest, SeveralLogsAreShownSideBySideWithTheirBulkModulus) {
+  FitSummary s = ExampleSummary();
+  s.bulk_modulus_per_log = true;
+  const double bulk[2] = {1234.5e6, 1050.25e6};
+  for (int i = 0; i < 2; ++i) {
+    FitLogStatistics l;
+    l.file = i == 0 ? "cool.csv" : "warm.csv";
+    l.samples_used = 2000u + static_cast<std::size_t>(i);
+    l.residual_rms = 20e3 + 5e3 * i;
+    l.noise_floor_pa = 10e3;
+    l.bulk_modulus_pa = bulk[i];
+    l.bulk_modulus_pa_sigma_sandwich = 2.5e6;
+    s.logs.push_back(l);
+  }
+  const std::string table = FitSummaryTable(s);
+  EXPECT_NE(table.find("B own [MPa]"), std::string::npos) << table;
+  const std::size_t row2 = table.find("  log 2 ");
+  ASSERT_NE(row2, std::string::npos) << table;
+  const std::string line = table.substr(row2, table.find('\n', row2) - row2);
+  EXPECT_NE(line.find("2001"), std::string::npos) << line;
+  EXPECT_NE(line.find("2.5e+04"), std::string::npos) << line;
+  EXPECT_NE(line.find("2.50"), std::string::npos) << line;  // residual / noise floor
+  EXPECT_NE(line.find("1050.2"), std::string::npos) << line;
+  EXPECT_NE(line.find("warm.csv"), std::string::npos) << line;
+  const nlohmann::json j = nlohmann::json::parse(FitSummaryJson(s));
+  EXPECT_TRUE(j["bulk_modulus_per_log"].get<bool>());
+  ASSERT_EQ(j["logs"].size(), 2u);
+  EXPECT_EQ(j["logs"][1]["file"], "warm.csv");
+  EXPECT_DOUBLE_EQ(j["logs"][1]["bulk_modulus_pa"].get<double>(), 1050.25e6);
+  EXPECT_DOUBLE_EQ(j["logs"][0]["bulk_modulus_pa_sigma_sandwich"].get<double>(), 2.5e6);
+}
+
 TEST(FitReportTest, OutputFolderIsWrittenWholeIntoANewOrExistingFolder) {
   namespace fs = std::filesystem;
   const fs::path dir = fs::temp_directory_path() / "digihyd_fit_report_test";

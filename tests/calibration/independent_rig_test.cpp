@@ -7,6 +7,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <string>
+#include <vector>
 
 #include "calibration/fit_report.h"
 #include "calibration/rig_log.h"
@@ -86,6 +88,65 @@ TEST(IndependentRigTest, Fit2plus2At5kHz) { ExpectWithinBounds(2, 5000, 11); }
 TEST(IndependentRigTest, Fit2plus2At10kHz) { ExpectWithinBounds(2, 10000, 12); }
 TEST(IndependentRigTest, Fit3plus3At5kHz) { ExpectWithinBounds(3, 5000, 13); }
 TEST(IndependentRigTest, Fit3plus3At10kHz) { ExpectWithinBounds(3, 10000, 14); }
+
+// Two logs of the same hardware at two operating points: 20 MPa supply with cool oil (B = 1.25
+// GPa) and 28 MPa with warm oil (B = 1.05 GPa). By default each log gets its own B and the
+// valves one set of parameters; with a shared B the one value lies between the two.
+TEST(IndependentRigTest, TwoLogsAtTwoOperatingPointsGetOneBulkModulusEach) {
+  const independent_rig::RigParams base = independent_rig::NominalRig(2, 0.1, 21);
+  const double set_pa[2] = {20e6, 28e6}, bulk_pa[2] = {1.25e9, 1.05e9};
+  const FitModel model = FitModelFromConfig(PlantParams{}, NominalBanks(2));
+  std::vector<RigLog> logs;
+  for (int i = 0; i < 2; ++i) {
+    independent_rig::RigParams rig = base;
+    rig.set_pressures_pa = {set_pa[i]};
+    rig.bulk_modulus_pa = bulk_pa[i];
+    independent_rig::RigRun run;
+    run.sample_rate_hz = 5000;
+    run.duration_s = 0.3;
+    run.seed = static_cast<std::uint64_t>(31 + i);
+    logs.push_back(ParseRigLog(independent_rig::ToCsv(independent_rig::Simulate(rig, run)),
+                               "log" + std::to_string(i + 1) + ".csv", RigLogLayoutOf(model)));
+  }
+  auto worst_rating = [&](const FitSummary& fit) {
+    double worst = 0.0;
+    for (const FitValveEstimate& v : fit.valves) {
+      const auto& bank = v.edge == 'P' ? base.supply_valves : base.tank_valves;
+      const double q = bank[static_cast<std::size_t>(v.index - 1)].rating_lpm;
+      worst = std::max(worst, std::abs(v.rating_lpm - q) / q);
+    }
+    return worst;
+  };
+  const FitSummary own = FitValveBanks(model, logs, FitOptions{});
+  ASSERT_EQ(own.logs.size(), 2u);
+  EXPECT_TRUE(own.bulk_modulus_per_log);
+  const double e1 = own.logs[0].bulk_modulus_pa / bulk_pa[0] - 1.0;
+  const double e2 = own.logs[1].bulk_modulus_pa / bulk_pa[1] - 1.0;
+  std::printf(
+      "  B per log: %+.2f %%, %+.2f %% (HAC sigma %.2f %%, %.2f %%), worst rating %.2f %%; "
+      "residual RMS %.1f / %.1f kPa\n",
+      100 * e1, 100 * e2, 100 * own.logs[0].bulk_modulus_pa_sigma_sandwich / bulk_pa[0],
+      100 * own.logs[1].bulk_modulus_pa_sigma_sandwich / bulk_pa[1], 100 * worst_rating(own),
+      own.logs[0].residual_rms * 1e-3, own.logs[1].residual_rms * 1e-3);
+  EXPECT_LT(std::abs(e1), 0.05);
+  EXPECT_LT(std::abs(e2), 0.05);
+  EXPECT_LT(worst_rating(own), 0.03);
+  EXPECT_EQ(own.logs[0].file, "log1.csv");
+  int bulk_rows = 0;
+  for (const FitParameter& p : own.parameters) bulk_rows += p.name.rfind("bulk_modulus", 0) == 0;
+  EXPECT_EQ(bulk_rows, 2);
+  EXPECT_NE(FitSummaryTable(own).find("log2.csv"), std::string::npos);
+
+  FitOptions shared_options;
+  shared_options.share_bulk_modulus = true;
+  const FitSummary shared = FitValveBanks(model, logs, shared_options);
+  EXPECT_FALSE(shared.bulk_modulus_per_log);
+  EXPECT_DOUBLE_EQ(shared.logs[0].bulk_modulus_pa, shared.logs[1].bulk_modulus_pa);
+  EXPECT_GT(shared.bulk_modulus_pa, own.logs[1].bulk_modulus_pa);
+  EXPECT_LT(shared.bulk_modulus_pa, own.logs[0].bulk_modulus_pa);
+  std::printf("  shared B %.0f MPa, residual RMS %.1f / %.1f kPa\n", shared.bulk_modulus_pa * 1e-6,
+              shared.logs[0].residual_rms * 1e-3, shared.logs[1].residual_rms * 1e-3);
+}
 
 TEST(IndependentRigTest, SimulatorIsDeterministicAndWritesTheRigLogFormat) {
   const independent_rig::RigParams rig = independent_rig::NominalRig(3, 0.1, 5);

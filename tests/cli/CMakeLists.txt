@@ -50,3 +50,11 @@ add_dependencies(cli_compare_command_test digihyd)
 target_compile_definitions(cli_compare_command_test PRIVATE DIGIHYD_EXE="$<TARGET_FILE:digihyd>"
                                                             DIGIHYD_SOURCE="${PROJECT_SOURCE_DIR}")
 target_include_directories(cli_compare_command_test PRIVATE ${PROJECT_SOURCE_DIR})
+# Several rig logs: written by the independent rig simulator (tests/calibration/independent_rig).
+digihyd_add_test(cli_fit_command_test SOURCES fit_command_test.cpp
+                 DEPS nlohmann_json::nlohmann_json)
+add_dependencies(cli_fit_command_test digihyd independent_rig_log)
+target_compile_definitions(cli_fit_command_test PRIVATE DIGIHYD_EXE="$<TARGET_FILE:digihyd>"
+                                                        DIGIHYD_SOURCE="${PROJECT_SOURCE_DIR}"
+                                                        INDEPENDENT_RIG_LOG="$<TARGET_FILE:independent_rig_log>")
+target_include_directories(cli_fit_command_test PRIVATE ${PROJECT_SOURCE_DIR})
