@@ -67,6 +67,7 @@ T RobustResidual(const T& r, const ceres::LossFunction* loss) {
 struct ResidualContext {
   double scale = 1.0;                         // robust scale of the raw residual
   const ceres::LossFunction* loss = nullptr;  // null: raw residual / scale
+  bool cubic_position = false;                // stage 2: y cubic between samples (SampleCubic)
 };
 
 // Constants of the model in SI units.
@@ -256,6 +257,48 @@ struct EquationErrorCost {
   }
 };
 
+// A sampled input between samples i and i+1 at the fraction f of the interval: cubic Hermite
+// with three-point slopes at both samples (exact for a quadratic, error O(h^3) for a smooth
+// signal where linear interpolation leaves O(h^2)), or linear (cubic = false; at an end
+// without a neighbour the slope is the secant's). Used for the position; for p_S and p_T the cubic
+// changed nothing measurable (the largest tank valve's bias stayed -0.148 %), so they stay linear.
+struct SampleCubic {
+  double p0 = 0.0, p1 = 0.0, m0 = 0.0, m1 = 0.0;  // values; slopes times the interval
+  static SampleCubic Between(const std::vector<double>& t, const std::vector<double>& x,
+                             std::size_t i, bool cubic) {
+    SampleCubic c;
+    c.p0 = x[i];
+    c.p1 = x[i + 1];
+    const double secant = c.p1 - c.p0;
+    c.m0 = c.m1 = secant;
+    if (!cubic) return c;
+    const double h = t[i + 1] - t[i];
+    // Three-point slope at a sample, exact for a quadratic on an irregular grid:
+    // x'(t_k) = (a^2 (x_{k+1} - x_k) + b^2 (x_k - x_{k-1})) / (a b (a + b)),
+    // a = t_k - t_{k-1}, b = t_{k+1} - t_k.
+    auto slope = [&](std::size_t k) {
+      const double a = t[k] - t[k - 1], b = t[k + 1] - t[k];
+      return (a * a * (x[k + 1] - x[k]) + b * b * (x[k] - x[k - 1])) / (a * b * (a + b));
+    };
+    if (i > 0 && std::isfinite(x[i - 1]) && std::isfinite(t[i - 1])) c.m0 = slope(i) * h;
+    if (i + 2 < x.size() && std::isfinite(x[i + 2]) && std::isfinite(t[i + 2])) {
+      c.m1 = slope(i + 1) * h;
+    }
+    return c;
+  }
+  double At(double f) const {
+    const double f2 = f * f, f3 = f2 * f;
+    return (2 * f3 - 3 * f2 + 1) * p0 + (f3 - 2 * f2 + f) * m0 + (-2 * f3 + 3 * f2) * p1 +
+           (f3 - f2) * m1;
+  }
+  // d/df of At (divide by the interval for the time derivative).
+  double SlopeAt(double f) const {
+    const double f2 = f * f;
+    return (6 * f2 - 6 * f) * p0 + (3 * f2 - 4 * f + 1) * m0 + (-6 * f2 + 6 * f) * p1 +
+           (3 * f2 - 2 * f) * m1;
+  }
+};
+
 // Stage 2: p_A simulated over the window from the measured inputs, residual at every sample
 // after the first: (p_A,sim - p_A,meas) [Pa].
 struct OutputErrorCost {
@@ -281,10 +324,11 @@ struct OutputErrorCost {
     for (std::size_t i = s.begin; i + 1 < s.end; ++i) {
       const double t0 = log.t[i];
       const double dt = log.t[i + 1] - t0;
-      const double y0 = log.y2[i], dy = log.y2[i + 1] - y0;
-      const double ps0 = log.ps2[i], dps = log.ps2[i + 1] - ps0;
-      const double pt0 = log.pt2[i], dpt_tank = log.pt2[i + 1] - pt0;
-      const T velocity(dy / dt);  // piecewise-constant: integrates to the measured y exactly
+      const SampleCubic ps = SampleCubic::Between(log.t, log.ps2, i, false);  // linear
+      const SampleCubic pt = SampleCubic::Between(log.t, log.pt2, i, false);
+      // Position: piecewise linear (constant velocity, integrates to the measured y exactly) or
+      // cubic with the options' cubic inputs; both pass through the measured samples.
+      const SampleCubic yc = SampleCubic::Between(log.t, log.y2, i, context->cubic_position);
       const int substeps = s.substeps[i - s.begin];
       const double h = dt / substeps;
       // Edge conductances at the RK4 stage times (t, t + h/2 twice, t + h), each evaluated once
@@ -300,9 +344,9 @@ struct OutputErrorCost {
         const EdgeConductances<T>& e = edges_at(t);
         const double f = (t - t0) / dt;
         const T p_f = Value(p_a) < p_min ? T(p_min) : p_a;
-        const T q_net = NetInflow(e, p_f, ps0 + f * dps, pt0 + f * dpt_tank, dpt, mc);
-        T r =
-            ChamberPressureRate(bulk, dead_volume, T(mc.area_m2), T(y0 + f * dy), velocity, q_net);
+        const T q_net = NetInflow(e, p_f, ps.At(f), pt.At(f), dpt, mc);
+        T r = ChamberPressureRate(bulk, dead_volume, T(mc.area_m2), T(yc.At(f)),
+                                  T(yc.SlopeAt(f) / dt), q_net);
         if (Value(p_a) <= p_min && Value(r) < 0.0) r = T(0.0);  // cavitation floor
         return r;
       };

@@ -42,6 +42,7 @@ StageProblem::StageProblem(bool output_error, std::vector<Segment>* segments,
                            const ModelConstants* mc, ParameterStore* store, const FitOptions& o,
                            const FitModel& model)
     : output_error_(output_error), segments_(segments), mc_(mc), store_(store) {
+  context_.cubic_position = o.cubic_position;
   ceres::Problem::Options po;
   po.cost_function_ownership = ceres::TAKE_OWNERSHIP;
   po.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;

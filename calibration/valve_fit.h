@@ -102,6 +102,13 @@ struct FitOptions {
   int position_half_width = 0;
   int input_half_width = 4;
   int input_order = 3;
+  // Stage 2 position between samples: cubic Hermite through the neighbouring samples with its
+  // slope as the velocity (true), or linear with a constant velocity per interval (false, the
+  // default: the results of the tests and the README). Linear leaves an O(h^2) error in the
+  // chamber volume path: on noise-free synthesized 2+2 logs at 10 kHz it biased the largest tank
+  // valve by -0.15 % (cubic: +0.03 %); on noisy logs cubic helped the 3+3 round trips and the
+  // coverage but moved some independent-rig results by a few tenths of a percent either way.
+  bool cubic_position = false;
   // Explicit outlier rejection on the regressors (detrended Hampel filter on y, p_S, p_T, and
   // on p_A where stage 1 differentiates it). Off: every sample as measured.
   bool reject_input_glitches = true;

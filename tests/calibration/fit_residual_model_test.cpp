@@ -3,7 +3,9 @@
 #include <ceres/jet.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <vector>
 
 #include "plant/plant_params.h"
@@ -60,8 +62,9 @@ PreparedLog Inputs(std::size_t n, double (*y)(double), double p_supply, double p
 }
 
 std::vector<double> OutputErrorResiduals(const Segment& s, const ModelConstants& mc,
-                                         std::vector<double> params) {
+                                         std::vector<double> params, bool cubic = false) {
   ResidualContext context;
+  context.cubic_position = cubic;
   OutputErrorCost cost{&s, &mc, &context};
   std::vector<const double*> blocks;
   for (double& p : params) blocks.push_back(&p);
@@ -150,6 +153,59 @@ TEST(FitResidualModelTest, OpenValveFillsTheChamberAsThePlantsElementsSay) {
   }
 }
 
+// An accelerating piston (y quadratic in time) with every valve closed: p(t) = p0 - B ln(V/V0)
+// is a function of y alone, so the linear position path is exact at the samples too; with a
+// supply valve open the flow integrates along the path between samples, and the cubic path
+// (exact for the quadratic) follows the fine reference more closely than the linear one.
+TEST(FitResidualModelTest, CubicPositionFollowsAnAcceleratingPistonMoreClosely) {
+  const FitModel model = Model2plus2();
+  const ModelConstants mc = MakeConstants(model);
+  const std::size_t n = 40;
+  auto y_of = [](double t) { return 0.002 + 0.5 * 20.0 * t * t; };  // 20 m/s^2
+  PreparedLog log = Inputs(
+      n, [](double t) { return 0.002 + 0.5 * 20.0 * t * t; }, 25e6, 0.2e6);
+  log.initially_open[1] = true;  // P2
+  log.pa2.assign(n, 10e6);
+  log.pa_meas.assign(n, 0.0);
+  std::vector<PreparedLog> logs = {log};
+  std::vector<Segment> windows = MakeSegments(logs, n, 8, 6e-3, false);
+  ASSERT_EQ(windows.size(), 1u);
+  Segment& s = windows[0];
+  s.rating_block = {3};
+  s.timing_block = {-1};
+  s.substeps.assign(n - 1, 16);
+  s.p_a0 = 10e6;
+  const double b = model.bulk_modulus_pa, v0 = model.dead_volume_a_m3, a = model.area_a_m2;
+  const double k = model.supply_valves[1].rating_lpm * mc.k_per_lpm[1];
+  // Reference: RK4 at 0.1 us along the true path.
+  std::vector<double> reference(n, 10e6);
+  double p = 10e6;
+  const double h = 1e-7;
+  for (std::size_t i = 1; i < n; ++i) {
+    for (int j = 0; j < 1000; ++j) {
+      const double t0 = 1e-4 * static_cast<double>(i - 1) + h * j;
+      p = Rk4Step(t0, h, p, [&](double t, double pa) {
+        const double q = SolveSeriesOrificePipe(k, 25e6 - pa, model.transition_dp_pa, mc.line).q;
+        return b / (v0 + a * y_of(t)) * (q - a * 20.0 * t);
+      });
+    }
+    reference[i] = p;
+  }
+  const std::vector<double> params = {b / kPaPerSolverBulk, v0 / kM3PerSolverVolume,
+                                      model.transition_dp_pa / kPaPerSolverDpt,
+                                      model.supply_valves[1].rating_lpm};
+  const std::vector<double> linear = OutputErrorResiduals(s, mc, params, false);
+  const std::vector<double> cubic = OutputErrorResiduals(s, mc, params, true);
+  double worst_linear = 0.0, worst_cubic = 0.0;
+  for (std::size_t i = 1; i < n; ++i) {
+    worst_linear = std::max(worst_linear, std::abs(linear[i - 1] - reference[i]));
+    worst_cubic = std::max(worst_cubic, std::abs(cubic[i - 1] - reference[i]));
+  }
+  std::printf("  accelerating piston: worst error linear %.1f Pa, cubic %.1f Pa\n", worst_linear,
+              worst_cubic);
+  EXPECT_LT(worst_cubic, 0.5 * worst_linear);
+}
+
 // Stage 1 on exact data: with the slope of the analytic compression the equation error is 0.
 TEST(FitResidualModelTest, EquationErrorVanishesOnTheModelsOwnData) {
   const FitModel model = Model2plus2();
@@ -179,6 +235,26 @@ TEST(FitResidualModelTest, EquationErrorVanishesOnTheModelsOwnData) {
   std::vector<double> r(n);
   cost(blocks, r.data());
   for (double x : r) EXPECT_NEAR(x, 0.0, 1e-12 * a * vel);
+}
+
+// The cubic input between samples reproduces a quadratic exactly on an irregular grid (value
+// and slope); without a neighbour the end slope is the secant's; asked for linear, the secant.
+TEST(FitResidualModelTest, SampleCubicIsExactForAQuadraticAndLinearAtTheEdges) {
+  auto y = [](double t) { return 1.0 + 2.0 * t - 3.0 * t * t; };  // quadratic: exact slopes
+  const std::vector<double> t = {0.0, 0.1, 0.25, 0.3, 0.5};
+  std::vector<double> x;
+  for (double ti : t) x.push_back(y(ti));
+  const SampleCubic c = SampleCubic::Between(t, x, 1, true);
+  for (double f : {0.0, 0.3, 0.5, 1.0}) {
+    const double ti = 0.1 + f * 0.15;
+    EXPECT_NEAR(c.At(f), y(ti), 1e-12) << f;
+    EXPECT_NEAR(c.SlopeAt(f) / 0.15, 2.0 - 6.0 * ti, 1e-9) << f;
+  }
+  const SampleCubic first = SampleCubic::Between(t, x, 0, true);  // no left neighbour
+  EXPECT_NEAR(first.m0, x[1] - x[0], 1e-15);
+  const SampleCubic lin = SampleCubic::Between(t, x, 1, false);
+  EXPECT_NEAR(lin.At(0.5), 0.5 * (x[1] + x[2]), 1e-15);
+  EXPECT_NEAR(lin.SlopeAt(0.3), x[2] - x[1], 1e-15);
 }
 
 TEST(FitResidualModelTest, ValveNamesAndConstants) {

@@ -69,11 +69,15 @@ TEST(FitUncertaintyTest, LargestWindowsComeFirstAndNeedHalfAWindowOfSamples) {
 // Coverage of the reported sigma over 20 seeded logs of the fit's own model (digihyd rig-log:
 // seeded noise, quantization, ratings and bulk modulus perturbed by up to 10 %), 0.15 s each.
 // Issue 12 asks for the truth within 2 sigma in at least 16 of 20 logs for every rating and B.
-// Measured (HAC / Gauss-Newton): P1 10/10, P2 14/13, T1 19/18, T2 12/18, B 17/17. The ratings
-// miss the target: their errors carry a systematic part (P1 is low by about 0.04 % in most
-// seeds) that no variance estimate covers, and with longer logs (0.4 s) the sigmas shrink while
-// the bias stays (B then 0/20). This test holds the measured state: B at the target, the ratings
-// at least half of the logs.
+// Measured (HAC / Gauss-Newton): P1 10/10, P2 14/13, T1 19/18, T2 12/18, B 17/17; with
+// FitOptions::cubic_position P1 11/10, P2 14/12, T1 19/18, T2 14/20, B 19/18. What is missing
+// is not in the residual's correlation: a window-cluster sandwich (the linearised block
+// bootstrap with the stage-2 windows as blocks) gave P1 12, P2 12, T1 18, T2 2, B 17.
+// Noise-free logs locate a deterministic part: T2 -0.148 % (linear position path between
+// samples, O(h^2): -0.047 % at 20 kHz, +0.030 % with cubic_position), the others <= 0.003 %;
+// with noise the RMS of P1 error / HAC sigma is 2.6 (position and pressure noise each add
+// to it). This test holds the measured state: B at the target, the ratings at least half of
+// the logs.
 TEST(FitUncertaintyTest, HacSigmaCoverageOverTwentySeededLogs) {
   ValveBanksConfig banks = DefaultValveBanksConfig();
   banks.supply_bank.valves.resize(2);
