@@ -43,6 +43,10 @@ function(digihyd_add_test name)
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE ${ARG_DEPS} GTest::gtest GTest::gtest_main)
   digihyd_target_settings(${name})
+  # Temporary files under the build tree (TMPDIR, which std::filesystem::temp_directory_path
+  # reads): two checkouts testing on one machine never share a test's scratch folder.
+  file(MAKE_DIRECTORY "${CMAKE_BINARY_DIR}/test-tmp")
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
-                       PROPERTIES ENVIRONMENT "DIGIHYD_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+                       PROPERTIES ENVIRONMENT "DIGIHYD_SOURCE_DIR=${PROJECT_SOURCE_DIR}"
+                                  ENVIRONMENT_MODIFICATION "TMPDIR=set:${CMAKE_BINARY_DIR}/test-tmp")
 endfunction()
