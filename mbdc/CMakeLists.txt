@@ -8,6 +8,7 @@ digihyd_add_library(mbdc
     state_feedback_controller.cpp
     gain_schedule.cpp
     velocity_request.cpp
+    pressure_damping.cpp
     mbc_controller.cpp
     valve_prediction.cpp
     mbdc_cost.cpp

@@ -237,6 +237,14 @@ ControllerConfig LoadControllerSection(const ConfigNode& c) {
   m.seat_drain_lift_m =
       d.Number("seat_drain_lift_mm", m.seat_drain_lift_m / units::kMPerMm, {0.0, 5.0}) *
       units::kMPerMm;
+  m.pressure_damping.gain_m_s_per_pa =
+      d.Number("pressure_damping_m_s_per_mpa", m.pressure_damping.gain_m_s_per_pa * 1e6,
+               Range::NonNegative()) *
+      1e-6;
+  m.pressure_damping.time_constant_s =
+      d.Number("pressure_damping_time_ms", m.pressure_damping.time_constant_s / kSPerMs,
+               Range::Positive()) *
+      kSPerMs;
   if (const auto lead = d.OptionalNumber("request_lead_ms", Range::NonNegative())) {
     m.request_lead_s = *lead * kSPerMs;
   }

@@ -48,6 +48,7 @@ const MbdcParams& Validated(const MbdcParams& p) {
   CheckFiniteAtLeast(p.chamber_capacitance_m3_per_pa, 0.0, true, "chamber capacitance");
   if (!std::isfinite(p.prediction_lead_s)) Bad("prediction lead must be finite");
   if (!std::isfinite(p.request_lead_s)) Bad("request lead must be finite");
+  ValidatePressureDampingParams(p.pressure_damping);
   if (p.search == MbdcSearch::kSorted && (p.weights.switching > 0.0 || p.weights.pressure > 0.0)) {
     Bad("search 'sorted' uses the velocity term only: set the switching and pressure weights "
         "to 0, or use exhaustive, crossfree or neighbourhood");
@@ -81,7 +82,8 @@ MbdcController::MbdcController(const MbdcParams& params, const ValveBank& supply
       n_p_(supply_bank.valve_count()),
       n_t_(tank_bank.valve_count()),
       table_gains_(params_.gain_rows),
-      boost_(params_.start_boost_lift_m) {
+      boost_(params_.start_boost_lift_m),
+      damping_(params_.pressure_damping) {
   const int n = n_p_ + n_t_;
   if (params_.hamming_distance < 1 || params_.hamming_distance > n) {
     Bad("hamming_distance must be in 1 .. nP+nT = " + std::to_string(n) + ", got " +
@@ -145,6 +147,7 @@ void MbdcController::Reset() {
   prev_p_ = prev_t_ = 0;
   last_time_s_ = 0.0;
   boost_.Reset();
+  damping_.Reset();
   last_v_req_ = 0.0;
   last_evaluated_ = 0;
   RefreshFaultData();
@@ -528,6 +531,7 @@ void MbdcController::FollowCommand(const Measurements& m, const ReferenceSample&
   prev_t_ = applied.tank_code;
   last_time_s_ = t_apply;
   boost_.Reset();
+  if (damping_.enabled()) damping_.Update(m.time_s, m.p_a_pa);  // the filter keeps up
   last_v_req_ = 0.0;
 }
 
@@ -558,6 +562,7 @@ void MbdcController::Step(const Measurements& m, const ReferenceSample& ref, Val
   } else {
     v_req = VelocityRequest(g, ref, m.position_m);
   }
+  if (damping_.enabled()) v_req -= damping_.Update(m.time_s, m.p_a_pa);
   v_req = boost_.Apply(v_req, g.start_velocity_m_s, ref.phase, m.position_m);
   last_v_req_ = v_req;
 

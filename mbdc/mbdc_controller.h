@@ -49,6 +49,9 @@
 // error from ~1.1 to ~0.5 mm (Kff = 1); the reference advance then only has to cover the
 // hydraulic lag.
 //
+// Pressure damping (optional, pressure_damping): the request less K_d times the high-passed
+// p_A, the dynamic pressure feedback that damps the oil-column resonance (mbdc/pressure_damping.h).
+//
 // Minimum on/off time: a valve commanded open (closed) less than min_on_s (min_off_s) ago
 // keeps its command; those bits are fixed for the step.
 //
@@ -83,6 +86,7 @@
 #include "core/units.h"
 #include "mbdc/controller.h"
 #include "mbdc/mbdc_cost.h"
+#include "mbdc/pressure_damping.h"
 #include "mbdc/valve_paths.h"
 #include "mbdc/velocity_request.h"
 #include "valvebank/flow_state_table.h"
@@ -124,6 +128,8 @@ struct MbdcParams {
   // springs seat the valve (with the flow-limited approach velocity of that state) instead of
   // leaving it hovering inside the controller's dead band. 0 disables.
   double seat_drain_lift_m = 0.0;
+  // High-passed p_A feedback on the request (mbdc/pressure_damping.h); gain 0: off.
+  PressureDampingParams pressure_damping;
 };
 
 // Terms of J for one code (already weighted and scaled).
@@ -224,6 +230,7 @@ class MbdcController final : public Controller {
   int n_p_, n_t_;
   AdaptiveGainTable table_gains_;
   StartBoost boost_;
+  PressureDamping damping_;
   double lead_s_ = 0.0;
   double request_lead_s_ = 0.0;
   bool settled_prediction_ = true;  // lead covers every valve's full response

@@ -83,6 +83,7 @@ TEST(AllocationTest, MbdcStepInEveryModeWithFaultsAndTimingConstraints) {
       p.min_on_s = 0.6e-3;
       p.min_off_s = 0.4e-3;
       p.prediction_lead_s = lead;
+      p.pressure_damping.gain_m_s_per_pa = 0.04e-6;  // the shipped 3+3 case's damping
       MbdcController c(p, supply, tank);
       EXPECT_EQ(AllocationsInSteps(c, 3000, 4), 0) << MbdcSearchName(mode);
       long n;

@@ -39,8 +39,9 @@ TEST(ControllerConfigTest, DefaultsWhenTheSectionIsAbsent) {
   EXPECT_EQ(c.mbc.gain_rows.size(), 6u);
   EXPECT_EQ(c.mbdc.search, MbdcSearch::kExhaustive);
   EXPECT_DOUBLE_EQ(c.mbdc.weights.pressure, 0.0);
-  EXPECT_LT(c.mbdc.request_lead_s, 0.0);            // automatic
-  EXPECT_DOUBLE_EQ(c.mbc.start_boost_lift_m, 0.0);  // boost off by default
+  EXPECT_LT(c.mbdc.request_lead_s, 0.0);                           // automatic
+  EXPECT_DOUBLE_EQ(c.mbdc.pressure_damping.gain_m_s_per_pa, 0.0);  // pressure damping off
+  EXPECT_DOUBLE_EQ(c.mbc.start_boost_lift_m, 0.0);                 // boost off by default
   EXPECT_GT(c.mbdc.weights.cross_flow, 100.0 * c.mbdc.weights.switching);
 }
 
@@ -72,6 +73,8 @@ controller:
     min_off_ms: 1
     prediction_lead_ms: 0.6
     request_lead_ms: 0.4
+    pressure_damping_m_s_per_mpa: 0.05
+    pressure_damping_time_ms: 2
 )");
   EXPECT_EQ(c.kind, ControllerKind::kMbdc);
   EXPECT_DOUBLE_EQ(c.period_s, 0.25e-3);
@@ -106,6 +109,8 @@ controller:
   EXPECT_DOUBLE_EQ(c.mbdc.min_off_s, 1e-3);
   EXPECT_DOUBLE_EQ(c.mbdc.prediction_lead_s, 0.6e-3);
   EXPECT_DOUBLE_EQ(c.mbdc.request_lead_s, 0.4e-3);
+  EXPECT_DOUBLE_EQ(c.mbdc.pressure_damping.gain_m_s_per_pa, 0.05e-6);
+  EXPECT_DOUBLE_EQ(c.mbdc.pressure_damping.time_constant_s, 2e-3);
   // MBDC shares the MBC gain table and start boost.
   EXPECT_EQ(c.mbdc.gain_rows.size(), 2u);
   EXPECT_DOUBLE_EQ(c.mbdc.start_boost_lift_m, 0.5e-3);

@@ -427,6 +427,47 @@ TEST(MbdcControllerTest, DeadTimeCompensationRequestsForWhenTheCodeActs) {
               0.86 * 0.3 + 130.0 * (r.position_m - m.position_m), 1e-12);
 }
 
+TEST(MbdcControllerTest, PressureDampingTakesARisingChamberPressureOffTheRequest) {
+  MbdcParams p;
+  p.request_lead_s = 0.0;  // the plain request, to compare with
+  Rig plain(p, 3, 3);
+  p.pressure_damping.gain_m_s_per_pa = 0.05e-6;
+  p.pressure_damping.time_constant_s = 2e-3;
+  Rig damped(p, 3, 3);
+  Measurements m;
+  m.rpm = 820.0;
+  m.p_supply_pa = 25e6;
+  m.p_a_pa = 8e6;
+  m.p_tank_pa = 0.3e6;
+  m.position_m = 0.010;
+  ReferenceSample r;
+  r.max_lift_m = 0.017;
+  r.phase = ProfilePhase::kDwell;
+  r.position_m = 0.0105;
+  ValveCommand out;
+  // A steady pressure: the same request as without damping.
+  for (int i = 0; i < 3; ++i, m.time_s += p.period_s) {
+    plain.controller.Step(m, r, &out);
+    damped.controller.Step(m, r, &out);
+    EXPECT_DOUBLE_EQ(damped.controller.last_velocity_request_m_s(),
+                     plain.controller.last_velocity_request_m_s());
+  }
+  // p_A jumps by 3 MPa (the mass is being accelerated): K_d (1 - T/tau) 3 MPa less flow asked.
+  m.p_a_pa = 11e6;
+  plain.controller.Step(m, r, &out);
+  damped.controller.Step(m, r, &out);
+  EXPECT_NEAR(damped.controller.last_velocity_request_m_s(),
+              plain.controller.last_velocity_request_m_s() - 0.05 * 3.0 * (1.0 - 0.2 / 2.0), 1e-12);
+  // Reset forgets the filter: the first step after it is undamped.
+  damped.controller.Reset();
+  plain.controller.Reset();
+  m.p_a_pa = 5e6;
+  plain.controller.Step(m, r, &out);
+  damped.controller.Step(m, r, &out);
+  EXPECT_DOUBLE_EQ(damped.controller.last_velocity_request_m_s(),
+                   plain.controller.last_velocity_request_m_s());
+}
+
 TEST(MbdcControllerTest, RejectsBadParams) {
   const ValveBank s = Bank(3, 2.5), t = Bank(3, 4.5);
   auto with = [](auto f) {
@@ -441,6 +482,12 @@ TEST(MbdcControllerTest, RejectsBadParams) {
                InputError);  // default switching weight > 0
   EXPECT_THROW(MbdcController(with([](auto& p) { p.period_s = 0; }), s, t), InputError);
   EXPECT_THROW(MbdcController(with([](auto& p) { p.min_on_s = -1e-3; }), s, t), InputError);
+  EXPECT_THROW(
+      MbdcController(with([](auto& p) { p.pressure_damping.gain_m_s_per_pa = -1e-8; }), s, t),
+      InputError);
+  EXPECT_THROW(
+      MbdcController(with([](auto& p) { p.pressure_damping.time_constant_s = 0.0; }), s, t),
+      InputError);
 }
 
 }  // namespace
