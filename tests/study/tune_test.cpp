@@ -85,6 +85,49 @@ TEST_F(TuneTest, ImprovesTheWorstErrorOverItsStartingTable) {
   ASSERT_EQ(r.schedule.size(), 1u);
 }
 
+// Issue 7 "Done when": `digihyd tune` reproduces a shipped table from its starting point on the
+// small grid. Started from the shipped 3+3 table, every node of the small grid starts at the
+// shipped row (the table is read, not re-initialised), the search never leaves a node worse than
+// that start, and at a budget of one run the tuned table IS the shipped one at every tuned
+// node. (Few cycles and a small budget: the test runs under ASan too.)
+TEST_F(TuneTest, ReproducesTheShippedTableFromItsStartingPointOnTheSmallGrid) {
+  auto shipped = std::make_shared<ConfigSource>();
+  shipped->name = std::string(DIGIHYD_SOURCE) + "/configs/w20-exhaust-3p3.yaml";
+  shipped->yaml_text = ShippedText("w20-exhaust-3p3.yaml");
+  const AdaptiveGainTable table(StartingSchedule(*shipped, {}));
+  const OperatingGrid grid = SmallGrid();
+  ASSERT_EQ(grid.points.size(), 4u);
+  TuneOptions o = Options(1);
+  o.cycles = 3;
+  o.settled_cycles = 1;
+  for (int budget : {1, 3}) {
+    SCOPED_TRACE(budget);
+    o.budget = budget;
+    fs::remove_all(dir_);
+    const TuneResult r = TuneGains(shipped, {}, grid, o);
+    ASSERT_TRUE(r.complete);
+    ASSERT_EQ(r.nodes.size(), 8u);  // lift {8.5, 17} x rpm {400, 900} x dp_evo {0, 2.8}
+    int tuned = 0;
+    for (const TunedNode& n : r.nodes) {
+      if (!n.tuned_here) continue;
+      ++tuned;
+      ModelBasedGains shipped_gains;
+      table.Lookup(n.start.lift_m, n.start.rpm, n.start.dp_evo_pa, &shipped_gains);
+      const auto start = GainsAsArray(n.start.gains), want = GainsAsArray(shipped_gains),
+                 got = GainsAsArray(n.tuned.gains);
+      for (int k = 0; k < kScheduledGainCount; ++k) {
+        EXPECT_DOUBLE_EQ(start[k], want[k]) << k;
+        if (budget == 1) EXPECT_DOUBLE_EQ(got[k], want[k]) << k;
+      }
+      EXPECT_LE(n.evaluations, budget);
+      EXPECT_LE(n.objective, n.start_objective);
+      for (const TunedPointResult& p : n.points) ASSERT_TRUE(p.ran) << p.error;
+    }
+    EXPECT_EQ(tuned, 4);
+    EXPECT_NO_THROW(AdaptiveGainTable{r.schedule});
+  }
+}
+
 TEST_F(TuneTest, NodesWithoutPointsAreFilledFromTheirNeighbours) {
   OperatingGrid grid;
   grid.name = "diagonal";
