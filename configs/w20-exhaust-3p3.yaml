@@ -47,48 +47,59 @@ controller:
     close_ms: 1.0
     adapt: true
     gain: 0.5
-    lift_fraction: 0.3      # lag measured at 30 % lift (nearer the timing point than 50 %)
-  # Gain schedule over lift x rpm x dp_evo (mbdc/gain_schedule.h), filled by
-  #   digihyd tune --config configs/w20-exhaust-3p3.yaml --grid default --budget 20 --cycles 16 --settled 8
-  # and a second pass from its result with --budget 12, on the default grid (81 points; each
-  # node tuned on its 3 supply pressures), starting from the former
-  # hand-tuned table (Kp 650/300, Kff 0.9/0.85, start velocity 0.6 m/s at 900 rpm, 0.15 at 400
-  # rpm, tuned at 17 mm / 900 rpm / dp_evo 2 MPa only). Supply pressure is not a key: the
-  # controller's flow model uses the measured p_S.
+    lift_fraction: 0.5      # lag measured at 50 % lift (at 30 % the default point's closing
+                            # start lagged 0.506 mm in 11 of cycles 10-40 with this table)
+  # Gain schedule over lift x rpm x dp_evo (mbdc/gain_schedule.h), on the default grid (81
+  # points; each node tuned on its 3 supply pressures; supply pressure is not a key: the
+  # controller's flow model uses the measured p_S). History:
+  # 1. from the former hand table (Kp 650/300, Kff 0.9/0.85, start velocity 0.6 m/s at 900 rpm,
+  #    0.15 at 400 rpm, tuned at 17 mm / 900 rpm / dp_evo 2 MPa only), without pressure damping:
+  #      digihyd tune --config configs/w20-exhaust-3p3.yaml --grid default --budget 20 --cycles 16 --settled 8
+  #    and a second pass from its result with --budget 12;
+  # 2. with the pressure damping below, a coordinate search over structured factors of that
+  #    table, each judged by `digihyd tune --evaluate --grid default` (27 runs): start velocity
+  #    x0.5 at dp_evo 0, x0.6 at 1.4, x0.8 at 2.8 (17 mm at dp_evo > 0 kept), Kp open x0.75,
+  #    Kp close x1.25 (x1.35 and Kff close 0.9 at 17 mm / 900 rpm / dp_evo > 0);
+  # 3. from that table:
+  #      digihyd tune --config configs/w20-exhaust-3p3.yaml --grid default --budget 10 --cycles 14 --settled 7
   schedule:
     # [lift_mm, rpm, dp_evo_mpa, kp_open, kp_close, kff_open, kff_close, start_velocity_m_s]
-    - [8.5, 400, 0, 621.69, 307.11, 0.9, 0.85, 0.15]
-    - [8.5, 400, 1.4, 516.61, 270.6, 0.9, 0.85, 0.15]
-    - [8.5, 400, 2.8, 650, 300, 0.9, 0.85, 0.15]
-    - [8.5, 820, 0, 814.01, 258.21, 0.9, 0.85, 0.528]
-    - [8.5, 820, 1.4, 181.63, 375.69, 0.82, 0.93, 0.528]
-    - [8.5, 820, 2.8, 384.51, 404.96, 0.9, 0.85, 0.528]
-    - [8.5, 900, 0, 353.4, 382.81, 0.9, 0.85, 0.6]
-    - [8.5, 900, 1.4, 650, 300, 0.9, 0.85, 0.6]
-    - [8.5, 900, 2.8, 370.36, 348.56, 0.9, 0.85, 0.6]
-    - [12.5, 400, 0, 481.53, 404.96, 0.9, 0.85, 0.15]
-    - [12.5, 400, 1.4, 603.03, 470.49, 0.9, 0.85, 0.15]
-    - [12.5, 400, 2.8, 384.51, 214.06, 0.74, 0.97, 0.15]
-    - [12.5, 820, 0, 446.74, 300, 0.9, 0.85, 0.528]
-    - [12.5, 820, 1.4, 203.26, 368.72, 0.9, 0.85, 0.528]
-    - [12.5, 820, 2.8, 330.95, 348.55, 0.9, 0.85, 0.528]
-    - [12.5, 900, 0, 321.78, 408.77, 0.98, 0.85, 0.6]
-    - [12.5, 900, 1.4, 215.15, 393.73, 0.9, 0.85, 0.6]
-    - [12.5, 900, 2.8, 154.15, 318.85, 0.9, 0.85, 0.6]
-    - [17, 400, 0, 784.05, 288.96, 0.9, 0.93, 0.15]
-    - [17, 400, 1.4, 877.41, 404.96, 0.9, 0.85, 0.15]
-    - [17, 400, 2.8, 650, 404.96, 0.9, 0.85, 0.15]
-    - [17, 820, 0, 284.85, 278.32, 0.9, 0.85, 0.528]
-    - [17, 820, 1.4, 170.15, 329.49, 0.9, 0.85, 0.528]
-    - [17, 820, 2.8, 196.01, 141.71, 0.9, 0.85, 0.528]
-    - [17, 900, 0, 580.84, 244.09, 0.9, 0.85, 0.6]
-    - [17, 900, 1.4, 380.92, 193.09, 0.9, 0.85, 0.6]
-    - [17, 900, 2.8, 559.46, 191.29, 0.9, 0.85, 0.6]
+    - [8.5, 400, 0, 629.39, 446.01, 0.9, 0.85, 0.075]
+    - [8.5, 400, 1.4, 607.65, 185.64, 0.9, 0.85, 0.09]
+    - [8.5, 400, 2.8, 487.5, 375, 0.9, 0.85, 0.12]
+    - [8.5, 820, 0, 506.13, 469.62, 0.9, 0.85, 0.264]
+    - [8.5, 820, 1.4, 293.84, 610.58, 0.82, 0.93, 0.3168]
+    - [8.5, 820, 2.8, 277.77, 469.62, 0.9, 0.85, 0.4224]
+    - [8.5, 900, 0, 265.05, 354.49, 0.9, 0.85, 0.3]
+    - [8.5, 900, 1.4, 658.06, 277.81, 0.9, 0.85, 0.36]
+    - [8.5, 900, 2.8, 262.58, 510.98, 0.9, 0.85, 0.48]
+    - [12.5, 400, 0, 316.73, 419.65, 0.9, 0.85, 0.075]
+    - [12.5, 400, 1.4, 610.5, 435.68, 0.9, 0.85, 0.09]
+    - [12.5, 400, 2.8, 361.15, 198.22, 0.74, 0.97, 0.12]
+    - [12.5, 820, 0, 288.38, 469.62, 0.9, 0.85, 0.264]
+    - [12.5, 820, 1.4, 169.01, 452.34, 0.9, 0.85, 0.3168]
+    - [12.5, 820, 2.8, 183.88, 435.69, 0.9, 0.85, 0.4224]
+    - [12.5, 900, 0, 153.88, 325.8, 0.98, 0.85, 0.3]
+    - [12.5, 900, 1.4, 187.48, 338.26, 0.9, 0.85, 0.36]
+    - [12.5, 900, 2.8, 85.647, 538, 0.9, 0.85, 0.48]
+    - [17, 400, 0, 793.77, 267.58, 0.9, 0.93, 0.075]
+    - [17, 400, 1.4, 658.06, 506.2, 0.9, 0.85, 0.15]
+    - [17, 400, 2.8, 566.39, 506.2, 0.9, 0.85, 0.15]
+    - [17, 820, 0, 237.96, 327.33, 0.9, 0.85, 0.264]
+    - [17, 820, 1.4, 200.14, 283.07, 0.9, 0.85, 0.528]
+    - [17, 820, 2.8, 170.8, 375, 0.9, 0.85, 0.528]
+    - [17, 900, 0, 322.72, 305.11, 0.9, 0.85, 0.3]
+    - [17, 900, 1.4, 182.16, 224.36, 0.9, 0.9, 0.6]
+    - [17, 900, 2.8, 566.39, 191.31, 0.9, 0.9, 0.6]
   mbc:
     start_boost_lift_mm: 0.3  # fill chamber A (0.6 m/s request) until the valve has cracked
   mbdc:
     search: exhaustive
     request_lead_ms: 0.5      # dead-time compensation shorter than the 0.75 ms default
+    # Dynamic pressure feedback (mbdc/pressure_damping.h): damps the oil-column resonance that
+    # otherwise rings through the dwell at 400 rpm (2.7 -> 0.5 mm at 17 mm / dp_evo 1.4 / 28 MPa).
+    pressure_damping_m_s_per_mpa: 0.04
+    pressure_damping_time_ms: 3
 simulation:
   cycles: 20
   step_us: 10
