@@ -7,6 +7,7 @@
 
 #include <fmt/format.h>
 
+#include "core/orifice.h"
 #include "core/units.h"
 
 namespace digihyd {
@@ -108,6 +109,8 @@ std::string_view SupervisorEventKindName(SupervisorEventKind k) {
       return "supply_low";
     case SupervisorEventKind::kShutdownComplete:
       return "shutdown_complete";
+    case SupervisorEventKind::kValveFlowFault:
+      return "valve_flow_fault";
   }
   return "unknown";
 }
@@ -161,6 +164,11 @@ std::string DescribeSupervisorEvent(const SupervisorEvent& e) {
     case SupervisorEventKind::kShutdownComplete:
       return fmt::format("valve at {:.3f} mm for {:.1f} ms: all valves to the safe state", v * 1e3,
                          l * 1e3);
+    case SupervisorEventKind::kValveFlowFault:
+      return fmt::format(
+          "flow into A {:.2f} L/min above the commanded code's: a valve does not follow its "
+          "command (closing authority now {:.2f})",
+          units::ToLpm(v), l);
   }
   return "";
 }
@@ -182,6 +190,17 @@ SupervisorParams LoadSupervisorSection(const ConfigNode& s) {
   p.collision_check_speed_m_s =
       s.Number("collision_check_speed_m_s", p.collision_check_speed_m_s, Range::Positive());
   p.collision_action = ReadAction(s, "collision_action", p.collision_action);
+  p.closing_pressure_pa = units::MPa(s.Number(
+      "closing_pressure_mpa", p.closing_pressure_pa / units::kPaPerMPa, Range::Positive()));
+  p.min_authority = s.Number("min_authority", p.min_authority, {0.01, 1.0});
+  p.flow_check = s.Boolean("flow_check", p.flow_check);
+  p.flow_excess_fraction =
+      s.Number("flow_excess_fraction", p.flow_excess_fraction, Range::Positive());
+  p.flow_min_share = s.Number("flow_min_share", p.flow_min_share, {0.0, 1.0});
+  p.flow_check_s =
+      units::Ms(s.Number("flow_check_ms", units::ToMs(p.flow_check_s), Range::Positive()));
+  p.tell_detected_faults = s.Boolean("tell_detected_faults", p.tell_detected_faults);
+  p.valve_fault_action = ReadAction(s, "valve_fault_action", p.valve_fault_action);
   p.crank_tolerance = s.Number("crank_tolerance", p.crank_tolerance, frac);
   p.crank_loss_max_deg = s.Number("crank_loss_max_deg", p.crank_loss_max_deg, {0.0, 7200.0});
   p.crank_loss_action = ReadAction(s, "crank_loss_action", p.crank_loss_action);
@@ -256,6 +275,15 @@ void SafetySupervisor::Reset() {
   crank_lost_ = false;
   last_crank_deg_ = last_time_s_ = good_crank_deg_ = good_time_s_ = good_rpm_ = 0.0;
   last_position_m_ = frozen_for_s_ = 0.0;
+  stuck_closed_p_ = stuck_open_p_ = stuck_closed_t_ = stuck_open_t_ = 0;
+  authority_ = step_authority_ = 1.0;
+  if (context_.supply_bank != nullptr) valves_p_ = context_.supply_bank->InitialState();
+  if (context_.tank_bank != nullptr) valves_t_ = context_.tank_bank->InitialState();
+  last_p_a_pa_ = 0.0;
+  last_p_tank_pa_ = units::kAtmosphericPa;
+  last_p_supply_pa_ = context_.supply_pressure_pa;
+  excess_for_s_ = 0.0;
+  excess_candidate_ = -1;
   warn_for_s_ = limp_for_s_ = shutdown_for_s_ = fast_for_s_ = 0.0;
   supply_limp_for_s_ = supply_shutdown_for_s_ = 0.0;
 }
@@ -275,7 +303,10 @@ double SafetySupervisor::PistonLimitM(double theta_deg, double rpm,
     return PistonCurveAtM(phi) - zone +
            slope * std::max(0.0, phi - theta_deg - params_.clip_lead_deg);
   };
-  const double end = theta_deg + params_.clip_horizon_deg;
+  // Far enough ahead to cover a closing from the outer limit at this speed.
+  const double closing_deg = params_.position_max_m / closing_speed_m_s * CrankRateDegPerS(rpm);
+  const double end = theta_deg + std::max(params_.clip_horizon_deg,
+                                          std::min(720.0, params_.clip_lead_deg + closing_deg));
   double c = std::min(limit_at(theta_deg), limit_at(end));
   // Whole degrees in between (the table's knots, where the piecewise-linear curve has its
   // minimum), TDCs included.
@@ -396,6 +427,149 @@ void SafetySupervisor::SafeCommand(ValveCommand* out) const {
   out->mode = CommandMode::kVent;
 }
 
+void SafetySupervisor::OnValveFault(ValveEdge edge, int index, ValveFault fault, double factor) {
+  RecordValveFault(edge, index, fault);
+  const ValveBank* bank = edge == ValveEdge::kSupply ? context_.supply_bank : context_.tank_bank;
+  if (bank != nullptr && index >= 0 && index < bank->valve_count()) {
+    bank->SetFault(index, fault, factor, last_time_s_,
+                   edge == ValveEdge::kSupply ? &valves_p_ : &valves_t_);
+  }
+  UpdateAuthority(last_p_tank_pa_);
+  inner_->OnValveFault(edge, index, fault, factor);
+}
+
+void SafetySupervisor::RecordValveFault(ValveEdge edge, int index, ValveFault fault) {
+  const int n = edge == ValveEdge::kSupply ? context_.supply_valves : context_.tank_valves;
+  if (index < 0 || index >= n) return;
+  const std::uint32_t bit = 1u << index;
+  std::uint32_t& closed = edge == ValveEdge::kSupply ? stuck_closed_p_ : stuck_closed_t_;
+  std::uint32_t& open = edge == ValveEdge::kSupply ? stuck_open_p_ : stuck_open_t_;
+  closed &= ~bit;
+  open &= ~bit;
+  if (fault == ValveFault::kStuckClosed) closed |= bit;
+  if (fault == ValveFault::kStuckOpen) open |= bit;
+}
+
+double SafetySupervisor::CodeK(ValveEdge edge, std::uint32_t code) const {
+  const bool supply = edge == ValveEdge::kSupply;
+  const ValveBank* bank = supply ? context_.supply_bank : context_.tank_bank;
+  if (bank == nullptr) return 0.0;
+  const std::uint32_t passing = (code & ~(supply ? stuck_closed_p_ : stuck_closed_t_)) |
+                                (supply ? stuck_open_p_ : stuck_open_t_);
+  double sum = 0.0;
+  for (int i = 0; i < bank->valve_count(); ++i) {
+    if ((passing >> i) & 1u) sum += bank->valve(i).NominalFlowCoefficient();
+  }
+  return sum;
+}
+
+void SafetySupervisor::UpdateAuthority(double p_tank_pa) {
+  if (context_.tank_bank == nullptr || context_.supply_bank == nullptr) return;
+  // a = (K_T,avail g(p_c - p_T) - K_P,stuck g(p_S - p_c)) / (K_T,all g(p_c - p_T)): the safe
+  // state's quasi-steady closing flow against the healthy one's.
+  const double dpt = context_.orifice_transition_pa, pc = params_.closing_pressure_pa;
+  const std::uint32_t all_t = (1u << context_.tank_valves) - 1u;
+  const double g_t = OrificeG(pc - p_tank_pa, dpt);
+  const double g_p = OrificeG(context_.supply_pressure_pa - pc, dpt);
+  const double healthy = context_.tank_bank->FullFlowCoefficient() * g_t;
+  const double now = CodeK(ValveEdge::kTank, all_t) * g_t - CodeK(ValveEdge::kSupply, 0) * g_p;
+  authority_ = healthy > 0.0 ? std::clamp(now / healthy, params_.min_authority, 1.0) : 1.0;
+}
+
+void SafetySupervisor::CheckFlow(const Measurements& m, double crank, double dt) {
+  step_authority_ = authority_;
+  if (context_.tank_bank == nullptr || context_.supply_bank == nullptr || !params_.flow_check ||
+      steps_ == 0 || !(dt > 0.0) || mode_ == SupervisorMode::kSafeState) {
+    excess_for_s_ = 0.0;
+    return;
+  }
+  // A reading the position check rejects (out of range, impossible jump) is no flow evidence.
+  if (!(m.position_m >= params_.position_min_m && m.position_m <= params_.position_max_m) ||
+      std::abs(m.position_m - last_position_m_) > params_.max_speed_m_s * dt) {
+    excess_for_s_ = 0.0;
+    return;
+  }
+  const double t = m.time_s, t_mid = t - 0.5 * dt;
+  // Q_meas = A_A dy/dt + C_A(y) dp_A/dt (continuity of chamber A) over the last step.
+  const double y = m.position_m, pa = m.p_a_pa;
+  const double c_a = (context_.dead_volume_a_m3 + context_.area_a_m2 * std::max(0.0, y)) /
+                     context_.bulk_modulus_pa;
+  const double q_meas =
+      context_.area_a_m2 * (y - last_position_m_) / dt + c_a * (pa - last_p_a_pa_) / dt;
+  const double dpt = context_.orifice_transition_pa;
+  // The flows over the step at its mid-step pressures (p_A can move MPa in a step).
+  const double pa_mid = 0.5 * (pa + last_p_a_pa_);
+  const double dp_p = 0.5 * (m.p_supply_pa + last_p_supply_pa_) - pa_mid;
+  const double dp_t = pa_mid - 0.5 * (m.p_tank_pa + last_p_tank_pa_);
+  const double g_p = OrificeG(dp_p, dpt), g_t = OrificeG(dp_t, dpt);
+  const ValveBank& sb = *context_.supply_bank;
+  const ValveBank& tb = *context_.tank_bank;
+  double k_p = 0.0, k_t = 0.0;
+  for (int i = 0; i < sb.valve_count(); ++i)
+    k_p += sb.valve(i).Conductance(t_mid, valves_p_.valves[i]);
+  for (int i = 0; i < tb.valve_count(); ++i)
+    k_t += tb.valve(i).Conductance(t_mid, valves_t_.valves[i]);
+  const double excess = q_meas - (k_p * g_p - k_t * g_t);
+  // The candidate whose missing (tank) or extra (supply) flow best matches the excess.
+  constexpr double kMinJudgedDpPa = 1e6;  // below it the orifice flows say too little
+  double best_err = std::numeric_limits<double>::infinity(), best_q = 0.0;
+  ValveEdge edge = ValveEdge::kTank;
+  int index = -1;
+  auto offer = [&](ValveEdge e, int i, double q) {
+    if (std::abs(excess - q) < best_err) {
+      best_err = std::abs(excess - q);
+      best_q = q;
+      edge = e;
+      index = i;
+    }
+  };
+  const std::uint32_t known_t = stuck_closed_t_ | stuck_open_t_;
+  const std::uint32_t known_p = stuck_closed_p_ | stuck_open_p_;
+  for (int i = 0; i < tb.valve_count() && dp_t >= kMinJudgedDpPa; ++i) {
+    const OnOffValve& v = tb.valve(i);
+    if ((known_t >> i) & 1u || v.Opening(t_mid, valves_t_.valves[i]) < 0.5) continue;
+    offer(ValveEdge::kTank, i, v.Conductance(t_mid, valves_t_.valves[i]) * g_t);
+  }
+  for (int i = 0; i < sb.valve_count() && dp_p >= kMinJudgedDpPa; ++i) {
+    const OnOffValve& v = sb.valve(i);
+    if ((known_p >> i) & 1u || v.Opening(t_mid, valves_p_.valves[i]) > 0.1) continue;
+    offer(ValveEdge::kSupply, i, v.NominalFlowCoefficient() * g_p);
+  }
+  // Only an excess that costs the safe state a share of its closing flow (smaller ones are
+  // within the collision check's margin, and within the measurement noise).
+  const double full_t = tb.FullFlowCoefficient() * g_t;
+  if (index < 0 || !(excess > params_.flow_excess_fraction * best_q) ||
+      !(excess > params_.flow_min_share * full_t)) {
+    excess_for_s_ = 0.0;
+    return;
+  }
+  // Evidence before identification: the excess is closing flow the safe state would not have
+  // now, so the piston checks of this step already use the authority it leaves.
+  if (full_t > 0.0) {
+    step_authority_ = std::clamp(1.0 - excess / full_t, params_.min_authority, step_authority_);
+  }
+  // The same valve must explain the excess throughout (a stuck-closed tank valve and a stuck-open
+  // supply valve both show as excess inflow; their flows change differently with p_A and time).
+  const int candidate = (edge == ValveEdge::kTank ? 16 : 0) + index;
+  if (candidate != excess_candidate_) excess_for_s_ = 0.0;
+  excess_candidate_ = candidate;
+  excess_for_s_ += dt;
+  if (!Reached(excess_for_s_, params_.flow_check_s)) return;
+  excess_for_s_ = 0.0;
+  const ValveFault fault =
+      edge == ValveEdge::kTank ? ValveFault::kStuckClosed : ValveFault::kStuckOpen;
+  RecordValveFault(edge, index, fault);
+  (edge == ValveEdge::kTank ? tb : sb)
+      .SetFault(index, fault, 1.0, t, edge == ValveEdge::kTank ? &valves_t_ : &valves_p_);
+  UpdateAuthority(m.p_tank_pa);
+  if (params_.tell_detected_faults) inner_->OnValveFault(edge, index, fault, 1.0);
+  // Logged for every detected valve (the kind bit would keep a second one silent).
+  logged_kinds_ &= ~(1u << static_cast<int>(SupervisorEventKind::kValveFlowFault));
+  Request(t, crank, SupervisorEventKind::kValveFlowFault, params_.valve_fault_action, excess,
+          authority_);
+  step_authority_ = std::min(step_authority_, authority_);
+}
+
 void SafetySupervisor::Step(const Measurements& m_in, const ReferenceSample& ref_in,
                             ValveCommand* out) {
   Measurements m = m_in;
@@ -461,10 +635,15 @@ void SafetySupervisor::Step(const Measurements& m_in, const ReferenceSample& ref
     ref.max_lift_m *= lift_scale_;
   }
 
+  // First the flow check: a valve found stuck lowers the authority the piston checks use now.
+  CheckFlow(m, crank, dt);
+
   // Piston: clip the reference, alert on a measured lift in the safety zone. No reference
   // below the piston curve's lowest point less the zone can be clipped.
   const double lowest =
       context_.geometry.valve_clearance_at_tdc_m - context_.geometry.safety_zone_m;
+  const double clip_speed = authority_ * params_.clip_closing_speed_m_s;
+  const double check_speed = step_authority_ * params_.collision_check_speed_m_s;
   if (ramp_active_) {
     // A closing that had to be clipped is finished on the closing ramp (no hovering under the
     // piston, where a trapped chamber A makes the valve rebound).
@@ -479,7 +658,7 @@ void SafetySupervisor::Step(const Measurements& m_in, const ReferenceSample& ref
     ref.target_m = std::min(ref.target_m, ramp);
   }
   const double cap = ref.position_m > lowest || ref.target_m > lowest
-                         ? PistonLimitM(crank, good_rpm_)
+                         ? PistonLimitM(crank, good_rpm_, clip_speed)
                          : std::numeric_limits<double>::infinity();
   if (ref.position_m > cap) {
     reference_modified_ = true;
@@ -494,7 +673,8 @@ void SafetySupervisor::Step(const Measurements& m_in, const ReferenceSample& ref
       ramp_start_m_ = cap;
     }
     const double h = 0.25;  // deg: slope of the limit (central difference)
-    ref.velocity_m_s = (PistonLimitM(crank + h, good_rpm_) - PistonLimitM(crank - h, good_rpm_)) /
+    ref.velocity_m_s = (PistonLimitM(crank + h, good_rpm_, clip_speed) -
+                        PistonLimitM(crank - h, good_rpm_, clip_speed)) /
                        (2.0 * h) * CrankRateDegPerS(good_rpm_);
     ref.accel_m_s2 = 0.0;
     ref.position_m = cap;
@@ -507,7 +687,7 @@ void SafetySupervisor::Step(const Measurements& m_in, const ReferenceSample& ref
             zone);
   }
   if (m.position_m > lowest) {
-    const double risk = PistonLimitM(crank, good_rpm_, params_.collision_check_speed_m_s);
+    const double risk = PistonLimitM(crank, good_rpm_, check_speed);
     if (m.position_m > risk) {
       Request(t, crank, SupervisorEventKind::kCollisionRisk, params_.collision_action, m.position_m,
               risk);
@@ -567,6 +747,13 @@ void SafetySupervisor::Step(const Measurements& m_in, const ReferenceSample& ref
   } else {
     inner_->Step(m, ref, out);
   }
+  if (context_.supply_bank != nullptr && context_.tank_bank != nullptr) {
+    context_.supply_bank->ApplyCode(out->supply_code, t, &valves_p_);
+    context_.tank_bank->ApplyCode(out->tank_code, t, &valves_t_);
+  }
+  last_p_a_pa_ = m.p_a_pa;
+  last_p_tank_pa_ = m.p_tank_pa;
+  last_p_supply_pa_ = m.p_supply_pa;
   last_crank_deg_ = m_in.crank_deg;
   last_time_s_ = t;
   last_position_m_ = m.position_m;

@@ -15,6 +15,33 @@
 //               a measured lift above the same limit computed with collision_check_speed_m_s
 //               (the valve can no longer close in front of the piston) is a collision risk:
 //               collision_action.
+//               Closing authority: the closing speeds above are those of a healthy bank. With a
+//               tank valve stuck closed or a supply valve stuck open (told through
+//               OnValveFault, or found by the flow check below) the safe state closes slower:
+//               with A_A v = Q_T - Q_P quasi-steady at the pressure p_c that drives a spring
+//               closing (closing_pressure),
+//                 a = (K_T,avail g(p_c - p_T) - K_P,stuck g(p_S - p_c)) / (K_T,all g(p_c - p_T))
+//               and both speeds (clip and collision check) are scaled by a (at least
+//               min_authority); the horizon grows to cover the slower closing.
+//   flow        with banks: the flow into A from the measurements over the last step,
+//               Q_meas = A_A dy/dt + (V_A0 + A_A y)/B dp_A/dt, is compared with the one the
+//               commands give, Q = K_P(t) g(p_S - p_A) - K_T(t) g(p_A - p_T) (mid-step K and
+//               pressures), K(t) from the
+//               supervisor's own copy of the valves driven by the commands (delays, ramps and
+//               known faults in). Candidates: a tank valve that should be open (x > 0.5) but
+//               passes nothing (its K_i x_i g_T missing) and a supply valve that should be
+//               closed (x < 0.1) but passes K_j g_P, each judged only across >= 1 MPa. An
+//               excess above flow_excess_fraction of the best-matching candidate's flow (and
+//               above flow_min_share of the full tank flow K_T,all g_T: what the check guards is
+//               the closing authority, and the smallest valves are within the measurement noise)
+//               for flow_check_ms, the same candidate throughout (not in the safe state), is a
+//               valve that does not follow its command: that candidate is taken as stuck (closed /
+//               open), the authority drops, the inner controller is told (OnValveFault, when
+//               tell_detected_faults) and valve_fault_action is requested. (Less inflow than
+//               commanded, i.e. a supply valve stuck closed or a tank valve stuck open, does not
+//               slow a closing and is left to the tracking monitor.) Before that, from the first
+//               step with such an excess Q_x, the collision check of that step already uses
+//               min(a, 1 - Q_x / (K_T,all g(p_A - p_T))): the closing flow the safe state lacks.
 //   crank       the measured angle must advance by 6 rpm dt (+-crank_tolerance of it) per step.
 //               On loss a virtual angle theta_last + 6 rpm (t - t_last) takes over (the
 //               reference is re-sampled there from the runner's reference generator) for at most
@@ -46,6 +73,7 @@
 #include "core/crank_angle.h"
 #include "mbdc/controller.h"
 #include "mbdc/reference_generator.h"
+#include "valvebank/valve_bank.h"
 
 namespace digihyd {
 
@@ -77,6 +105,7 @@ enum class SupervisorEventKind : std::uint8_t {
   kTrackingError,
   kSupplyLow,
   kShutdownComplete,
+  kValveFlowFault,
 };
 std::string_view SupervisorEventKindName(SupervisorEventKind k);  // "position_jump", ...
 
@@ -107,6 +136,15 @@ struct SupervisorParams {
   SupervisorAction piston_zone_action = SupervisorAction::kContinue;
   double collision_check_speed_m_s = 1.7;
   SupervisorAction collision_action = SupervisorAction::kFastShutdown;
+  // Closing authority and the flow check (banks only).
+  double closing_pressure_pa = 8e6;  // p_A of a spring-driven closing, (F_spring + p_B A_B)/A_A
+  double min_authority = 0.1;
+  bool flow_check = true;
+  double flow_excess_fraction = 0.8;  // faults measured 1.0-1.1, model error 0.61-0.65
+  double flow_min_share = 0.15;       // of the full tank flow K_T,all g(p_A - p_T)
+  double flow_check_s = 0.4e-3;
+  bool tell_detected_faults = true;
+  SupervisorAction valve_fault_action = SupervisorAction::kLimp;
   // Crank-angle sensor.
   double crank_tolerance = 0.5;  // of the expected advance per step
   double crank_loss_max_deg = 360.0;
@@ -138,8 +176,10 @@ struct SupervisorParams {
 // crank_loss_action, position_min_mm, position_max_mm, max_speed_m_s, frozen_ms,
 // frozen_min_speed_m_s, position_fault_action, warn_error_mm, limp_error_mm, shutdown_error_mm,
 // fast_shutdown_error_mm, trigger_ms, supply_limp_fraction, supply_shutdown_fraction,
-// limp_lift_fraction, seated_position_mm, settle_ms). Actions: continue | limp |
-// controlled_shutdown | fast_shutdown. Bad input: ConfigError naming file, line and key.
+// limp_lift_fraction, seated_position_mm, settle_ms, closing_pressure_mpa, min_authority,
+// flow_check, flow_excess_fraction, flow_min_share, flow_check_ms, tell_detected_faults,
+// valve_fault_action). Actions: continue | limp | controlled_shutdown | fast_shutdown. Bad input:
+// ConfigError naming file, line and key.
 SupervisorParams LoadSupervisorSection(const ConfigNode& supervisor);
 
 // What the supervisor needs from the rest of the system.
@@ -147,10 +187,17 @@ struct SupervisorContext {
   double period_s = 0.2e-3;
   double supply_pressure_pa = 25e6;        // the pump's set pressure
   EngineGeometry geometry;                 // piston curve and its safety zone
-  int supply_valves = 0, tank_valves = 0;  // 0: proportional valve
+  int supply_valves = 0, tank_valves = 0;  // 0: proportional valve (must match the banks)
   // Where the reference is re-sampled during a crank-angle loss (not owned; may be null: the
   // loss then leads straight to crank_loss_action).
   const ReferenceGenerator* reference = nullptr;
+  // Banks (not owned; null: proportional valve, no flow check and authority 1) and chamber A.
+  const ValveBank* supply_bank = nullptr;
+  const ValveBank* tank_bank = nullptr;
+  double area_a_m2 = 7.07e-4;
+  double dead_volume_a_m3 = 4.7e-5;
+  double bulk_modulus_pa = 1.2e9;
+  double orifice_transition_pa = 0.05e6;
 };
 
 class SafetySupervisor final : public Controller {
@@ -164,12 +211,20 @@ class SafetySupervisor final : public Controller {
   void Step(const Measurements& m, const ReferenceSample& ref, ValveCommand* out) override;
   void FollowCommand(const Measurements& m, const ReferenceSample& ref,
                      const ValveCommand& applied) override;
-  void OnValveFault(ValveEdge edge, int index, ValveFault fault, double factor) override {
-    inner_->OnValveFault(edge, index, fault, factor);
-  }
+  // Records the fault for the closing authority, then tells the inner controller.
+  void OnValveFault(ValveEdge edge, int index, ValveFault fault, double factor) override;
   CycleEndNote EndCycle(bool advance_moved) override { return inner_->EndCycle(advance_moved); }
 
   SupervisorMode mode() const { return mode_; }
+  // The closing authority a (1: healthy banks, see the header comment).
+  double closing_authority() const { return authority_; }
+  // Valves known (told or detected) stuck: bit i of the edge's bank.
+  std::uint32_t stuck_closed(ValveEdge edge) const {
+    return edge == ValveEdge::kSupply ? stuck_closed_p_ : stuck_closed_t_;
+  }
+  std::uint32_t stuck_open(ValveEdge edge) const {
+    return edge == ValveEdge::kSupply ? stuck_open_p_ : stuck_open_t_;
+  }
   bool crank_virtual() const { return crank_lost_; }
   // The piston limit c(theta) on the reference at engine speed rpm (see the header comment).
   double PistonLimitM(double theta_deg, double rpm) const {
@@ -201,6 +256,11 @@ class SafetySupervisor final : public Controller {
   void CheckCrank(const Measurements& m, double* crank_deg);
   void CheckPosition(const Measurements& m, double crank, const ReferenceSample& ref);
   void SafeCommand(ValveCommand* out) const;
+  void RecordValveFault(ValveEdge edge, int index, ValveFault fault);
+  void UpdateAuthority(double p_tank_pa);
+  // Conductance of a code once settled, with the known faults [m^3/s/sqrt(Pa)].
+  double CodeK(ValveEdge edge, std::uint32_t code) const;
+  void CheckFlow(const Measurements& m, double crank, double dt);
   // The closing ramp `since_s` after it started at ramp_start_m_: position and velocity.
   void ClosingRamp(double since_s, double* y_m, double* v_m_s) const;
 
@@ -237,6 +297,14 @@ class SafetySupervisor final : public Controller {
   // Trigger timers [s].
   double warn_for_s_ = 0.0, limp_for_s_ = 0.0, shutdown_for_s_ = 0.0, fast_for_s_ = 0.0;
   double supply_limp_for_s_ = 0.0, supply_shutdown_for_s_ = 0.0;
+  // Closing authority and the flow check.
+  std::uint32_t stuck_closed_p_ = 0, stuck_open_p_ = 0, stuck_closed_t_ = 0, stuck_open_t_ = 0;
+  double authority_ = 1.0;
+  double step_authority_ = 1.0;         // this step's, with the excess seen before identification
+  ValveBankState valves_p_, valves_t_;  // own copy of the valves, driven by the commands
+  double last_p_a_pa_ = 0.0, last_p_tank_pa_ = 0.0, last_p_supply_pa_ = 0.0;
+  double excess_for_s_ = 0.0;
+  int excess_candidate_ = -1;  // 16 * (tank edge) + valve of the excess being timed
 };
 
 }  // namespace digihyd

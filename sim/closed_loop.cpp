@@ -59,6 +59,14 @@ class Runner final : public StepObserver {
       sc.supply_valves = banks_ ? supply_->valve_count() : 0;
       sc.tank_valves = banks_ ? tank_->valve_count() : 0;
       sc.reference = &refgen_;
+      if (banks_) {
+        sc.supply_bank = &*supply_;
+        sc.tank_bank = &*tank_;
+      }
+      sc.area_a_m2 = cfg.plant.geometry.area_a_m2;
+      sc.dead_volume_a_m3 = cfg.plant.geometry.dead_volume_a_m3;
+      sc.bulk_modulus_pa = cfg.plant.oil.bulk_modulus_pa;
+      sc.orifice_transition_pa = cfg.plant.oil.orifice_transition_pa;
       auto s =
           std::make_unique<SafetySupervisor>(cfg.controller.supervisor, sc, std::move(controller_));
       supervisor_ = s.get();

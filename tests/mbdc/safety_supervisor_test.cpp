@@ -2,11 +2,15 @@
 
 #include <cmath>
 #include <memory>
+#include <string>
 
 #include <gtest/gtest.h>
 
 #include "core/config.h"
 #include "core/lift_profile.h"
+#include "core/orifice.h"
+#include "valvebank/bank_config.h"
+#include "valvebank/valve_bank.h"
 
 namespace digihyd {
 namespace {
@@ -21,7 +25,8 @@ class RecordingController final : public Controller {
     last_ref = ref;
     ++steps;
     *out = ValveCommand{};
-    out->supply_code = 1;
+    out->supply_code = supply_code;
+    out->tank_code = tank_code;
     out->spool_demand = 0.5;
   }
   void FollowCommand(const Measurements& m, const ReferenceSample& ref,
@@ -31,7 +36,8 @@ class RecordingController final : public Controller {
     last_followed = applied;
     ++follows;
   }
-  void OnValveFault(ValveEdge, int index, ValveFault fault, double) override {
+  void OnValveFault(ValveEdge edge, int index, ValveFault fault, double) override {
+    fault_edge = edge;
     fault_index = index;
     last_fault = fault;
   }
@@ -39,16 +45,23 @@ class RecordingController final : public Controller {
   ReferenceSample last_ref;
   ValveCommand last_followed;
   int steps = 0, follows = 0, fault_index = -1;
+  std::uint32_t supply_code = 1, tank_code = 0;
+  ValveEdge fault_edge = ValveEdge::kSupply;
   ValveFault last_fault = ValveFault::kHealthy;
 };
 
-constexpr double kPeriod = 0.2e-3, kRpm = 900.0;
+constexpr double kPeriod = 0.2e-3, kRpm = 900.0, kTankPa = 0.2e6;
 
 // Consecutive control steps of an engine at constant speed.
 struct Fixture {
-  explicit Fixture(SupervisorParams p = {}, const ReferenceGenerator* refgen = nullptr) {
+  explicit Fixture(SupervisorParams p = {}, const ReferenceGenerator* refgen = nullptr,
+                   bool with_banks = false) {
     p.enabled = true;
     SupervisorContext c;
+    if (with_banks) {
+      c.supply_bank = &banks.supply;
+      c.tank_bank = &banks.tank;
+    }
     c.period_s = kPeriod;
     c.supply_pressure_pa = 25e6;
     c.supply_valves = 3;
@@ -60,13 +73,16 @@ struct Fixture {
   }
   double TimeS() const { return static_cast<double>(k) * kPeriod; }
   double CrankDeg() const { return WrapCrankAngleDeg(CrankRateDegPerS(kRpm) * TimeS()); }
-  ValveCommand Step(double y, const ReferenceSample& ref, double p_supply = 25e6) {
+  ValveCommand Step(double y, const ReferenceSample& ref, double p_supply = 25e6,
+                    double p_a = 8e6) {
     Measurements m;
     m.time_s = TimeS();
     m.crank_deg = CrankDeg();
     m.rpm = kRpm;
     m.position_m = y;
     m.p_supply_pa = p_supply;
+    m.p_a_pa = p_a;
+    m.p_tank_pa = kTankPa;
     ValveCommand out;
     sup->Step(m, ref, &out);
     ++k;
@@ -82,6 +98,19 @@ struct Fixture {
     }
     return false;
   }
+  // Every event as text (failure messages).
+  std::string Events() const {
+    std::string s;
+    for (int i = 0; i < sup->event_count(); ++i) {
+      s += std::string(SupervisorEventKindName(sup->event(i).kind)) + ": " +
+           DescribeSupervisorEvent(sup->event(i)) + "\n";
+    }
+    return s;
+  }
+  struct Banks {
+    ValveBank supply{DefaultValveBanksConfig().supply_bank};
+    ValveBank tank{DefaultValveBanksConfig().tank_bank};
+  } banks;
   long k = 0;
   RecordingController* rec = nullptr;
   std::unique_ptr<SafetySupervisor> sup;
@@ -103,6 +132,13 @@ SupervisorParams Lenient(int startup_strokes = 0) {
   p.startup_strokes = startup_strokes;
   p.max_speed_m_s = 1e3;
   p.frozen_min_speed_m_s = 1e3;
+  return p;
+}
+
+// Lenient, and the run may start with the valve open (the flow-check tests start at a lift).
+SupervisorParams StartsOpen() {
+  SupervisorParams p = Lenient();
+  p.startup_offset_tolerance_m = 0.02;
   return p;
 }
 
@@ -293,25 +329,137 @@ TEST(SafetySupervisorTest, FaultHookReachesTheTrackingController) {
   EXPECT_EQ(f.rec->last_fault, ValveFault::kStuckClosed);
 }
 
+// a = (K_T,avail g(p_c - p_T) - K_P,stuck g(p_S - p_c)) / (K_T,all g(p_c - p_T)).
+TEST(SafetySupervisorTest, StuckValvesLowerTheClosingAuthorityByTheSafeStatesFlow) {
+  Fixture f(Lenient(), nullptr, true);
+  EXPECT_DOUBLE_EQ(f.sup->closing_authority(), 1.0);
+  const ValveBank& t = f.banks.tank;
+  const ValveBank& s = f.banks.supply;
+  const double k_all = t.FullFlowCoefficient();
+  f.sup->OnValveFault(ValveEdge::kTank, 2, ValveFault::kStuckClosed, 1.0);
+  EXPECT_EQ(f.rec->fault_index, 2);  // still forwarded
+  const double k3 = t.valve(2).NominalFlowCoefficient();
+  EXPECT_NEAR(f.sup->closing_authority(), (k_all - k3) / k_all, 1e-12);
+  f.sup->OnValveFault(ValveEdge::kTank, 2, ValveFault::kHealthy, 1.0);
+  EXPECT_DOUBLE_EQ(f.sup->closing_authority(), 1.0);
+  f.sup->OnValveFault(ValveEdge::kSupply, 2, ValveFault::kStuckOpen, 1.0);
+  const double pc = SupervisorParams{}.closing_pressure_pa, dpt = 0.05e6;
+  const double p_t = 101325.0;  // before the first step: atmospheric
+  const double g_t = OrificeG(pc - p_t, dpt), g_p = OrificeG(25e6 - pc, dpt);
+  EXPECT_NEAR(f.sup->closing_authority(),
+              (k_all * g_t - s.valve(2).NominalFlowCoefficient() * g_p) / (k_all * g_t), 1e-12);
+  EXPECT_EQ(f.sup->stuck_open(ValveEdge::kSupply), 4u);
+  EXPECT_LT(f.sup->closing_authority(), 0.6);
+}
+
+TEST(SafetySupervisorTest, LowAuthorityTripsTheCollisionCheckEarlier) {
+  // A lift the healthy bank can still close in front of the piston but one with its largest
+  // tank valve stuck closed cannot.
+  auto trips = [](bool fault) {
+    SupervisorParams p = Lenient();
+    p.flow_check = false;  // the test's lift jump is no flow evidence
+    Fixture f(p, nullptr, true);
+    if (fault) f.sup->OnValveFault(ValveEdge::kTank, 2, ValveFault::kStuckClosed, 1.0);
+    const double a = f.sup->closing_authority();
+    while (f.CrankDeg() < 250.0) f.Step(0.0, Closed());
+    const double healthy = f.sup->PistonLimitM(f.CrankDeg(), kRpm, 1.7);
+    const double faulty = f.sup->PistonLimitM(f.CrankDeg(), kRpm, 1.7 * (fault ? a : 0.43));
+    EXPECT_GT(healthy, faulty + 1e-3);
+    const double y = 0.5 * (healthy + faulty);
+    f.rec->tank_code = 0;
+    f.Step(y, Lift(0.017));
+    return f.Logged(SupervisorEventKind::kCollisionRisk, SupervisorAction::kFastShutdown);
+  };
+  EXPECT_FALSE(trips(false));
+  EXPECT_TRUE(trips(true));
+}
+
+// Chamber A sees no outflow (lift and p_A constant) while the largest tank valve is commanded
+// open alone: that valve is stuck closed.
+TEST(SafetySupervisorTest, FlowCheckFindsATankValveThatDoesNotOpen) {
+  Fixture f(StartsOpen(), nullptr, true);
+  f.k = 167;  // 180 deg: the piston far away
+  f.rec->supply_code = 0;
+  f.rec->tank_code = 4;
+  for (int i = 0; i < 20; ++i) f.Step(0.010, Lift(0.010), 25e6, 8e6);
+  EXPECT_EQ(f.sup->stuck_closed(ValveEdge::kTank), 4u) << f.Events();
+  EXPECT_EQ(f.rec->fault_edge, ValveEdge::kTank);  // told
+  EXPECT_EQ(f.rec->fault_index, 2);
+  EXPECT_EQ(f.rec->last_fault, ValveFault::kStuckClosed);
+  EXPECT_TRUE(f.Logged(SupervisorEventKind::kValveFlowFault, SupervisorAction::kLimp));
+  EXPECT_EQ(f.sup->mode(), SupervisorMode::kLimp);
+  EXPECT_LT(f.sup->closing_authority(), 0.5);
+}
+
+TEST(SafetySupervisorTest, FlowCheckAcceptsAClosingThatPassesTheCommandedFlow) {
+  Fixture f(StartsOpen(), nullptr, true);
+  f.k = 167;  // 180 deg: the piston far away
+  f.rec->supply_code = 0;
+  f.rec->tank_code = 4;
+  const double pa = 8e6;
+  const double v =
+      -f.banks.tank.valve(2).NominalFlowCoefficient() * OrificeG(pa - kTankPa, 0.05e6) / 7.07e-4;
+  double y = 0.015;
+  // The valve, commanded at the first step, opens after its delay, along its ramp: the lift
+  // falls at x(t) Q_T / A_A.
+  const OnOffValve& valve = f.banks.tank.valve(2);
+  OnOffValveState state;
+  valve.Command(true, f.TimeS(), &state);
+  for (int i = 0; i < 20; ++i) {
+    const double t = f.TimeS();
+    y += v * 0.5 * (valve.Opening(t, state) + valve.Opening(t - kPeriod, state)) * kPeriod;
+    f.Step(y, Lift(y), 25e6, pa);
+  }
+  EXPECT_LT(y, 0.015 - 10 * kPeriod * std::abs(v));  // it did close
+  EXPECT_EQ(f.sup->stuck_closed(ValveEdge::kTank), 0u);
+  EXPECT_EQ(f.sup->event_count(), 0) << f.Events();
+  EXPECT_DOUBLE_EQ(f.sup->closing_authority(), 1.0);
+}
+
+// Nothing commanded open, yet the valve opens at the flow of the largest supply valve.
+TEST(SafetySupervisorTest, FlowCheckFindsASupplyValveStuckOpen) {
+  Fixture f(StartsOpen(), nullptr, true);
+  f.k = 167;  // 180 deg: the piston far away
+  f.rec->supply_code = 0;
+  f.rec->tank_code = 0;
+  const double pa = 10e6;
+  const double v =
+      f.banks.supply.valve(2).NominalFlowCoefficient() * OrificeG(25e6 - pa, 0.05e6) / 7.07e-4;
+  double y = 0.005;
+  for (int i = 0; i < 10; ++i) {
+    y += v * kPeriod;
+    f.Step(y, Lift(0.005), 25e6, pa);
+  }
+  EXPECT_EQ(f.sup->stuck_open(ValveEdge::kSupply), 4u) << f.Events();
+  EXPECT_EQ(f.rec->last_fault, ValveFault::kStuckOpen);
+  EXPECT_LT(f.sup->closing_authority(), 0.6);
+}
+
 TEST(SafetySupervisorTest, ResetForgetsModeAndEvents) {
   Fixture f;
   f.Step(0.002, Closed());
   ASSERT_EQ(f.sup->mode(), SupervisorMode::kSafeState);
+  f.sup->OnValveFault(ValveEdge::kTank, 2, ValveFault::kStuckClosed, 1.0);
   f.sup->Reset();
   EXPECT_EQ(f.sup->mode(), SupervisorMode::kNormal);
+  EXPECT_EQ(f.sup->stuck_closed(ValveEdge::kTank), 0u);
   EXPECT_EQ(f.sup->event_count(), 0);
 }
 
 TEST(SafetySupervisorTest, SectionLoaderReadsUnitsAndRejectsBadLevels) {
   const ConfigNode ok = ConfigNode::FromString(
       "supervisor: {enabled: true, limp_error_mm: 2, frozen_ms: 3, position_fault_action: "
-      "controlled_shutdown}\n",
+      "controlled_shutdown, closing_pressure_mpa: 7, flow_check_ms: 0.6, valve_fault_action: "
+      "fast_shutdown}\n",
       "s.yaml");
   const SupervisorParams p = LoadSupervisorSection(ok.Section("supervisor"));
   EXPECT_TRUE(p.enabled);
   EXPECT_DOUBLE_EQ(p.limp_error_m, 2e-3);
   EXPECT_DOUBLE_EQ(p.frozen_s, 3e-3);
   EXPECT_EQ(p.position_fault_action, SupervisorAction::kControlledShutdown);
+  EXPECT_DOUBLE_EQ(p.closing_pressure_pa, 7e6);
+  EXPECT_DOUBLE_EQ(p.flow_check_s, 0.6e-3);
+  EXPECT_EQ(p.valve_fault_action, SupervisorAction::kFastShutdown);
   const ConfigNode bad =
       ConfigNode::FromString("supervisor:\n  warn_error_mm: 4\n  limp_error_mm: 2\n", "s.yaml");
   try {

@@ -136,8 +136,7 @@ TEST(FaultInjectorTest, SupplyDropAndLatePistonAreReportedToTheRunner) {
 }
 
 // Closed loop: the default 3+3 MBDC case with one fault from cycle 2 (the shipped example).
-std::string ExampleWithFault(const std::string& fault, bool supervised,
-                             double check_speed_m_s = 0.0) {
+std::string ExampleWithFault(const std::string& fault, bool supervised) {
   const char* dir = std::getenv("DIGIHYD_SOURCE_DIR");
   std::ifstream f(std::string(dir ? dir : ".") + "/configs/w20-exhaust-3p3-faults.yaml");
   std::stringstream ss;
@@ -148,9 +147,6 @@ std::string ExampleWithFault(const std::string& fault, bool supervised,
   text.replace(a, b - a, "  - " + fault);
   const std::size_t e = text.find("    enabled: true");
   if (!supervised) text.replace(e, 17, "    enabled: false");
-  if (check_speed_m_s > 0.0) {
-    text.insert(e, "    collision_check_speed_m_s: " + std::to_string(check_speed_m_s) + "\n");
-  }
   return text;
 }
 
@@ -163,9 +159,8 @@ struct Outcome {
   std::vector<std::string> actions;
 };
 
-Outcome RunWithFault(const std::string& fault, bool supervised, double check_speed_m_s = 0.0) {
-  const RunConfig c =
-      ParseRunConfig(ExampleWithFault(fault, supervised, check_speed_m_s), "faults.yaml");
+Outcome RunWithFault(const std::string& fault, bool supervised) {
+  const RunConfig c = ParseRunConfig(ExampleWithFault(fault, supervised), "faults.yaml");
   const RunResult r = RunClosedLoop(c);
   Outcome o;
   o.relief_pa = c.plant.supply.ReliefCrackPressurePa();
@@ -202,30 +197,14 @@ bool Has(const Outcome& o, const std::string& a) {
 struct FaultCase {
   const char* fault;
   const char* expected_action;  // kind:action the supervisor must log
-  // collision_check_speed_m_s (0: the default 1.7 m/s). A stuck-open supply valve at full lift
-  // needs 1.5 m/s: the valve then closes in time, but 1.5 m/s trips a healthy 20-cycle run once.
-  double check_speed_m_s = 0.0;
 };
-
-// Known miss (README, "Safety supervisor"): a tank valve stuck closed that the MBDC is not
-// told of. The supervisor triggers the fast shutdown, but the closing valve still grazes the
-// piston by 6 um in the fault cycle (it kept 0.06 mm before the integrator and gain-schedule
-// changes of this session; unsupervised it hits it by 1.48 mm). Checked here: the trigger, the
-// pressures, the seated end, and that the graze stays within 20 um.
-TEST(SupervisedFaultKnownMissTest, TankValveStuckClosedNotToldGrazesThePistonAtMost20um) {
-  const Outcome o = RunWithFault(
-      "{kind: valve_stuck_closed, edge: tank, valve: 3, told: false, cycle: 2}", true, 0.0);
-  EXPECT_GT(o.min_clearance_m, -20e-6);
-  EXPECT_LE(o.max_pressure_pa, o.relief_pa);
-  EXPECT_TRUE(o.ends_seated);
-  EXPECT_TRUE(Has(o, "collision_risk:fast_shutdown"));
-}
 
 class SupervisedFaultTest : public ::testing::TestWithParam<FaultCase> {};
 
-// The safety outcome of controllers.md §7 for every fault class, with the supervisor on.
+// The safety outcome of controllers.md §7 for every fault class, with the supervisor on at its
+// defaults (collision check 1.7 m/s scaled by the closing authority, flow check on).
 TEST_P(SupervisedFaultTest, ValveMissesThePistonPressuresStayBelowReliefAndValveEndsSeated) {
-  const Outcome o = RunWithFault(GetParam().fault, true, GetParam().check_speed_m_s);
+  const Outcome o = RunWithFault(GetParam().fault, true);
   EXPECT_GT(o.min_clearance_m, 0.0);
   EXPECT_LE(o.max_pressure_pa, o.relief_pa);
   EXPECT_TRUE(o.ends_seated);
@@ -235,13 +214,18 @@ TEST_P(SupervisedFaultTest, ValveMissesThePistonPressuresStayBelowReliefAndValve
 INSTANTIATE_TEST_SUITE_P(
     FaultClasses, SupervisedFaultTest,
     ::testing::Values(
+        // Told: the authority drops to 0.53 at once, the collision check trips in the dwell.
         FaultCase{"{kind: valve_stuck_open, edge: supply, valve: 3, told: true, cycle: 2, "
                   "crank_deg: 200}",
-                  "collision_risk:fast_shutdown", 1.5},
+                  "collision_risk:fast_shutdown"},
+        // Not told: the flow check finds the valve 0.4 ms after it sticks.
         FaultCase{"{kind: valve_stuck_open, edge: supply, valve: 3, told: false, cycle: 2, "
                   "crank_deg: 200}",
-                  "collision_risk:fast_shutdown", 1.5},
+                  "valve_flow_fault:limp"},
         FaultCase{"{kind: valve_stuck_closed, edge: tank, valve: 3, told: true, cycle: 2}",
+                  "collision_risk:fast_shutdown"},
+        // Not told: the first excess inflow when the MBDC relies on that valve trips the check.
+        FaultCase{"{kind: valve_stuck_closed, edge: tank, valve: 3, told: false, cycle: 2}",
                   "collision_risk:fast_shutdown"},
         FaultCase{"{kind: position_frozen, cycle: 2, crank_deg: 140}",
                   "position_frozen:fast_shutdown"},
@@ -252,6 +236,15 @@ INSTANTIATE_TEST_SUITE_P(
         FaultCase{"{kind: crank_loss, cycle: 2, crank_deg: 250}", "crank_loss:virtual_angle"},
         FaultCase{"{kind: supply_drop, drop_mpa: 12, cycle: 2}", "startup_strokes:reduced_lift"},
         FaultCase{"{kind: late_piston, delay_deg: 40, cycle: 2}", "collision_risk:fast_shutdown"}));
+
+TEST(SupervisedFaultTest, AStuckOpenSupplyValveFoundByTheFlowCheckShutsDownInTheDwell) {
+  const Outcome o = RunWithFault(
+      "{kind: valve_stuck_open, edge: supply, valve: 3, told: false, cycle: 2, crank_deg: 200}",
+      true);
+  EXPECT_TRUE(Has(o, "valve_flow_fault:limp"));
+  EXPECT_TRUE(Has(o, "collision_risk:fast_shutdown"));
+  EXPECT_GT(o.min_clearance_m, 5e-3);  // shut down in the dwell, long before the piston
+}
 
 TEST(UnsupervisedFaultTest, TheSameFaultsHitThePistonWithoutTheSupervisor) {
   EXPECT_LT(RunWithFault("{kind: late_piston, delay_deg: 40, cycle: 2}", false).min_clearance_m,
