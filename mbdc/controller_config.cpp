@@ -8,8 +8,8 @@
 #include <filesystem>
 
 #include "mbdc/computation_delay.h"
-#include "mbdc/ilc_store.h"
 #include "mbdc/gain_schedule.h"
+#include "mbdc/ilc_store.h"
 
 namespace digihyd {
 namespace {
@@ -145,6 +145,7 @@ IlcParams LoadIlc(const ConfigNode& c) {
   p.event_threshold_m =
       c.Number("event_threshold_mm", p.event_threshold_m / mm, Range::NonNegative()) * mm;
   p.correct_derivatives = c.Boolean("correct_derivatives", p.correct_derivatives);
+  p.repeatable_only = c.Boolean("repeatable_only", p.repeatable_only);
   p.store_file = c.String("store_file", "");
   if (!p.store_file.empty() && std::filesystem::path(p.store_file).is_relative() &&
       !c.File().empty() && c.File().front() != '<') {

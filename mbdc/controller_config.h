@@ -35,6 +35,7 @@
 //           q_filter_cutoff_harmonic: 10 (0: off), segments: false, supervision: true,
 //           tolerance_mm: 0.05, monitor_margin: 0.2, grow_cycles: 3, reset_gain_factor: 0.5,
 //           max_correction_mm: 3, event_threshold_mm: 0.1, correct_derivatives: true,
+//           repeatable_only: false (learn only what the last two cycles agree on),
 //           store_file: "" (relative to the configuration file)}
 //                                              mbdc/ilc.h; over every kind (outermost layer)
 //     supervisor: {enabled: false, ...}        mbdc/safety_supervisor.h; every kind

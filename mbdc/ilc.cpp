@@ -47,6 +47,7 @@ IlcController::IlcController(const IlcParams& params, const IlcPoint& point,
   initial_ = std::move(initial_correction);
   delta_ = initial_;
   error_.assign(n_, 0.0);
+  last_error_.assign(n_, 0.0);
   target_.assign(n_, 0.0);
   seen_.assign(n_, 0);
   update_.assign(n_, 0.0);
@@ -71,6 +72,7 @@ void IlcController::Reset() {
   std::fill(seen_.begin(), seen_.end(), 0);
   for (Segment& s : seg_) s = Segment{params_.gain};
   has_prev_ = false;
+  has_last_error_ = false;
   last_sum_total_ = 0.0;
   updates_ = resets_ = 0;
   inner_->Reset();
@@ -179,6 +181,7 @@ CycleEndNote IlcController::EndCycle(bool advance_moved) {
   for (unsigned char s : seen_) seen += s;
   if (seen < n_) {  // a partial cycle (the run started mid-cycle): nothing to learn from
     std::fill(seen_.begin(), seen_.end(), 0);
+    has_last_error_ = false;
     return note;
   }
   const int m = params_.lead_points;
@@ -231,9 +234,18 @@ CycleEndNote IlcController::EndCycle(bool advance_moved) {
       g.last_sum = sum[s];
     }
   }
+  // The error learned from: this cycle's, or the part of it the last cycle repeated.
+  auto learn_error = [&](int j) {
+    const double e = error_[j];
+    if (!params_.repeatable_only) return e;
+    if (!has_last_error_) return 0.0;
+    const double p = last_error_[j];
+    if ((e > 0.0) != (p > 0.0) || e == 0.0 || p == 0.0) return 0.0;
+    return e > 0.0 ? std::min(e, p) : std::max(e, p);
+  };
   if (!advance_moved) {
     for (int k = 0; k < n_; ++k) {
-      const double e = error_[(k + m) % n_];
+      const double e = learn_error((k + m) % n_);
       const Segment& g = seg_[SegmentOf(k)];
       update_[k] = learned(k) && !g.stopped && std::abs(e) > params_.tolerance_m ? g.gain * e : 0.0;
     }
@@ -245,6 +257,9 @@ CycleEndNote IlcController::EndCycle(bool advance_moved) {
     }
     ++updates_;
   }
+  // Kept for the repeatable mode (a cycle that moved the advance is still a measured cycle).
+  std::copy(error_.begin(), error_.end(), last_error_.begin());
+  has_last_error_ = true;
   std::fill(seen_.begin(), seen_.end(), 0);
   return note;
 }

@@ -22,6 +22,12 @@
 //     its initial value, clears S_min and scales the segment's gain by reset_gain_factor.
 // No learning from a cycle in which the delay compensation moved the advance.
 //
+// Repeatable mode (repeatable_only): a discrete inner loop (the MBDC's switching decisions)
+// leaves a cycle-to-cycle error that the next cycle does not repeat, and learning it injects it
+// into the reference. The update then uses only the part of the error the last two cycles
+// agree on: e_rep(k) = sign(e_i) min(|e_i(k)|, |e_{i-1}(k)|) where both have the same sign,
+// else 0 (the first cycle after a start or a skipped cycle learns nothing).
+//
 // Step() interpolates and records (no allocation). EndCycle() (between cycles) updates, with
 // buffers sized at construction (no allocation either).
 
@@ -53,6 +59,7 @@ struct IlcParams {
   // Also add the correction's velocity and acceleration to the reference's (false: position
   // only, the inner controller's feedforward stays that of the profile).
   bool correct_derivatives = true;
+  bool repeatable_only = false;
   std::string store_file;  // "": none; else loaded at start (if it exists), saved by the runner
 };
 
@@ -120,6 +127,8 @@ class IlcController final : public Controller {
   std::vector<double> initial_, delta_;
   // This cycle's samples at the grid points.
   std::vector<double> error_, target_;
+  std::vector<double> last_error_;  // the previous cycle's error (repeatable mode)
+  bool has_last_error_ = false;
   std::vector<unsigned char> seen_;
   std::vector<double> update_;
   std::vector<unsigned char> segment_of_;

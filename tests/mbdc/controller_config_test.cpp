@@ -193,7 +193,7 @@ TEST(ControllerConfigTest, StateKindAndIlcLayer) {
   const ControllerConfig c = Load(
       "controller:\n  kind: state\n  state: {kp_close_per_m: 150, sections_mm: [3, 14],\n"
       "    ref_kv_s_per_m: [0.1, 0.2, 0.3]}\n  ilc: {gain: 0.2, lead_points: 3, segments: true,\n"
-      "    tolerance_mm: 0.1}\n");
+      "    tolerance_mm: 0.1, repeatable_only: true}\n");
   EXPECT_EQ(c.kind, ControllerKind::kState);
   EXPECT_DOUBLE_EQ(c.state.kp_close_per_m, 150.0);
   EXPECT_DOUBLE_EQ(c.state.section_upper_m[0], 3e-3);
@@ -203,6 +203,7 @@ TEST(ControllerConfigTest, StateKindAndIlcLayer) {
   EXPECT_EQ(c.ilc.lead_points, 3);
   EXPECT_TRUE(c.ilc.segments);
   EXPECT_DOUBLE_EQ(c.ilc.tolerance_m, 0.1e-3);
+  EXPECT_TRUE(c.ilc.repeatable_only);
   // The factory puts the ILC outermost, over the closed-phase wrapper.
   auto made = MakeController(c, ControllerContext{});
   EXPECT_NE(dynamic_cast<IlcController*>(made.get()), nullptr);

@@ -190,6 +190,58 @@ TEST(IlcTest, SegmentModeStopsOnlyTheDivergingSegment) {
   EXPECT_TRUE(ilc.stopped(0) || ilc.stopped(2) || ilc.resets() > 0);
 }
 
+// A loop that tracks its reference one step late, plus a dwell offset that flips sign every
+// cycle (a non-repeatable error, like the MBDC's switching pattern).
+std::vector<double> DwellCorrectionAfter(bool repeatable, int cycles) {
+  IlcParams p;
+  p.gain = 0.5;
+  p.supervision = false;
+  p.repeatable_only = repeatable;
+  auto inner = std::make_unique<RecordingController>();
+  RecordingController* rec = inner.get();
+  IlcController ilc(p, DefaultPoint(), std::move(inner));
+  const ReferenceGenerator gen(LiftProfile::Polynomial(PolynomialProfileParams{}));
+  const double dt = 0.2e-3, rate = 5400.0;
+  const int steps = static_cast<int>(std::round(720.0 / rate / dt));
+  double y = 0.0;
+  for (int c = 0; c < cycles; ++c) {
+    for (int k = 0; k < steps; ++k) {
+      Measurements m;
+      m.time_s = (c * steps + k) * dt;
+      m.crank_deg = std::fmod(k * dt * rate, 720.0);
+      const bool dwell = m.crank_deg > 200.0 && m.crank_deg < 280.0;
+      m.position_m = y + (dwell ? (c % 2 == 0 ? 0.3e-3 : -0.3e-3) : 0.0);
+      ReferenceSample r;
+      gen.Sample(m.crank_deg, 900.0, &r);
+      ValveCommand out;
+      ilc.Step(m, r, &out);
+      y = rec->last.position_m;
+    }
+    ilc.EndCycle(false);
+  }
+  return ilc.correction_m();
+}
+
+TEST(IlcTest, RepeatableModeLearnsOnlyWhatTheLastTwoCyclesAgreeOn) {
+  // After one cycle there is nothing to compare with: no update.
+  for (double d : DwellCorrectionAfter(true, 1)) EXPECT_EQ(d, 0.0);
+  // The alternating dwell offset: the plain ILC learns each cycle's sign, the repeatable one
+  // learns nothing there (grid points of 210..270 deg, the lead of 2 points in).
+  const std::vector<double> plain = DwellCorrectionAfter(false, 5);
+  const std::vector<double> rep = DwellCorrectionAfter(true, 5);
+  double plain_peak = 0.0, rep_peak = 0.0;
+  for (int k = 103; k < 133; ++k) {
+    plain_peak = std::max(plain_peak, std::abs(plain[k]));
+    rep_peak = std::max(rep_peak, std::abs(rep[k]));
+  }
+  EXPECT_GT(plain_peak, 0.05e-3);
+  EXPECT_LT(rep_peak, 0.02e-3);
+  // The repeatable lag error of the lift is still learned.
+  double rep_lift = 0.0;
+  for (int k = 55; k < 95; ++k) rep_lift = std::max(rep_lift, std::abs(rep[k]));
+  EXPECT_GT(rep_lift, 0.05e-3);
+}
+
 TEST(IlcTest, RejectsBadParameters) {
   IlcParams p;
   p.grid_deg = 7.0;  // does not divide 720
