@@ -46,9 +46,21 @@ std::vector<ControllerRow> DefaultRows() {
   const auto p = src("w20-exhaust-p.yaml"), state = src("w20-exhaust-state.yaml");
   const auto mbc = src("w20-exhaust-mbc.yaml"), mbdc = src("w20-exhaust-3p3.yaml");
   const std::vector<ConfigOverride> ilc = {{"controller.ilc.enabled", "true"}};
-  return {
-      {"p", p, {}},          {"state", state, {}},   {"p+ilc", p, ilc},          {"mbc", mbc, {}},
-      {"mbc+ilc", mbc, ilc}, {"mbdc-3p3", mbdc, {}}, {"mbdc-3p3+ilc", mbdc, ilc}};
+  // On the 3+3 MBDC the error is not repeatable from cycle to cycle (switching decisions): the
+  // ILC learns only what the last two cycles agree on, which halves the effective gain, so
+  // q = 0.2. Settled max / rms error at the default point, 30 cycles: MBDC 0.480 / 0.145 mm,
+  // plain ILC 0.508 / 0.151, this 0.490 / 0.130 (40 cycles: 0.480 / 0.148, 0.507 / 0.146,
+  // 0.350 / 0.111).
+  const std::vector<ConfigOverride> ilc_mbdc = {{"controller.ilc.enabled", "true"},
+                                                {"controller.ilc.repeatable_only", "true"},
+                                                {"controller.ilc.gain", "0.2"}};
+  return {{"p", p, {}},
+          {"state", state, {}},
+          {"p+ilc", p, ilc},
+          {"mbc", mbc, {}},
+          {"mbc+ilc", mbc, ilc},
+          {"mbdc-3p3", mbdc, {}},
+          {"mbdc-3p3+ilc", mbdc, ilc_mbdc}};
 }
 
 std::vector<ControllerRow> RowsFromFile(const std::string& path) {
