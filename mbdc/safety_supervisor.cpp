@@ -497,6 +497,13 @@ void SafetySupervisor::CheckFlow(const Measurements& m, double crank, double dt)
   const double q_meas =
       context_.area_a_m2 * (y - last_position_m_) / dt + c_a * (pa - last_p_a_pa_) / dt;
   const double dpt = context_.orifice_transition_pa;
+  // Near tank pressure chamber A may cavitate: its volume then grows at the vapour pressure and
+  // the continuity above says nothing (a stuck-open supply valve keeps p_A high anyway).
+  constexpr double kMinJudgedDpPa = 1e6;  // below it the orifice flows say too little
+  if (std::min(pa, last_p_a_pa_) - m.p_tank_pa < kMinJudgedDpPa) {
+    excess_for_s_ = 0.0;
+    return;
+  }
   // The flows over the step at its mid-step pressures (p_A can move MPa in a step).
   const double pa_mid = 0.5 * (pa + last_p_a_pa_);
   const double dp_p = 0.5 * (m.p_supply_pa + last_p_supply_pa_) - pa_mid;
@@ -511,7 +518,6 @@ void SafetySupervisor::CheckFlow(const Measurements& m, double crank, double dt)
     k_t += tb.valve(i).Conductance(t_mid, valves_t_.valves[i]);
   const double excess = q_meas - (k_p * g_p - k_t * g_t);
   // The candidate whose missing (tank) or extra (supply) flow best matches the excess.
-  constexpr double kMinJudgedDpPa = 1e6;  // below it the orifice flows say too little
   double best_err = std::numeric_limits<double>::infinity(), best_q = 0.0;
   ValveEdge edge = ValveEdge::kTank;
   int index = -1;

@@ -30,7 +30,8 @@
 //               supervisor's own copy of the valves driven by the commands (delays, ramps and
 //               known faults in). Candidates: a tank valve that should be open (x > 0.5) but
 //               passes nothing (its K_i x_i g_T missing) and a supply valve that should be
-//               closed (x < 0.1) but passes K_j g_P, each judged only across >= 1 MPa. An
+//               closed (x < 0.1) but passes K_j g_P, each judged only across >= 1 MPa, and
+//               nothing while p_A is within 1 MPa of tank pressure (A may cavitate). An
 //               excess above flow_excess_fraction of the best-matching candidate's flow (and
 //               above flow_min_share of the full tank flow K_T,all g_T: what the check guards is
 //               the closing authority, and the smallest valves are within the measurement noise)
