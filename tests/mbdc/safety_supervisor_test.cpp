@@ -435,6 +435,22 @@ TEST(SafetySupervisorTest, FlowCheckFindsASupplyValveStuckOpen) {
   EXPECT_LT(f.sup->closing_authority(), 0.6);
 }
 
+// Near tank pressure chamber A cavitates: a valve coasting open with nothing commanded is no
+// evidence of a stuck-open supply valve there.
+TEST(SafetySupervisorTest, FlowCheckSaysNothingWhileChamberAIsAtTankPressure) {
+  Fixture f(StartsOpen(), nullptr, true);
+  f.k = 167;
+  f.rec->supply_code = 0;
+  f.rec->tank_code = 0;
+  double y = 0.010;
+  for (int i = 0; i < 10; ++i) {
+    y += 1.5 * kPeriod;  // 1.5 m/s overshoot on the valve train's momentum
+    f.Step(y, Lift(0.012), 25e6, 0.3e6);
+  }
+  EXPECT_EQ(f.sup->stuck_open(ValveEdge::kSupply), 0u) << f.Events();
+  EXPECT_DOUBLE_EQ(f.sup->closing_authority(), 1.0);
+}
+
 TEST(SafetySupervisorTest, ResetForgetsModeAndEvents) {
   Fixture f;
   f.Step(0.002, Closed());
