@@ -57,8 +57,8 @@
 #include "mbdc/mbc_controller.h"
 #include "mbdc/mbdc_controller.h"
 #include "mbdc/p_controller.h"
-#include "mbdc/state_feedback_controller.h"
 #include "mbdc/safety_supervisor.h"
+#include "mbdc/state_feedback_controller.h"
 
 namespace digihyd {
 
@@ -79,7 +79,7 @@ struct ControllerConfig {
   // Event angles, chamber capacitance, dp_t and latency are filled by MakeController.
   ClosedPhaseParams closed_phase;
   bool ilc_enabled = false;
-  IlcParams ilc;               // learning layer over the whole controller (mbdc/ilc.h)
+  IlcParams ilc;  // learning layer over the whole controller (mbdc/ilc.h)
   // The safety supervisor (mbdc/safety_supervisor.h); the runner wraps the controller in it.
   SupervisorParams supervisor;
   bool kp_open_given = false;  // p.kp_open_per_m was set in the file (else: placeholder)
