@@ -195,7 +195,8 @@ class Runner final : public StepObserver {
       if (!note.kind.empty()) {
         r.events.push_back({t, WrapCrankAngleDeg(clock_.AngleDeg(t)), std::string(note.kind),
                             fmt::format("cycle {}: error sum {:.3f} mm (segment {})", cycle + 1,
-                                        note.value * 1e3, note.segment)});
+                                        note.value * 1e3, note.segment),
+                            ""});
       }
       if (advance_moved) {
         r.events.push_back(
