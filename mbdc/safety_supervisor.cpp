@@ -275,7 +275,6 @@ void SafetySupervisor::Reset() {
   crank_lost_ = false;
   last_crank_deg_ = last_time_s_ = good_crank_deg_ = good_time_s_ = good_rpm_ = 0.0;
   last_position_m_ = frozen_for_s_ = 0.0;
-  stuck_closed_p_ = stuck_open_p_ = stuck_closed_t_ = stuck_open_t_ = 0;
   authority_ = step_authority_ = 1.0;
   if (context_.supply_bank != nullptr) valves_p_ = context_.supply_bank->InitialState();
   if (context_.tank_bank != nullptr) valves_t_ = context_.tank_bank->InitialState();
@@ -428,7 +427,6 @@ void SafetySupervisor::SafeCommand(ValveCommand* out) const {
 }
 
 void SafetySupervisor::OnValveFault(ValveEdge edge, int index, ValveFault fault, double factor) {
-  RecordValveFault(edge, index, fault);
   const ValveBank* bank = edge == ValveEdge::kSupply ? context_.supply_bank : context_.tank_bank;
   if (bank != nullptr && index >= 0 && index < bank->valve_count()) {
     bank->SetFault(index, fault, factor, last_time_s_,
@@ -438,24 +436,26 @@ void SafetySupervisor::OnValveFault(ValveEdge edge, int index, ValveFault fault,
   inner_->OnValveFault(edge, index, fault, factor);
 }
 
-void SafetySupervisor::RecordValveFault(ValveEdge edge, int index, ValveFault fault) {
-  const int n = edge == ValveEdge::kSupply ? context_.supply_valves : context_.tank_valves;
-  if (index < 0 || index >= n) return;
-  const std::uint32_t bit = 1u << index;
-  std::uint32_t& closed = edge == ValveEdge::kSupply ? stuck_closed_p_ : stuck_closed_t_;
-  std::uint32_t& open = edge == ValveEdge::kSupply ? stuck_open_p_ : stuck_open_t_;
-  closed &= ~bit;
-  open &= ~bit;
-  if (fault == ValveFault::kStuckClosed) closed |= bit;
-  if (fault == ValveFault::kStuckOpen) open |= bit;
+std::uint32_t SafetySupervisor::FaultMask(ValveEdge edge, ValveFault fault) const {
+  // The own valve copy holds every known fault (told through OnValveFault or found by the flow
+  // check): the masks are read off it, not kept beside it.
+  const bool supply = edge == ValveEdge::kSupply;
+  const ValveBank* bank = supply ? context_.supply_bank : context_.tank_bank;
+  if (bank == nullptr) return 0u;
+  const ValveBankState& state = supply ? valves_p_ : valves_t_;
+  std::uint32_t mask = 0;
+  for (int i = 0; i < bank->valve_count(); ++i) {
+    if (state.valves[i].fault == fault) mask |= 1u << i;
+  }
+  return mask;
 }
 
 double SafetySupervisor::CodeK(ValveEdge edge, std::uint32_t code) const {
   const bool supply = edge == ValveEdge::kSupply;
   const ValveBank* bank = supply ? context_.supply_bank : context_.tank_bank;
   if (bank == nullptr) return 0.0;
-  const std::uint32_t passing = (code & ~(supply ? stuck_closed_p_ : stuck_closed_t_)) |
-                                (supply ? stuck_open_p_ : stuck_open_t_);
+  const std::uint32_t passing =
+      (code & ~FaultMask(edge, ValveFault::kStuckClosed)) | FaultMask(edge, ValveFault::kStuckOpen);
   double sum = 0.0;
   for (int i = 0; i < bank->valve_count(); ++i) {
     if ((passing >> i) & 1u) sum += bank->valve(i).NominalFlowCoefficient();
@@ -529,8 +529,8 @@ void SafetySupervisor::CheckFlow(const Measurements& m, double crank, double dt)
       index = i;
     }
   };
-  const std::uint32_t known_t = stuck_closed_t_ | stuck_open_t_;
-  const std::uint32_t known_p = stuck_closed_p_ | stuck_open_p_;
+  const std::uint32_t known_t = stuck_closed(ValveEdge::kTank) | stuck_open(ValveEdge::kTank);
+  const std::uint32_t known_p = stuck_closed(ValveEdge::kSupply) | stuck_open(ValveEdge::kSupply);
   for (int i = 0; i < tb.valve_count() && dp_t >= kMinJudgedDpPa; ++i) {
     const OnOffValve& v = tb.valve(i);
     if ((known_t >> i) & 1u || v.Opening(t_mid, valves_t_.valves[i]) < 0.5) continue;
@@ -564,7 +564,6 @@ void SafetySupervisor::CheckFlow(const Measurements& m, double crank, double dt)
   excess_for_s_ = 0.0;
   const ValveFault fault =
       edge == ValveEdge::kTank ? ValveFault::kStuckClosed : ValveFault::kStuckOpen;
-  RecordValveFault(edge, index, fault);
   (edge == ValveEdge::kTank ? tb : sb)
       .SetFault(index, fault, 1.0, t, edge == ValveEdge::kTank ? &valves_t_ : &valves_p_);
   UpdateAuthority(m.p_tank_pa);

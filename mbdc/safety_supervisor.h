@@ -221,11 +221,9 @@ class SafetySupervisor final : public Controller {
   double closing_authority() const { return authority_; }
   // Valves known (told or detected) stuck: bit i of the edge's bank.
   std::uint32_t stuck_closed(ValveEdge edge) const {
-    return edge == ValveEdge::kSupply ? stuck_closed_p_ : stuck_closed_t_;
+    return FaultMask(edge, ValveFault::kStuckClosed);
   }
-  std::uint32_t stuck_open(ValveEdge edge) const {
-    return edge == ValveEdge::kSupply ? stuck_open_p_ : stuck_open_t_;
-  }
+  std::uint32_t stuck_open(ValveEdge edge) const { return FaultMask(edge, ValveFault::kStuckOpen); }
   bool crank_virtual() const { return crank_lost_; }
   // The piston limit c(theta) on the reference at engine speed rpm (see the header comment).
   double PistonLimitM(double theta_deg, double rpm) const {
@@ -257,7 +255,8 @@ class SafetySupervisor final : public Controller {
   void CheckCrank(const Measurements& m, double* crank_deg);
   void CheckPosition(const Measurements& m, double crank, const ReferenceSample& ref);
   void SafeCommand(ValveCommand* out) const;
-  void RecordValveFault(ValveEdge edge, int index, ValveFault fault);
+  // Bits of the valves of an edge whose fault in the own valve copy is `fault`.
+  std::uint32_t FaultMask(ValveEdge edge, ValveFault fault) const;
   void UpdateAuthority(double p_tank_pa);
   // Conductance of a code once settled, with the known faults [m^3/s/sqrt(Pa)].
   double CodeK(ValveEdge edge, std::uint32_t code) const;
@@ -299,7 +298,6 @@ class SafetySupervisor final : public Controller {
   double warn_for_s_ = 0.0, limp_for_s_ = 0.0, shutdown_for_s_ = 0.0, fast_for_s_ = 0.0;
   double supply_limp_for_s_ = 0.0, supply_shutdown_for_s_ = 0.0;
   // Closing authority and the flow check.
-  std::uint32_t stuck_closed_p_ = 0, stuck_open_p_ = 0, stuck_closed_t_ = 0, stuck_open_t_ = 0;
   double authority_ = 1.0;
   double step_authority_ = 1.0;         // this step's, with the excess seen before identification
   ValveBankState valves_p_, valves_t_;  // own copy of the valves, driven by the commands
