@@ -308,7 +308,9 @@ TEST(ClosedLoopTest, TheClosedPhaseSeatsTheValveAndTheMetricFlagsTheHover) {
     EXPECT_LT(cp.max_valve_lift_m, 20e-6);
     // Cycle 0 starts from rest with the advance and the crack pressure not yet learned: it
     // seats at 0.517 m/s (RK4 at 5 and 2 us agree). From cycle 1 on the requirement holds.
-    if (c.metrics.cycle > 0) EXPECT_LT(std::abs(c.metrics.seating_velocity_m_s), 0.5);
+    if (c.metrics.cycle > 0) {
+      EXPECT_LT(std::abs(c.metrics.seating_velocity_m_s), 0.5);
+    }
     EXPECT_EQ(JudgeCycle(c.metrics).of(Requirement::kSeated), Verdict::kMet);
   }
   // Each interval but the last ran up to the next opening (about 450 deg CA = 83 ms).

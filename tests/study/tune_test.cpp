@@ -117,7 +117,9 @@ TEST_F(TuneTest, ReproducesTheShippedTableFromItsStartingPointOnTheSmallGrid) {
                  got = GainsAsArray(n.tuned.gains);
       for (int k = 0; k < kScheduledGainCount; ++k) {
         EXPECT_DOUBLE_EQ(start[k], want[k]) << k;
-        if (budget == 1) EXPECT_DOUBLE_EQ(got[k], want[k]) << k;
+        if (budget == 1) {
+          EXPECT_DOUBLE_EQ(got[k], want[k]) << k;
+        }
       }
       EXPECT_LE(n.evaluations, budget);
       EXPECT_LE(n.objective, n.start_objective);
