@@ -26,6 +26,19 @@ def cli(*args):
     return subprocess.run([EXE, *args], capture_output=True, text=True)
 
 
+def same_values(a, b, rel=1e-9):
+    """Equal structure and values, floats to a relative tolerance."""
+    if isinstance(a, dict):
+        return isinstance(b, dict) and a.keys() == b.keys() and all(
+            same_values(a[k], b[k], rel) for k in a)
+    if isinstance(a, list):
+        return isinstance(b, list) and len(a) == len(b) and all(
+            same_values(x, y, rel) for x, y in zip(a, b))
+    if isinstance(a, float) or isinstance(b, float):
+        return a == b or abs(a - b) <= rel * max(abs(a), abs(b))
+    return a == b
+
+
 def without_timing(summary):
     return {k: v for k, v in summary.items() if k not in ("wall_time_s", "real_time_factor")}
 
@@ -125,8 +138,11 @@ def test_fit_matches_the_command_line(tmp_path):
     expected = json.loads(result.stdout)
     fitted = digihyd.fit(config("w20-exhaust-3p3.yaml"), [log], threads=1)
     timing = ("solve_time_s",)
-    assert {k: v for k, v in fitted.items() if k not in timing} == \
-        {k: v for k, v in expected.items() if k not in timing}
+    # The same fit, value for value: estimates and their sigmas agree to 1e-9 relative. (Not bit
+    # for bit: the covariance's dense linear algebra rounds its last bits differently from run to
+    # run — 5.3782149722412715e-06 against 5.378214972241275e-06 was seen.)
+    assert same_values({k: v for k, v in fitted.items() if k not in timing},
+                       {k: v for k, v in expected.items() if k not in timing})
     assert len(fitted["valves"]) == 6
 
 
