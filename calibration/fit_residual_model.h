@@ -137,7 +137,8 @@ struct Segment {
   std::size_t begin = 0, end = 0;
   std::vector<ValveTrack> tracks;
   std::vector<std::uint8_t> substeps;  // RK4 substeps per sample interval (stage 2)
-  double p_a0 = 0.0;
+  double p_a0 = 0.0;     // window start p_A from the smoothed measurement (or its initial value)
+  int start_block = -1;  // stage 2 with a free window start: index of its block, else -1
   // Parameter-block layout: 3 globals, then per track the rating and (if it has edges) timing.
   std::vector<int> rating_block;  // index into the parameter pointer list, per track
   std::vector<int> timing_block;  // -1 when the track has no edges
@@ -151,7 +152,8 @@ struct ParameterStore {
   double dpt = 0.0;                           // MPa
   std::vector<std::array<double, 1>> rating;  // L/min
   std::vector<std::array<double, 4>>
-      timing;  // ms: delay_on, transition_on, delay_off, transition_off
+      timing;                        // ms: delay_on, transition_on, delay_off, transition_off
+  std::vector<double> window_start;  // MPa: p_A at each stage-2 window start (fit_window_start)
 };
 
 template <typename T>
@@ -317,7 +319,10 @@ struct OutputErrorCost {
     UnpackSegmentParameters(p, s, mc, &bulk, &dead_volume, &dpt, &replay, &k);
     const double inv_scale = 1.0 / context->scale;
     const double p_min = mc.p_min_pa;
-    T pressure(s.p_a0);
+    // The window start: a nuisance parameter of its own (multiple shooting), or the smoothed
+    // measurement. Fixed at the measurement, the start's noise is one offset shared by every
+    // residual of the window (for a locked chamber it never decays), which the parameters absorb.
+    T pressure = s.start_block >= 0 ? T(p[s.start_block][0] * kPaPerSolverBulk) : T(s.p_a0);
     EdgeConductances<T> edges;
     double t_edges = log.t[s.begin];
     EvaluateEdges(t_edges, s, mc, &replay, k, &edges);

@@ -27,6 +27,7 @@ ceres::CostFunction* StageProblem::MakeCostWithStride(const Segment& s, int resi
     c->AddParameterBlock(1);
     if (s.timing_block[j] >= 0) c->AddParameterBlock(4);
   }
+  if (s.start_block >= 0) c->AddParameterBlock(1);
   c->SetNumResiduals(residuals);
   return c;
 }
@@ -47,7 +48,15 @@ StageProblem::StageProblem(bool output_error, std::vector<Segment>* segments,
   po.cost_function_ownership = ceres::TAKE_OWNERSHIP;
   po.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
   problem_ = std::make_unique<ceres::Problem>(po);
-  for (Segment& s : *segments_) {
+  const bool free_start = output_error_ && o.fit_window_start;
+  if (free_start) {
+    store_->window_start.resize(segments_->size());
+    for (std::size_t w = 0; w < segments_->size(); ++w) {
+      store_->window_start[w] = std::max((*segments_)[w].p_a0, mc_->p_min_pa) / kPaPerSolverBulk;
+    }
+  }
+  for (std::size_t w = 0; w < segments_->size(); ++w) {
+    Segment& s = (*segments_)[w];
     std::vector<double*> blocks = {&store_->bulk[s.bulk_index], &store_->dead_volume, &store_->dpt};
     s.rating_block.clear();
     s.timing_block.clear();
@@ -61,12 +70,18 @@ StageProblem::StageProblem(bool output_error, std::vector<Segment>* segments,
         s.timing_block.push_back(-1);
       }
     }
+    s.start_block = -1;
+    if (free_start) {
+      s.start_block = static_cast<int>(blocks.size());
+      blocks.push_back(&store_->window_start[w]);
+    }
     const int residuals = static_cast<int>(output_error_ ? s.end - s.begin - 1 : s.end - s.begin);
     // Jet width from the number of parameters that get derivatives in this segment.
     int active = 1 + (o.fit_dead_volume ? 1 : 0) + (o.fit_transition_pressure ? 1 : 0);
     for (std::size_t j = 0; j < s.tracks.size(); ++j) {
       active += 1 + (s.timing_block[j] >= 0 && o.fit_timing ? 4 : 0);
     }
+    if (free_start) ++active;
     ceres::CostFunction* cost = output_error_ ? MakeCost<OutputErrorCost>(active, s, residuals)
                                               : MakeCost<EquationErrorCost>(active, s, residuals);
     ids_.push_back(problem_->AddResidualBlock(cost, nullptr, blocks));
@@ -78,6 +93,11 @@ StageProblem::StageProblem(bool output_error, std::vector<Segment>* segments,
     problem_->SetParameterUpperBound(block, index, hi);
   };
   for (double& b : store_->bulk) bound(&b, 0, 50.0, 20000.0);
+  if (free_start) {
+    for (double& p0 : store_->window_start) {
+      bound(&p0, 0, mc_->p_min_pa / kPaPerSolverBulk, 200.0);
+    }
+  }
   if (problem_->HasParameterBlock(&store_->dead_volume)) {
     if (o.fit_dead_volume) {
       bound(&store_->dead_volume, 0, 0.2 * model.dead_volume_a_m3 / kM3PerSolverVolume,
@@ -275,9 +295,19 @@ ParameterUncertainty EstimateUncertainty(StageProblem* final_stage,
     }
     // HAC (Newey-West) sandwich with the same robust weighting.
     {
+      // Every fitted block is a column, the reported ones first: leaving out a fitted nuisance
+      // (a free window start) would give the covariance conditional on it, too small.
+      std::vector<double*> columns = cov_blocks;
+      std::vector<double*> all_blocks;
+      problem.GetParameterBlocks(&all_blocks);
+      for (double* b : all_blocks) {
+        if (fitted(b) && std::find(columns.begin(), columns.end(), b) == columns.end()) {
+          columns.push_back(b);
+        }
+      }
       ceres::Problem::EvaluateOptions eo;
       eo.residual_blocks = final_stage->ids();
-      eo.parameter_blocks = cov_blocks;
+      eo.parameter_blocks = columns;
       double cost = 0.0;
       std::vector<double> psi;
       ceres::CRSMatrix jacobian;
@@ -285,11 +315,11 @@ ParameterUncertainty EstimateUncertainty(StageProblem* final_stage,
       // Rows without a sample have psi = 0 and a zero Jacobian row; they keep the lag spacing.
       const Eigen::MatrixXd sandwich =
           HacCovariance(jacobian, psi, series, options.hac_bandwidth, &out.hac_bandwidth);
-      std::vector<int> offset(cov_blocks.size());
+      std::vector<int> offset(columns.size());
       int total = 0;
-      for (std::size_t a = 0; a < cov_blocks.size(); ++a) {
+      for (std::size_t a = 0; a < columns.size(); ++a) {
         offset[a] = total;
-        total += problem.ParameterBlockSize(cov_blocks[a]);
+        total += problem.ParameterBlockSize(columns[a]);
       }
       if (sandwich.rows() == total) {
         for (std::size_t e = 0; e < entries.size(); ++e) {

@@ -93,6 +93,10 @@ struct FitOptions {
   // parameters are always shared.
   bool share_bulk_modulus = false;
   bool output_error = true;  // run stage 2 after stage 1
+  // Stage 2 window start p_A: a fitted nuisance parameter per window (multiple shooting), or
+  // the smoothed measurement (false). Fixed, the start's noise is an offset shared by the
+  // window's residuals, a correlated error neither covariance sees.
+  bool fit_window_start = true;
   // Stage 1 smoothing (local polynomial over 2*half_width+1 samples).
   int derivative_half_width = 6;
   int derivative_order = 3;
@@ -103,12 +107,10 @@ struct FitOptions {
   int input_half_width = 4;
   int input_order = 3;
   // Stage 2 position between samples: cubic Hermite through the neighbouring samples with its
-  // slope as the velocity (true), or linear with a constant velocity per interval (false, the
-  // default: the results of the tests and the README). Linear leaves an O(h^2) error in the
-  // chamber volume path: on noise-free synthesized 2+2 logs at 10 kHz it biased the largest tank
-  // valve by -0.15 % (cubic: +0.03 %); on noisy logs cubic helped the 3+3 round trips and the
-  // coverage but moved some independent-rig results by a few tenths of a percent either way.
-  bool cubic_position = false;
+  // slope as the velocity (true), or linear with a constant velocity per interval (false).
+  // Linear leaves an O(h^2) error in the chamber volume path: on noise-free synthesized 2+2 logs
+  // at 10 kHz it biased the largest tank valve by -0.15 % (cubic: +0.03 %).
+  bool cubic_position = true;
   // Explicit outlier rejection on the regressors (detrended Hampel filter on y, p_S, p_T, and
   // on p_A where stage 1 differentiates it). Off: every sample as measured.
   bool reject_input_glitches = true;
