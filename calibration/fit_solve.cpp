@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <limits>
+#include <stdexcept>
 
 #include "calibration/fit_uncertainty.h"
 #include "calibration/log_conditioning.h"
@@ -15,6 +16,64 @@ namespace digihyd::fit {
 namespace {
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 }  // namespace
+
+ceres::CRSMatrix ProfileOutNuisance(const ceres::CRSMatrix& j, int reported) {
+  // Each nuisance column n: c_n = (sum_t J_tn J_t,:) / (sum_t J_tn^2) over its rows, then
+  // J~_t = J_t,: - J_tn c_n (least-squares residual of the reported columns on it).
+  const int p = reported;
+  std::vector<double> dd(static_cast<std::size_t>(std::max(j.num_cols - p, 0)), 0.0);
+  Eigen::MatrixXd cross = Eigen::MatrixXd::Zero(p, std::max(j.num_cols - p, 0));
+  std::vector<int> nuisance_of_row(static_cast<std::size_t>(j.num_rows), -1);
+  for (int i = 0; i < j.num_rows; ++i) {
+    int n = -1;
+    double jn = 0.0;
+    for (int k = j.rows[i]; k < j.rows[i + 1]; ++k) {
+      if (j.cols[k] < p || j.values[k] == 0.0) continue;
+      if (n >= 0) throw std::logic_error("ProfileOutNuisance: two nuisance columns in one row");
+      n = j.cols[k] - p;
+      jn = j.values[k];
+    }
+    if (n < 0) continue;
+    nuisance_of_row[static_cast<std::size_t>(i)] = n;
+    dd[static_cast<std::size_t>(n)] += jn * jn;
+    for (int k = j.rows[i]; k < j.rows[i + 1]; ++k) {
+      if (j.cols[k] < p) cross(j.cols[k], n) += jn * j.values[k];
+    }
+  }
+  for (std::size_t n = 0; n < dd.size(); ++n) {
+    if (dd[n] > 0.0) cross.col(static_cast<Eigen::Index>(n)) /= dd[n];
+  }
+  ceres::CRSMatrix out;
+  out.num_rows = j.num_rows;
+  out.num_cols = p;
+  out.rows.push_back(0);
+  std::vector<double> dense(static_cast<std::size_t>(p));
+  std::vector<std::uint8_t> present(static_cast<std::size_t>(p));
+  for (int i = 0; i < j.num_rows; ++i) {
+    std::fill(dense.begin(), dense.end(), 0.0);
+    std::fill(present.begin(), present.end(), 0);
+    double jn = 0.0;
+    for (int k = j.rows[i]; k < j.rows[i + 1]; ++k) {
+      if (j.cols[k] < p) {
+        dense[static_cast<std::size_t>(j.cols[k])] = j.values[k];
+        present[static_cast<std::size_t>(j.cols[k])] = 1;
+      } else if (j.values[k] != 0.0) {
+        jn = j.values[k];
+      }
+    }
+    const int n = nuisance_of_row[static_cast<std::size_t>(i)];
+    for (int c = 0; c < p; ++c) {
+      double v = dense[static_cast<std::size_t>(c)];
+      if (n >= 0) v -= jn * cross(c, n);
+      if (present[static_cast<std::size_t>(c)] || v != 0.0) {
+        out.cols.push_back(c);
+        out.values.push_back(v);
+      }
+    }
+    out.rows.push_back(static_cast<int>(out.cols.size()));
+  }
+  return out;
+}
 
 template <typename Functor, int kWidth>
 ceres::CostFunction* StageProblem::MakeCostWithStride(const Segment& s, int residuals) {
@@ -131,6 +190,29 @@ StageProblem::StageProblem(bool output_error, std::vector<Segment>* segments,
   }
 }
 
+void StageProblem::ConfigureLinearSolver(ceres::Solver::Options* options) const {
+  options->linear_solver_type = ceres::DENSE_QR;
+  if (store_->window_start.empty() || segments_->empty() || segments_->front().start_block < 0) {
+    return;
+  }
+  // A few hundred window starts beside ~30 shared parameters: DENSE_QR on every column cost
+  // 10x the solve time; the Schur complement leaves a system of the shared ones only.
+  auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
+  std::vector<double*> blocks;
+  problem_->GetParameterBlocks(&blocks);
+  for (double* b : blocks) ordering->AddElementToGroup(b, 1);
+  for (double& p0 : store_->window_start) {
+    if (problem_->HasParameterBlock(&p0)) ordering->AddElementToGroup(&p0, 0);
+  }
+  options->linear_solver_type = ceres::DENSE_SCHUR;
+  options->linear_solver_ordering = ordering;
+}
+
+bool StageProblem::IsWindowStart(const double* block) const {
+  const std::vector<double>& w = store_->window_start;
+  return !w.empty() && block >= w.data() && block < w.data() + w.size();
+}
+
 std::vector<double> StageProblem::RawResiduals() {
   const ResidualContext saved = context_;
   context_.scale = 1.0;
@@ -195,7 +277,7 @@ StageResult SolveStage(StageProblem* stage, const FitOptions& o, int max_iterati
     stage->context().scale = scale;
     stage->context().loss = loss.get();
     ceres::Solver::Options so;
-    so.linear_solver_type = ceres::DENSE_QR;
+    stage->ConfigureLinearSolver(&so);
     so.max_num_iterations = max_iterations;
     so.num_threads = o.num_threads;
     so.function_tolerance = o.function_tolerance;
@@ -239,98 +321,71 @@ ParameterUncertainty EstimateUncertainty(StageProblem* final_stage,
     std::unique_ptr<ceres::LossFunction> loss = MakeLoss(options.loss, options.loss_scale);
     final_stage->context().scale = scale;
     final_stage->context().loss = loss.get();
-    ceres::Covariance::Options co;
-    co.algorithm_type = ceres::DENSE_SVD;
-    co.null_space_rank = -1;
-    co.num_threads = options.num_threads;
-    ceres::Covariance covariance(co);
-    std::vector<std::pair<const double*, const double*>> pairs;
-    for (std::size_t a = 0; a < cov_blocks.size(); ++a) {
-      for (std::size_t b = a; b < cov_blocks.size(); ++b)
-        pairs.emplace_back(cov_blocks[a], cov_blocks[b]);
+    // The Jacobian of the robust residual psi over the reported blocks, every other fitted block
+    // but the window starts, and last the window starts (nuisance, profiled out below). Leaving a
+    // fitted block out would give the covariance conditional on it, too small.
+    std::vector<double*> columns = cov_blocks;
+    std::vector<double*> all_blocks, starts;
+    problem.GetParameterBlocks(&all_blocks);
+    for (double* b : all_blocks) {
+      if (!fitted(b) || std::find(columns.begin(), columns.end(), b) != columns.end()) continue;
+      (final_stage->IsWindowStart(b) ? starts : columns).push_back(b);
     }
-    if (covariance.Compute(pairs, &problem)) {
-      // Offsets of each block in the full matrix.
-      std::vector<int> offset(cov_blocks.size());
-      int total = 0;
-      for (std::size_t a = 0; a < cov_blocks.size(); ++a) {
-        offset[a] = total;
-        total += problem.ParameterBlockSize(cov_blocks[a]);
-      }
-      std::vector<const double*> const_blocks(cov_blocks.begin(), cov_blocks.end());
-      std::vector<double> c(static_cast<std::size_t>(total) * total);
-      covariance.GetCovarianceMatrix(const_blocks, c.data());
-      // Scale by the residual variance of the robust objective (reduced chi-square).
-      double cost = 0.0;
-      problem.Evaluate(ceres::Problem::EvaluateOptions(), &cost, nullptr, nullptr, nullptr);
-      const double dof = static_cast<double>(samples_used) - total;
-      const double s2 = dof > 0 ? 2.0 * cost / dof : 1.0;
-      std::vector<int> position(entries.size(), -1);
-      for (std::size_t e = 0; e < entries.size(); ++e) {
-        auto it = std::find(cov_blocks.begin(), cov_blocks.end(), entries[e].block);
-        if (it == cov_blocks.end()) continue;
-        position[e] = offset[static_cast<std::size_t>(it - cov_blocks.begin())] + entries[e].index;
-        const double var = c[static_cast<std::size_t>(position[e]) * total + position[e]] * s2;
-        sigma[e] = var >= 0.0 ? std::sqrt(var) : kNaN;
-      }
-      for (std::size_t a = 0; a < entries.size(); ++a) {
-        for (std::size_t b = a + 1; b < entries.size(); ++b) {
-          if (position[a] < 0 || position[b] < 0) continue;
-          const double caa = c[static_cast<std::size_t>(position[a]) * total + position[a]];
-          const double cbb = c[static_cast<std::size_t>(position[b]) * total + position[b]];
-          const double cab = c[static_cast<std::size_t>(position[a]) * total + position[b]];
-          if (caa > 0.0 && cbb > 0.0) {
-            out.correlations.push_back(
-                {entries[a].name, entries[b].name, cab / std::sqrt(caa * cbb)});
-          }
+    int reported = 0;
+    for (double* b : columns) reported += problem.ParameterBlockSize(b);
+    columns.insert(columns.end(), starts.begin(), starts.end());
+    std::vector<int> offset(columns.size());
+    int total = 0;
+    for (std::size_t a = 0; a < columns.size(); ++a) {
+      offset[a] = total;
+      total += problem.ParameterBlockSize(columns[a]);
+    }
+    ceres::Problem::EvaluateOptions eo;
+    eo.residual_blocks = final_stage->ids();
+    eo.parameter_blocks = columns;
+    double cost = 0.0;
+    std::vector<double> psi;
+    ceres::CRSMatrix jacobian;
+    problem.Evaluate(eo, &cost, &psi, nullptr, &jacobian);
+    const ceres::CRSMatrix profiled = ProfileOutNuisance(jacobian, reported);
+    // Gauss-Newton: s^2 (J'J)^+ with s^2 the reduced chi-square of the robust objective (dof over
+    // every fitted scalar, nuisance included); HAC: the Newey-West sandwich on the same rows.
+    // Columns left out by profiling give the marginal covariance of the reported ones
+    // (Frisch-Waugh-Lovell), for both.
+    Eigen::MatrixXd bread;
+    const Eigen::MatrixXd sandwich =
+        HacCovariance(profiled, psi, series, options.hac_bandwidth, &out.hac_bandwidth, &bread);
+    const double dof = static_cast<double>(samples_used) - total;
+    const double s2 = dof > 0 ? 2.0 * cost / dof : 1.0;
+    std::vector<int> position(entries.size(), -1);
+    for (std::size_t e = 0; e < entries.size(); ++e) {
+      auto it = std::find(cov_blocks.begin(), cov_blocks.end(), entries[e].block);
+      if (it == cov_blocks.end()) continue;
+      const int pos = offset[static_cast<std::size_t>(it - cov_blocks.begin())] + entries[e].index;
+      position[e] = pos;
+      const double var = bread(pos, pos) * s2;
+      sigma[e] = var > 0.0 ? std::sqrt(var) : kNaN;
+      const double var_hac = sandwich(pos, pos);
+      sigma_sandwich[e] = var_hac > 0.0 ? std::sqrt(var_hac) : kNaN;
+    }
+    for (std::size_t a = 0; a < entries.size(); ++a) {
+      for (std::size_t b = a + 1; b < entries.size(); ++b) {
+        if (position[a] < 0 || position[b] < 0) continue;
+        const double caa = bread(position[a], position[a]);
+        const double cbb = bread(position[b], position[b]);
+        const double cab = bread(position[a], position[b]);
+        if (caa > 0.0 && cbb > 0.0) {
+          out.correlations.push_back(
+              {entries[a].name, entries[b].name, cab / std::sqrt(caa * cbb)});
         }
-      }
-      std::sort(out.correlations.begin(), out.correlations.end(),
-                [](const CorrelatedPair& x, const CorrelatedPair& y) {
-                  return std::abs(x.correlation) > std::abs(y.correlation);
-                });
-      if (out.correlations.size() > static_cast<std::size_t>(options.correlation_pairs)) {
-        out.correlations.resize(static_cast<std::size_t>(options.correlation_pairs));
       }
     }
-    // HAC (Newey-West) sandwich with the same robust weighting.
-    {
-      // Every fitted block is a column, the reported ones first: leaving out a fitted nuisance
-      // (a free window start) would give the covariance conditional on it, too small.
-      std::vector<double*> columns = cov_blocks;
-      std::vector<double*> all_blocks;
-      problem.GetParameterBlocks(&all_blocks);
-      for (double* b : all_blocks) {
-        if (fitted(b) && std::find(columns.begin(), columns.end(), b) == columns.end()) {
-          columns.push_back(b);
-        }
-      }
-      ceres::Problem::EvaluateOptions eo;
-      eo.residual_blocks = final_stage->ids();
-      eo.parameter_blocks = columns;
-      double cost = 0.0;
-      std::vector<double> psi;
-      ceres::CRSMatrix jacobian;
-      problem.Evaluate(eo, &cost, &psi, nullptr, &jacobian);
-      // Rows without a sample have psi = 0 and a zero Jacobian row; they keep the lag spacing.
-      const Eigen::MatrixXd sandwich =
-          HacCovariance(jacobian, psi, series, options.hac_bandwidth, &out.hac_bandwidth);
-      std::vector<int> offset(columns.size());
-      int total = 0;
-      for (std::size_t a = 0; a < columns.size(); ++a) {
-        offset[a] = total;
-        total += problem.ParameterBlockSize(columns[a]);
-      }
-      if (sandwich.rows() == total) {
-        for (std::size_t e = 0; e < entries.size(); ++e) {
-          auto it = std::find(cov_blocks.begin(), cov_blocks.end(), entries[e].block);
-          if (it == cov_blocks.end()) continue;
-          const int pos =
-              offset[static_cast<std::size_t>(it - cov_blocks.begin())] + entries[e].index;
-          const double var = sandwich(pos, pos);
-          sigma_sandwich[e] = var >= 0.0 ? std::sqrt(var) : kNaN;
-        }
-      }
+    std::sort(out.correlations.begin(), out.correlations.end(),
+              [](const CorrelatedPair& x, const CorrelatedPair& y) {
+                return std::abs(x.correlation) > std::abs(y.correlation);
+              });
+    if (out.correlations.size() > static_cast<std::size_t>(options.correlation_pairs)) {
+      out.correlations.resize(static_cast<std::size_t>(options.correlation_pairs));
     }
     final_stage->context().loss = nullptr;
   }

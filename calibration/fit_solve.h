@@ -32,6 +32,11 @@ class StageProblem {
   ResidualContext& context() { return context_; }
   const std::vector<ceres::ResidualBlockId>& ids() const { return ids_; }
   bool output_error() const { return output_error_; }
+  // Solver settings for this problem's structure: with free window starts (each in one residual
+  // block) they are eliminated first (DENSE_SCHUR), else DENSE_QR.
+  void ConfigureLinearSolver(ceres::Solver::Options* options) const;
+  // Whether `block` is one of the free window starts (a nuisance local to its window).
+  bool IsWindowStart(const double* block) const;
 
   // Raw residuals (stage unit) of every sample, in segment order.
   std::vector<double> RawResiduals();
@@ -82,6 +87,12 @@ struct ParameterUncertainty {
   std::vector<CorrelatedPair> correlations;  // strongest first
   int hac_bandwidth = 0;
 };
+
+// The Jacobian's first `reported` columns with every later (nuisance) column profiled out:
+// each row may have at most one nonzero nuisance entry (a window start acts in its window
+// only). The covariance of the reported parameters from the result equals the reported block of
+// the full covariance (Frisch-Waugh-Lovell), for Gauss-Newton and the sandwich alike.
+ceres::CRSMatrix ProfileOutNuisance(const ceres::CRSMatrix& jacobian, int reported);
 
 // Both covariances of `entries` at the solution of `stage` with the robust objective at
 // `scale`. `series` is the log index of every residual row (problem order), samples_used the

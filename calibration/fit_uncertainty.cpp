@@ -9,7 +9,7 @@ namespace digihyd {
 
 Eigen::MatrixXd HacCovariance(const ceres::CRSMatrix& jacobian,
                               const std::vector<double>& residuals, const std::vector<int>& series,
-                              int bandwidth, int* bandwidth_used) {
+                              int bandwidth, int* bandwidth_used, Eigen::MatrixXd* bread_out) {
   const int p = jacobian.num_cols;
   const int n = jacobian.num_rows;
   auto in = [&](int i) { return static_cast<std::size_t>(i) < series.size() && series[i] >= 0; };
@@ -67,6 +67,7 @@ Eigen::MatrixXd HacCovariance(const ceres::CRSMatrix& jacobian,
   for (int k = 0; k < p; ++k) inv[k] = lambda[k] > tol ? 1.0 / lambda[k] : 0.0;
   const Eigen::MatrixXd bread =
       eig.eigenvectors() * inv.asDiagonal() * eig.eigenvectors().transpose();
+  if (bread_out != nullptr) *bread_out = bread;
   return bread * meat * bread;
 }
 

@@ -28,10 +28,11 @@ namespace digihyd {
 
 // `series[i]` (>= 0) is the log of residual row i (rows in time order within a log), or -1 to
 // leave the row out. bandwidth <= 0: automatic; *bandwidth_used gets the L used. Returns the
-// covariance in the Jacobian's column units.
+// covariance in the Jacobian's column units; `bread` (if not null) gets (J'J)^+ of the rows
+// used, from which the Gauss-Newton covariance is s^2 (J'J)^+.
 Eigen::MatrixXd HacCovariance(const ceres::CRSMatrix& jacobian,
                               const std::vector<double>& residuals, const std::vector<int>& series,
-                              int bandwidth, int* bandwidth_used);
+                              int bandwidth, int* bandwidth_used, Eigen::MatrixXd* bread = nullptr);
 
 // Residual samples of one or more logs: log index, time, residual, and whether it counts
 // (used and not discounted).

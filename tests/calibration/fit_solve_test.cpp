@@ -4,12 +4,51 @@
 
 #include <cmath>
 
+#include <Eigen/Dense>
+
 #include "calibration/rig_log_synthesis.h"
 #include "core/units.h"
 #include "plant/plant_params.h"
 
 namespace digihyd::fit {
 namespace {
+
+// Frisch-Waugh-Lovell: profiling out per-window nuisance columns leaves the reported block of the
+// full (J'J)^-1 (3 reported columns, 4 windows of 5 rows with a start column each).
+TEST(FitSolveTest, ProfilingOutNuisanceGivesTheMarginalCovariance) {
+  const int p = 3, windows = 4, per = 5, n = windows * per;
+  Eigen::MatrixXd full = Eigen::MatrixXd::Zero(n, p + windows);
+  for (int i = 0; i < n; ++i) {
+    for (int c = 0; c < p; ++c) full(i, c) = std::sin(1.3 * i + 0.7 * c) + 0.1 * c;
+    full(i, p + i / per) = 1.0 + 0.2 * std::cos(0.9 * i);
+  }
+  ceres::CRSMatrix crs;
+  crs.num_rows = n;
+  crs.num_cols = p + windows;
+  crs.rows.push_back(0);
+  for (int i = 0; i < n; ++i) {
+    for (int c = 0; c < p + windows; ++c) {
+      if (full(i, c) == 0.0) continue;
+      crs.cols.push_back(c);
+      crs.values.push_back(full(i, c));
+    }
+    crs.rows.push_back(static_cast<int>(crs.cols.size()));
+  }
+  const ceres::CRSMatrix profiled = ProfileOutNuisance(crs, p);
+  ASSERT_EQ(profiled.num_cols, p);
+  Eigen::MatrixXd j = Eigen::MatrixXd::Zero(n, p);
+  for (int i = 0; i < n; ++i) {
+    for (int k = profiled.rows[i]; k < profiled.rows[i + 1]; ++k) {
+      j(i, profiled.cols[k]) = profiled.values[k];
+    }
+  }
+  const Eigen::MatrixXd marginal = (full.transpose() * full).inverse().topLeftCorner(p, p);
+  const Eigen::MatrixXd from_profiled = (j.transpose() * j).inverse();
+  EXPECT_LT((marginal - from_profiled).norm(), 1e-9 * marginal.norm());
+  // Conditional on the starts (the columns simply dropped) the covariance is smaller.
+  const Eigen::MatrixXd conditional = (full.leftCols(p).transpose() * full.leftCols(p)).inverse();
+  EXPECT_LT(conditional(0, 0), marginal(0, 0));
+}
 
 TEST(FitSolveTest, RobustScaleIsTheMadOfTheResidualsThatExist) {
   EXPECT_NEAR(RobustScale({1.0, -2.0, 3.0, 100.0}, {1, 1, 1, 0}), kMadToSigma * 2.0, 1e-12);
