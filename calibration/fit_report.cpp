@@ -177,6 +177,8 @@ std::string FitSummaryJson(const FitSummary& s, int indent) {
   j["dead_volume_a_m3_sigma"] = JsonNumber(s.dead_volume_a_m3_sigma);
   j["transition_dp_pa"] = s.transition_dp_pa;
   j["transition_dp_pa_sigma"] = JsonNumber(s.transition_dp_pa_sigma);
+  j["pressure_sensor_lag_s"] = s.pressure_sensor_lag_s;
+  j["pressure_sensor_lag_s_sigma"] = JsonNumber(s.pressure_sensor_lag_s_sigma);
   j["samples_total"] = s.samples_total;
   j["samples_used"] = s.samples_used;
   j["samples_discounted"] = s.samples_discounted;

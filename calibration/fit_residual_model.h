@@ -39,7 +39,7 @@ using internal::Value;
 inline constexpr double kPaPerSolverBulk = 1e6;     // bulk modulus in MPa
 inline constexpr double kM3PerSolverVolume = 1e-6;  // dead volume in cm^3
 inline constexpr double kPaPerSolverDpt = 1e6;      // dp_t in MPa
-inline constexpr double kSPerSolverTime = 1e-3;     // switching times in ms
+inline constexpr double kSPerSolverTime = 1e-3;     // switching times (and sensor lag) in ms
 
 // ---------------------------------------------------------------------------------------
 // Robust residual: psi(r) = sign(r) sqrt(rho(r^2)), so that sum psi^2 = sum rho(r^2) per
@@ -139,7 +139,8 @@ struct Segment {
   std::vector<std::uint8_t> substeps;  // RK4 substeps per sample interval (stage 2)
   double p_a0 = 0.0;     // window start p_A from the smoothed measurement (or its initial value)
   int start_block = -1;  // stage 2 with a free window start: index of its block, else -1
-  // Parameter-block layout: 3 globals, then per track the rating and (if it has edges) timing.
+  // Parameter-block layout: 4 globals (B, V_A0, dp_t, sensor lag), then per track the rating and
+  // (if it has edges) timing.
   std::vector<int> rating_block;  // index into the parameter pointer list, per track
   std::vector<int> timing_block;  // -1 when the track has no edges
   std::size_t bulk_index = 0;     // the bulk modulus of this segment (ParameterStore::bulk)
@@ -150,6 +151,7 @@ struct ParameterStore {
   std::vector<double> bulk;                   // MPa: one per log, or one shared
   double dead_volume = 0.0;                   // cm^3
   double dpt = 0.0;                           // MPa
+  double sensor_lag = 0.0;                    // ms: p_A sensor lag (0: an ideal sensor)
   std::vector<std::array<double, 1>> rating;  // L/min
   std::vector<std::array<double, 4>>
       timing;                        // ms: delay_on, transition_on, delay_off, transition_off
@@ -207,6 +209,8 @@ T NetInflow(const EdgeConductances<T>& e, const T& p_a, double p_supply, double 
 
 // The parameter blocks of one segment: B, V_A0 and dp_t, and each valve's rating and times
 // (its command replay started from the segment's first sample).
+inline constexpr int kGlobalBlocks = 4;
+
 template <typename T>
 void UnpackSegmentParameters(T const* const* p, const Segment& s, const ModelConstants& mc, T* bulk,
                              T* dead_volume, T* dpt,
@@ -214,7 +218,7 @@ void UnpackSegmentParameters(T const* const* p, const Segment& s, const ModelCon
                              std::array<T, kMaxValves>* k) {
   *bulk = p[0][0] * kPaPerSolverBulk;
   *dead_volume = p[1][0] * kM3PerSolverVolume;
-  *dpt = p[2][0] * kPaPerSolverDpt;
+  *dpt = p[2][0] * kPaPerSolverDpt;  // p[3]: the sensor lag, read by the output error only
   for (std::size_t j = 0; j < s.tracks.size(); ++j) {
     const ValveTrack& tr = s.tracks[j];
     ValveTimes<T> times{T(0.0), T(0.0), T(0.0), T(0.0)};
@@ -323,6 +327,10 @@ struct OutputErrorCost {
     // measurement. Fixed at the measurement, the start's noise is one offset shared by every
     // residual of the window (for a locked chamber it never decays), which the parameters absorb.
     T pressure = s.start_block >= 0 ? T(p[s.start_block][0] * kPaPerSolverBulk) : T(s.p_a0);
+    // The p_A sensor's lag tau: for signals slow against tau a first-order lag is a delay, so the
+    // sample at t_k+1 reads p_A(t_k+1 - tau), linear between the simulated samples. Linear in tau
+    // (no singularity at 0, an ideal sensor is an interior point), |tau| below a sample interval.
+    const T tau = p[3][0] * kSPerSolverTime;
     EdgeConductances<T> edges;
     double t_edges = log.t[s.begin];
     EvaluateEdges(t_edges, s, mc, &replay, k, &edges);
@@ -355,16 +363,18 @@ struct OutputErrorCost {
         if (Value(p_a) <= p_min && Value(r) < 0.0) r = T(0.0);  // cavitation floor
         return r;
       };
+      const T p_sample = pressure;
       for (int sub = 0; sub < substeps; ++sub) {
         pressure = Rk4Step(t0 + sub * h, h, pressure, rate);  // plant/rk4_step.h
         if (Value(pressure) < p_min) pressure = T(p_min);
       }
+      const T sensor = pressure - (tau / dt) * (pressure - p_sample);
       const double measured = log.pa_meas[i + 1];
       T& out = residuals[i - s.begin];
       if (!std::isfinite(measured)) {
         out = T(0.0);
       } else {
-        out = RobustResidual(T((pressure - measured) * inv_scale), context->loss);
+        out = RobustResidual(T((sensor - measured) * inv_scale), context->loss);
       }
     }
     return true;

@@ -79,9 +79,7 @@ template <typename Functor, int kWidth>
 ceres::CostFunction* StageProblem::MakeCostWithStride(const Segment& s, int residuals) {
   auto* c =
       new ceres::DynamicAutoDiffCostFunction<Functor, kWidth>(new Functor{&s, mc_, &context_});
-  c->AddParameterBlock(1);
-  c->AddParameterBlock(1);
-  c->AddParameterBlock(1);
+  for (int g = 0; g < kGlobalBlocks; ++g) c->AddParameterBlock(1);
   for (std::size_t j = 0; j < s.tracks.size(); ++j) {
     c->AddParameterBlock(1);
     if (s.timing_block[j] >= 0) c->AddParameterBlock(4);
@@ -116,7 +114,8 @@ StageProblem::StageProblem(bool output_error, std::vector<Segment>* segments,
   }
   for (std::size_t w = 0; w < segments_->size(); ++w) {
     Segment& s = (*segments_)[w];
-    std::vector<double*> blocks = {&store_->bulk[s.bulk_index], &store_->dead_volume, &store_->dpt};
+    std::vector<double*> blocks = {&store_->bulk[s.bulk_index], &store_->dead_volume, &store_->dpt,
+                                   &store_->sensor_lag};
     s.rating_block.clear();
     s.timing_block.clear();
     for (const ValveTrack& tr : s.tracks) {
@@ -136,7 +135,8 @@ StageProblem::StageProblem(bool output_error, std::vector<Segment>* segments,
     }
     const int residuals = static_cast<int>(output_error_ ? s.end - s.begin - 1 : s.end - s.begin);
     // Jet width from the number of parameters that get derivatives in this segment.
-    int active = 1 + (o.fit_dead_volume ? 1 : 0) + (o.fit_transition_pressure ? 1 : 0);
+    int active = 1 + (o.fit_dead_volume ? 1 : 0) + (o.fit_transition_pressure ? 1 : 0) +
+                 (output_error_ && o.fit_sensor_lag ? 1 : 0);
     for (std::size_t j = 0; j < s.tracks.size(); ++j) {
       active += 1 + (s.timing_block[j] >= 0 && o.fit_timing ? 4 : 0);
     }
@@ -163,6 +163,24 @@ StageProblem::StageProblem(bool output_error, std::vector<Segment>* segments,
             5.0 * model.dead_volume_a_m3 / kM3PerSolverVolume);
     } else {
       problem_->SetParameterBlockConstant(&store_->dead_volume);
+    }
+  }
+  if (problem_->HasParameterBlock(&store_->sensor_lag)) {
+    if (output_error_ && o.fit_sensor_lag) {
+      // Within a sample interval either way (the delay interpolates between two samples); a
+      // negative lag is not physical but keeps an ideal sensor an interior point.
+      double interval = o.max_sensor_lag_s;
+      const PreparedLog* last = nullptr;
+      for (const Segment& seg : *segments_) {
+        if (seg.log == last) continue;
+        last = seg.log;
+        interval = std::min(interval, MedianSampleInterval(*seg.log));
+      }
+      const double limit = interval / kSPerSolverTime;
+      store_->sensor_lag = std::clamp(store_->sensor_lag, -0.5 * limit, limit);
+      bound(&store_->sensor_lag, 0, -0.5 * limit, limit);
+    } else {
+      problem_->SetParameterBlockConstant(&store_->sensor_lag);
     }
   }
   if (problem_->HasParameterBlock(&store_->dpt)) {

@@ -71,6 +71,9 @@ bool FitModel::Validate(std::string* why) const {
   if (!std::isfinite(vapour_pressure_pa) || vapour_pressure_pa < 0.0) {
     return fail("vapour_pressure_pa must be >= 0");
   }
+  if (!std::isfinite(pressure_sensor_lag_s) || pressure_sensor_lag_s < 0.0) {
+    return fail("pressure_sensor_lag_s must be >= 0");
+  }
   if (supply_valves.empty() || tank_valves.empty()) return fail("both banks need valves");
   if (supply_valves.size() > 8 || tank_valves.size() > 8) return fail("at most 8 valves per bank");
   for (const auto* bank : {&supply_valves, &tank_valves}) {
@@ -119,6 +122,9 @@ bool FitOptions::IsValid(std::string* why) const {
     return fail("max_stiffness_step must be in (0, 2.5] (RK4 stability)");
   }
   if (max_substeps < 1 || max_substeps > 255) return fail("max_substeps must be 1..255");
+  if (!(max_sensor_lag_s > 0.0) || !std::isfinite(max_sensor_lag_s)) {
+    return fail("max_sensor_lag_s must be > 0");
+  }
   if (!(max_delay_s > 0.0) || !(max_transition_s > 0.0) || !std::isfinite(max_delay_s) ||
       !std::isfinite(max_transition_s)) {
     return fail("max_delay_s and max_transition_s must be > 0");
@@ -197,6 +203,7 @@ FitSummary FitValveBanks(const FitModel& model, const std::vector<RigLog>& logs,
   store.bulk.assign(per_log_bulk ? logs.size() : 1, model.bulk_modulus_pa / kPaPerSolverBulk);
   store.dead_volume = model.dead_volume_a_m3 / kM3PerSolverVolume;
   store.dpt = model.transition_dp_pa / kPaPerSolverDpt;
+  store.sensor_lag = model.pressure_sensor_lag_s / kSPerSolverTime;
   for (int v = 0; v < n_valves; ++v) {
     const FitValveInitial& iv =
         v < mc.supply_count ? model.supply_valves[static_cast<std::size_t>(v)]
@@ -390,6 +397,7 @@ FitSummary FitValveBanks(const FitModel& model, const std::vector<RigLog>& logs,
   }
   entries.push_back({"dead_volume_a", "cm^3", &store.dead_volume, 0, initial.dead_volume});
   entries.push_back({"transition_dp", "MPa", &store.dpt, 0, initial.dpt});
+  entries.push_back({"sensor_lag", "ms", &store.sensor_lag, 0, initial.sensor_lag});
   ParameterUncertainty uncertainty;
   uncertainty.sigma.assign(entries.size(), kNaN);
   uncertainty.sigma_sandwich.assign(entries.size(), kNaN);
@@ -452,6 +460,8 @@ FitSummary FitValveBanks(const FitModel& model, const std::vector<RigLog>& logs,
   summary.dead_volume_a_m3_sigma = sigma[g] * kM3PerSolverVolume;
   summary.transition_dp_pa = store.dpt * kPaPerSolverDpt;
   summary.transition_dp_pa_sigma = sigma[g + 1] * kPaPerSolverDpt;
+  summary.pressure_sensor_lag_s = store.sensor_lag * kSPerSolverTime;
+  summary.pressure_sensor_lag_s_sigma = sigma[g + 2] * kSPerSolverTime;
   summary.iterations = stage_result.iterations;
   summary.converged = stage_result.converged;
   summary.solver_message = stage_result.message;

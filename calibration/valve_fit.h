@@ -61,6 +61,9 @@ struct FitModel {
   double bulk_modulus_pa = 1.2e9;    // B (initial)
   double transition_dp_pa = 0.05e6;  // dp_t (initial, or fixed)
   double vapour_pressure_pa = 1e3;   // cavitation floor of the simulated p_A
+  // Lag of the p_A sensor (as a delay, see FitOptions::fit_sensor_lag), initial or fixed; 0: an
+  // ideal sensor.
+  double pressure_sensor_lag_s = 0.0;
   // Control-valve-to-actuator line in series with each edge, as in the plant
   // (plant/hydraulic_elements.h SolveSeriesOrificePipe). Off: pure orifices.
   bool model_actuator_line = true;
@@ -88,6 +91,11 @@ struct FitOptions {
   bool fit_timing = true;                // the four switching times of every valve
   bool fit_dead_volume = false;          // V_A0
   bool fit_transition_pressure = false;  // dp_t
+  // The p_A sensor's lag (stage 2), as the delay it is for signals slow against it, bounded by
+  // max_sensor_lag_s and one sample interval. A 30 us first-order lag the model lacked biased B
+  // by -2.3 % on the independent rig.
+  bool fit_sensor_lag = true;
+  double max_sensor_lag_s = 1e-3;
   // Several logs: one effective bulk modulus per log (default: the oil's temperature and air
   // content differ between runs), or one shared by all (`--share bulk_modulus`). The valve
   // parameters are always shared.
@@ -208,6 +216,7 @@ struct FitSummary {
   double bulk_modulus_pa_sigma_sandwich = 0.0;
   double dead_volume_a_m3 = 0.0, dead_volume_a_m3_sigma = 0.0;
   double transition_dp_pa = 0.0, transition_dp_pa_sigma = 0.0;
+  double pressure_sensor_lag_s = 0.0, pressure_sensor_lag_s_sigma = 0.0;
   std::vector<FitParameter> parameters;  // table rows
   std::vector<CorrelatedPair> correlations;
   std::string final_stage;              // "equation_error" or "output_error"

@@ -28,6 +28,7 @@ int RunFit(const FitCommandOptions& o) {
   fo.loss_scale = o.loss_scale;
   fo.fit_dead_volume = o.fit_dead_volume;
   fo.fit_transition_pressure = o.fit_transition_pressure;
+  fo.fit_sensor_lag = !o.ideal_sensor;
   fo.output_error = !o.equation_error_only;
   fo.num_threads = o.threads > 0
                        ? o.threads

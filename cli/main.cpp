@@ -100,6 +100,8 @@ int main(int argc, char** argv) {
   fit_cmd->add_flag("--fit-dead-volume", fit.fit_dead_volume, "Also estimate V_A0");
   fit_cmd->add_flag("--fit-transition-pressure", fit.fit_transition_pressure,
                     "Also estimate the laminar transition dp_t");
+  fit_cmd->add_flag("--ideal-sensor", fit.ideal_sensor,
+                    "Hold the p_A sensor lag at 0 instead of fitting it");
   fit_cmd->add_flag("--equation-error-only", fit.equation_error_only,
                     "Skip the output-error refinement");
   fit_cmd->add_option("--threads", fit.threads, "Solver threads (0: every core)")

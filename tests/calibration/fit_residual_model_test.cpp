@@ -93,7 +93,7 @@ TEST(FitResidualModelTest, ClosedChamberFollowsTheAnalyticCompression) {
   s.substeps.assign(n - 1, 1);
   s.p_a0 = p0;
   const std::vector<double> r =
-      OutputErrorResiduals(s, mc, {b / kPaPerSolverBulk, v0 / kM3PerSolverVolume, 0.05});
+      OutputErrorResiduals(s, mc, {b / kPaPerSolverBulk, v0 / kM3PerSolverVolume, 0.05, 0.0});
   EXPECT_GT(log.pa_meas.back() - p0, 5e6);  // the compression is large
   for (double x : r) EXPECT_NEAR(x, 0.0, 1.0);
 }
@@ -117,7 +117,7 @@ TEST(FitResidualModelTest, OpenValveFillsTheChamberAsThePlantsElementsSay) {
   Segment& s = windows[0];
   ASSERT_EQ(s.tracks.size(), 1u);
   EXPECT_EQ(s.tracks[0].valve, 1);
-  s.rating_block = {3};
+  s.rating_block = {kGlobalBlocks};
   s.timing_block = {-1};
   ParameterStore store;
   store.bulk = {model.bulk_modulus_pa / kPaPerSolverBulk};
@@ -145,11 +145,20 @@ TEST(FitResidualModelTest, OpenValveFillsTheChamberAsThePlantsElementsSay) {
     reference[i] = p;
   }
   const std::vector<double> r = OutputErrorResiduals(
-      s, mc, {store.bulk[0], store.dead_volume, store.dpt, store.rating[1][0]});
+      s, mc, {store.bulk[0], store.dead_volume, store.dpt, 0.0, store.rating[1][0]});
   // Residual = p_sim - 0: the simulated pressure itself.
   EXPECT_GT(reference[10] - 1e6, 5e6);
   for (std::size_t i = 1; i < n; ++i) {
     EXPECT_NEAR(r[i - 1], reference[i], 2e3 + 1e-4 * reference[i]) << i;
+  }
+  // A sensor lag of half a sample interval (0.05 ms) reads p_A half an interval late, linear
+  // between the simulated samples: the rising pressure reads low until it settles at p_S.
+  const std::vector<double> lagged = OutputErrorResiduals(
+      s, mc, {store.bulk[0], store.dead_volume, store.dpt, 0.05, store.rating[1][0]});
+  for (std::size_t i = 1; i < n; ++i) {
+    const double previous = i == 1 ? s.p_a0 : r[i - 2];
+    EXPECT_NEAR(lagged[i - 1], 0.5 * (r[i - 1] + previous), 1e-6 * r[i - 1]) << i;
+    if (r[i - 1] - previous > 1e3) EXPECT_LT(lagged[i - 1], r[i - 1]) << i;
   }
 }
 
@@ -171,7 +180,7 @@ TEST(FitResidualModelTest, CubicPositionFollowsAnAcceleratingPistonMoreClosely) 
   std::vector<Segment> windows = MakeSegments(logs, n, 8, 6e-3, false);
   ASSERT_EQ(windows.size(), 1u);
   Segment& s = windows[0];
-  s.rating_block = {3};
+  s.rating_block = {kGlobalBlocks};
   s.timing_block = {-1};
   s.substeps.assign(n - 1, 16);
   s.p_a0 = 10e6;
@@ -192,7 +201,7 @@ TEST(FitResidualModelTest, CubicPositionFollowsAnAcceleratingPistonMoreClosely) 
     reference[i] = p;
   }
   const std::vector<double> params = {b / kPaPerSolverBulk, v0 / kM3PerSolverVolume,
-                                      model.transition_dp_pa / kPaPerSolverDpt,
+                                      model.transition_dp_pa / kPaPerSolverDpt, 0.0,
                                       model.supply_valves[1].rating_lpm};
   const std::vector<double> linear = OutputErrorResiduals(s, mc, params, false);
   const std::vector<double> cubic = OutputErrorResiduals(s, mc, params, true);
@@ -230,8 +239,8 @@ TEST(FitResidualModelTest, EquationErrorVanishesOnTheModelsOwnData) {
   s.end = n;
   ResidualContext context;
   EquationErrorCost cost{&s, &mc, &context};
-  std::vector<double> params = {b / kPaPerSolverBulk, v0 / kM3PerSolverVolume, 0.05};
-  const double* blocks[3] = {&params[0], &params[1], &params[2]};
+  std::vector<double> params = {b / kPaPerSolverBulk, v0 / kM3PerSolverVolume, 0.05, 0.0};
+  const double* blocks[4] = {&params[0], &params[1], &params[2], &params[3]};
   std::vector<double> r(n);
   cost(blocks, r.data());
   for (double x : r) EXPECT_NEAR(x, 0.0, 1e-12 * a * vel);

@@ -76,7 +76,7 @@ void ExpectWithinBounds(int valves, double rate_hz, std::uint64_t seed) {
   // The sensor noise (15 kPa) is recovered from the log, and the mismatch is reported.
   EXPECT_NEAR(o.fit.noise_floor_pa, 15e3, 6e3);
   EXPECT_TRUE(o.fit.model_mismatch);
-  EXPECT_GT(o.fit.residual_to_noise, 3.0);
+  EXPECT_GT(o.fit.residual_to_noise, FitOptions{}.mismatch_ratio);
   ASSERT_FALSE(o.fit.largest_residual_windows.empty());
   const std::string warning = ModelMismatchWarning(o.fit);
   EXPECT_NE(warning.find("model mismatch: residual"), std::string::npos);
@@ -164,30 +164,44 @@ TEST(IndependentRigTest, SimulatorIsDeterministicAndWritesTheRigLogFormat) {
 }
 
 // Twenty seeded independent-rig logs (2+2, 10 kHz, 0.3 s; ratings perturbed by up to 10 %):
-// every fit within the bounds and every log flagged as a model mismatch. Measured
-// coverage of 2 sigma (GN / HAC): P1 1/2, P2 9/17, T1 1/1, T2 8/7, B 0/0 of 20: the errors are
-// biases of the mismatch (mean and RMS over the logs: P1 -0.15/0.16 %, P2 -0.09/0.11 %,
-// T1 -0.33/0.33 %, T2 -0.11/0.34 %, B -2.23/2.23 %), which no covariance of the noise covers;
-// the report says so (ModelMismatchWarning). Refitting with V_A0 free moved B by 1.1 % (median)
-// and covered it in 11 of 20; the smooth ramp and a fitted dp_t moved no estimate by more than
-// 0.01 %.
+// every fit within the bounds and every log flagged as a model mismatch. With the sensor
+// lag fitted (22 us against the rig's 30 us first-order lag) B is -0.33 % off on average (RMS
+// 0.33 %; -2.23 % without it); the ratings within 0.72 %. The coverage of 2 sigma stays low
+// (GN / HAC: P1 1/3, P2 7/17, T1 0/0, T2 3/6, B 0/0 of 20): what is left are biases of the
+// mismatch (the rig's piecewise orifice and laminar line), larger than the noise's sigma; the
+// report says so (ModelMismatchWarning, residual 2.5-4.2x the noise floor here).
 TEST(IndependentRigTest, TwentySeededLogsStayWithinBoundsAndAreFlaggedAsMismatch) {
   double worst_rating = 0.0, worst_bulk = 0.0, bulk_mean = 0.0;
   int flagged = 0;
   const int logs = 20;
+  std::vector<int> covered_gn(5, 0), covered_hac(5, 0);
   for (int seed = 1; seed <= logs; ++seed) {
     const Outcome o = FitIndependentLog(2, 10000, static_cast<std::uint64_t>(100 + seed), 0.3);
     worst_rating = std::max(worst_rating, o.worst_rating);
     worst_bulk = std::max(worst_bulk, o.bulk);
     bulk_mean += (o.fit.bulk_modulus_pa / o.rig.bulk_modulus_pa - 1.0) / logs;
     flagged += o.fit.model_mismatch ? 1 : 0;
+    for (std::size_t v = 0; v < 4; ++v) {
+      const FitValveEstimate& e = o.fit.valves[v];
+      const auto& bank = e.edge == 'P' ? o.rig.supply_valves : o.rig.tank_valves;
+      const double q = bank[static_cast<std::size_t>(e.index - 1)].rating_lpm;
+      covered_gn[v] += std::abs(e.rating_lpm - q) <= 2.0 * e.rating_lpm_sigma;
+      covered_hac[v] += std::abs(e.rating_lpm - q) <= 2.0 * e.rating_lpm_sigma_sandwich;
+    }
+    const double db = std::abs(o.fit.bulk_modulus_pa - o.rig.bulk_modulus_pa);
+    covered_gn[4] += db <= 2.0 * o.fit.bulk_modulus_pa_sigma;
+    covered_hac[4] += db <= 2.0 * o.fit.bulk_modulus_pa_sigma_sandwich;
   }
+  std::printf("  coverage GN/HAC: P1 %d/%d P2 %d/%d T1 %d/%d T2 %d/%d B %d/%d\n", covered_gn[0],
+              covered_hac[0], covered_gn[1], covered_hac[1], covered_gn[2], covered_hac[2],
+              covered_gn[3], covered_hac[3], covered_gn[4], covered_hac[4]);
   std::printf(
       "  20 logs: worst rating error %.2f %%, worst bulk modulus error %.2f %% (mean %+.2f %%), "
       "%d flagged as mismatch\n",
       100 * worst_rating, 100 * worst_bulk, 100 * bulk_mean, flagged);
   EXPECT_LT(worst_rating, 0.03);
   EXPECT_LT(worst_bulk, 0.05);
+  EXPECT_LT(std::abs(bulk_mean), 0.01);  // the sensor lag fitted: -2.2 % without it
   EXPECT_EQ(flagged, logs);
 }
 
