@@ -86,6 +86,17 @@ std::string FitSummaryTable(const FitSummary& s) {
   if (fixed_header) out << "\n";
   out << "final stage: " << s.final_stage << ", residual RMS " << Number(s.residual_rms, "%.4g")
       << " " << s.residual_unit << " (robust scale " << Number(s.robust_scale, "%.4g") << ")\n";
+  if (!s.opening_shape.empty()) {
+    out << "valve opening shape: " << s.opening_shape;
+    if (std::isfinite(s.residual_rms_linear) && std::isfinite(s.residual_rms_smooth)) {
+      out << " (both tried, clipped residual RMS: linear ramp "
+          << Number(s.residual_rms_linear, "%.4g") << " Pa, smooth "
+          << Number(s.residual_rms_smooth, "%.4g") << " Pa)";
+    } else {
+      out << " (given, not selected)";
+    }
+    out << "\n";
+  }
   if (s.noise_floor_pa > 0.0) {
     out << "noise floor (p_A sensor, from the log): " << Number(s.noise_floor_pa, "%.4g")
         << " Pa; residual " << Number(s.residual_to_noise, "%.2f") << "x the noise floor\n";
@@ -179,6 +190,9 @@ std::string FitSummaryJson(const FitSummary& s, int indent) {
   j["transition_dp_pa_sigma"] = JsonNumber(s.transition_dp_pa_sigma);
   j["pressure_sensor_lag_s"] = s.pressure_sensor_lag_s;
   j["pressure_sensor_lag_s_sigma"] = JsonNumber(s.pressure_sensor_lag_s_sigma);
+  j["opening_shape"] = s.opening_shape;
+  j["residual_rms_linear_pa"] = JsonNumber(s.residual_rms_linear);
+  j["residual_rms_smooth_pa"] = JsonNumber(s.residual_rms_smooth);
   j["samples_total"] = s.samples_total;
   j["samples_used"] = s.samples_used;
   j["samples_discounted"] = s.samples_discounted;
@@ -243,7 +257,8 @@ std::string FitYamlFragment(const FitSummary& s, const FitModel& model) {
       for (double x : t[q]) out << " " << Number(x, "%.4g");
       out << "\n";
     }
-    const bool smooth = !initial.empty() && initial[0].smooth_ramp;
+    const bool smooth = s.opening_shape.empty() ? !initial.empty() && initial[0].smooth_ramp
+                                                : s.opening_shape == "smooth";
     out << "    ramp: " << (smooth ? "smooth" : "linear") << "\n";
   };
   bank("supply_bank", 'P', model.supply_valves);

@@ -106,7 +106,8 @@ StageProblem::StageProblem(bool output_error, std::vector<Segment>* segments,
   po.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
   problem_ = std::make_unique<ceres::Problem>(po);
   const bool free_start = output_error_ && o.fit_window_start;
-  if (free_start) {
+  if (free_start && store_->window_start.size() != segments_->size()) {
+    // Fresh: from the smoothed measurement (a store carried over keeps its solved starts).
     store_->window_start.resize(segments_->size());
     for (std::size_t w = 0; w < segments_->size(); ++w) {
       store_->window_start[w] = std::max((*segments_)[w].p_a0, mc_->p_min_pa) / kPaPerSolverBulk;

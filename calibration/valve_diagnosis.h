@@ -46,7 +46,13 @@ struct DiagnosisOptions {
   double answer_threshold = 0.3;      // dQ_m/dQ_p below this: the edge did not answer
   double unanswered_fraction = 0.6;
   double window_s = 0.6e-3;  // averaging window before and after an edge
-  FitOptions fit;            // the fit (timing fitted, HAC on)
+  // The fit (timing fitted, HAC on) with the nominal valves' configured opening shape: a health
+  // check judges the valves against their configuration, and the screening refits stay cheap.
+  FitOptions fit = [] {
+    FitOptions f;
+    f.opening_shape = FitOptions::OpeningShape::kConfigured;
+    return f;
+  }();
   bool IsValid(std::string* why) const;
 };
 

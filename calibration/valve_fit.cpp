@@ -194,7 +194,14 @@ FitSummary FitValveBanks(const FitModel& model, const std::vector<RigLog>& logs,
                        std::to_string(layout.tank_valves) + " bank");
     }
   }
-  const ModelConstants mc = MakeConstants(model);
+  ModelConstants mc = MakeConstants(model);
+  using Shape = FitOptions::OpeningShape;
+  if (options.opening_shape == Shape::kLinear || options.opening_shape == Shape::kSmooth) {
+    mc.smooth_ramp.assign(mc.smooth_ramp.size(), options.opening_shape == Shape::kSmooth);
+  } else if (options.opening_shape == Shape::kSelect) {
+    // Both shapes from one start: the first valve's configured one for every valve.
+    mc.smooth_ramp.assign(mc.smooth_ramp.size(), !mc.smooth_ramp.empty() && mc.smooth_ramp[0]);
+  }
   const int n_valves = mc.valve_count;
   // One B per log (the oil's temperature and air content differ between runs) unless shared.
   const bool per_log_bulk = !options.share_bulk_modulus && logs.size() > 1;
@@ -218,6 +225,7 @@ FitSummary FitValveBanks(const FitModel& model, const std::vector<RigLog>& logs,
   std::vector<PreparedLog> prepared;
   prepared.reserve(logs.size());
   FitSummary summary;
+  summary.residual_rms_linear = summary.residual_rms_smooth = kNaN;
   for (const RigLog& log : logs) {
     prepared.push_back(PrepareLog(log, model, options));
     summary.samples_total += log.size();
@@ -267,9 +275,46 @@ FitSummary FitValveBanks(const FitModel& model, const std::vector<RigLog>& logs,
     AssignSubsteps(mc, model, store, options, &windows);
     final_stage = std::make_unique<StageProblem>(true, &windows, &mc, &store, options, model);
     final_segments = &windows;
-    const StageResult r2 =
+    StageResult r2 =
         SolveStage(final_stage.get(), options, options.max_iterations, options.robust_passes);
     stage_result.iterations += r2.iterations;
+    if (options.opening_shape == Shape::kSelect) {
+      // The other shape, started from this one's estimates, judged on the same clipped residual
+      // (Huber-like: each sample's square capped at loss_scale robust scales of the first).
+      const std::vector<std::uint8_t> exists = final_stage->ResidualExists();
+      const double cap = options.loss_scale * RobustScale(final_stage->RawResiduals(), exists);
+      auto clipped_rms = [&](StageProblem* stage) {
+        const std::vector<double> r = stage->RawResiduals();
+        double sum = 0.0;
+        std::size_t n = 0;
+        for (std::size_t i = 0; i < r.size(); ++i) {
+          if (!exists[i]) continue;
+          sum += std::min(r[i] * r[i], cap * cap);
+          ++n;
+        }
+        return n > 0 ? std::sqrt(sum / static_cast<double>(n)) : 0.0;
+      };
+      const bool first_smooth = !mc.smooth_ramp.empty() && mc.smooth_ramp[0];
+      ModelConstants other_mc = mc;
+      other_mc.smooth_ramp.assign(mc.smooth_ramp.size(), !first_smooth);
+      ParameterStore other_store = store;
+      std::vector<Segment> other_windows = windows;
+      StageProblem other(true, &other_windows, &other_mc, &other_store, options, model);
+      const StageResult r_other =
+          SolveStage(&other, options, options.max_iterations, options.robust_passes);
+      stage_result.iterations += r_other.iterations;
+      const double rms_first = clipped_rms(final_stage.get());
+      const double rms_other = clipped_rms(&other);
+      (first_smooth ? summary.residual_rms_smooth : summary.residual_rms_linear) = rms_first;
+      (first_smooth ? summary.residual_rms_linear : summary.residual_rms_smooth) = rms_other;
+      if (rms_other < rms_first) {
+        mc = other_mc;
+        store = other_store;
+        windows = other_windows;
+        final_stage = std::make_unique<StageProblem>(true, &windows, &mc, &store, options, model);
+        r2 = r_other;
+      }
+    }
     stage_result.converged = r2.converged;
     stage_result.message = r2.message;
     summary.final_stage = "output_error";
@@ -462,6 +507,13 @@ FitSummary FitValveBanks(const FitModel& model, const std::vector<RigLog>& logs,
   summary.transition_dp_pa_sigma = sigma[g + 1] * kPaPerSolverDpt;
   summary.pressure_sensor_lag_s = store.sensor_lag * kSPerSolverTime;
   summary.pressure_sensor_lag_s_sigma = sigma[g + 2] * kSPerSolverTime;
+  {
+    const bool all_smooth =
+        std::all_of(mc.smooth_ramp.begin(), mc.smooth_ramp.end(), [](bool b) { return b; });
+    const bool any_smooth =
+        std::any_of(mc.smooth_ramp.begin(), mc.smooth_ramp.end(), [](bool b) { return b; });
+    summary.opening_shape = all_smooth ? "smooth" : any_smooth ? "mixed" : "linear";
+  }
   summary.iterations = stage_result.iterations;
   summary.converged = stage_result.converged;
   summary.solver_message = stage_result.message;

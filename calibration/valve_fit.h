@@ -101,6 +101,12 @@ struct FitOptions {
   // parameters are always shared.
   bool share_bulk_modulus = false;
   bool output_error = true;  // run stage 2 after stage 1
+  // Valve opening shape between delay and full stroke (valvebank/valve_switching.h): as
+  // configured, or both linear ramp and smooth 3-4-5 tried in stage 2 and the one with the
+  // smaller residual kept (kSelect; the stage is solved twice, the second from the first's
+  // estimates).
+  enum class OpeningShape { kConfigured, kLinear, kSmooth, kSelect };
+  OpeningShape opening_shape = OpeningShape::kSelect;
   // Stage 2 window start p_A: a fitted nuisance parameter per window (multiple shooting), or
   // the smoothed measurement (false). Fixed, the start's noise is an offset shared by the
   // window's residuals, a correlated error neither covariance sees.
@@ -217,6 +223,10 @@ struct FitSummary {
   double dead_volume_a_m3 = 0.0, dead_volume_a_m3_sigma = 0.0;
   double transition_dp_pa = 0.0, transition_dp_pa_sigma = 0.0;
   double pressure_sensor_lag_s = 0.0, pressure_sensor_lag_s_sigma = 0.0;
+  // The opening shape of the result ("linear" or "smooth"; "mixed" when configured so), and with
+  // kSelect the final stage's residual RMS [Pa] with each shape (NaN: not tried).
+  std::string opening_shape;
+  double residual_rms_linear = 0.0, residual_rms_smooth = 0.0;
   std::vector<FitParameter> parameters;  // table rows
   std::vector<CorrelatedPair> correlations;
   std::string final_stage;              // "equation_error" or "output_error"

@@ -29,6 +29,11 @@ int RunFit(const FitCommandOptions& o) {
   fo.fit_dead_volume = o.fit_dead_volume;
   fo.fit_transition_pressure = o.fit_transition_pressure;
   fo.fit_sensor_lag = !o.ideal_sensor;
+  using Shape = FitOptions::OpeningShape;
+  fo.opening_shape = o.opening_shape == "linear"       ? Shape::kLinear
+                     : o.opening_shape == "smooth"     ? Shape::kSmooth
+                     : o.opening_shape == "configured" ? Shape::kConfigured
+                                                       : Shape::kSelect;
   fo.output_error = !o.equation_error_only;
   fo.num_threads = o.threads > 0
                        ? o.threads

@@ -1,7 +1,8 @@
 #pragma once
 // `digihyd fit --config FILE --log A.csv [--log B.csv ...] [--json] [--out DIR]
 //               [--loss huber|cauchy|none] [--loss-scale 3] [--fit-dead-volume]
-//               [--fit-transition-pressure] [--ideal-sensor] [--equation-error-only] [--threads N]
+//               [--fit-transition-pressure] [--ideal-sensor] [--opening-shape
+//               select|linear|smooth|configured] [--equation-error-only] [--threads N]
 //               [--share bulk_modulus]`
 //
 // Fits the valve banks (ratings at the configured rating dp, switching times) and the effective
@@ -27,7 +28,8 @@ struct FitCommandOptions {
   double loss_scale = 3.0;     // robust threshold in robust residual scales
   bool fit_dead_volume = false;
   bool fit_transition_pressure = false;
-  bool ideal_sensor = false;  // hold the p_A sensor lag at 0
+  bool ideal_sensor = false;             // hold the p_A sensor lag at 0
+  std::string opening_shape = "select";  // select | linear | smooth | configured
   bool equation_error_only = false;
   int threads = 0;                 // 0: every core
   std::vector<std::string> share;  // parameters shared by every log: "bulk_modulus"

@@ -100,6 +100,12 @@ int main(int argc, char** argv) {
   fit_cmd->add_flag("--fit-dead-volume", fit.fit_dead_volume, "Also estimate V_A0");
   fit_cmd->add_flag("--fit-transition-pressure", fit.fit_transition_pressure,
                     "Also estimate the laminar transition dp_t");
+  fit_cmd
+      ->add_option("--opening-shape", fit.opening_shape,
+                   "Valve opening between delay and full stroke: select (try linear and "
+                   "smooth, keep the better), linear, smooth or configured")
+      ->check(CLI::IsMember({"select", "linear", "smooth", "configured"}))
+      ->capture_default_str();
   fit_cmd->add_flag("--ideal-sensor", fit.ideal_sensor,
                     "Hold the p_A sensor lag at 0 instead of fitting it");
   fit_cmd->add_flag("--equation-error-only", fit.equation_error_only,

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <map>
 #include <string>
@@ -258,6 +259,46 @@ TEST(ValveFitTest, LogWithAnotherBankLayoutIsAnInputError) {
     EXPECT_NE(std::string(e.what()).find("2+2"), std::string::npos) << e.what();
   }
   EXPECT_THROW(FitValveBanks(model, {}, FitOptions{}), InputError);
+}
+
+// The opening shape is selected from the log: a log of valves with linear ramps and one of
+// smooth (3-4-5) ramps, both fitted from the linear configuration; the shape the fit keeps is the
+// log's, with the smaller clipped residual, and the wrong shape fixed costs accuracy.
+TEST(ValveFitTest, OpeningShapeSelectionFindsTheLogsRamp) {
+  for (const bool smooth : {false, true}) {
+    ValveBanksConfig truth_banks = Banks(2);
+    for (auto* bank : {&truth_banks.supply_bank, &truth_banks.tank_bank}) {
+      for (OnOffValveParams& v : bank->valves) {
+        v.ramp = smooth ? ValveRamp::kSmooth : ValveRamp::kLinear;
+        v.transition_on_s = v.transition_off_s = 1.0e-3;  // long ramps: the shape matters
+      }
+    }
+    RigLogSynthesisOptions o;
+    o.duration_s = 0.3;
+    o.rating_perturbation = 0.05;
+    o.seed = 7;
+    const SynthesizedRigLog truth = SynthesizeRigLog(PlantParams{}, truth_banks, o);
+    const FitModel model = FitModelFromConfig(PlantParams{}, Banks(2));  // linear ramps
+    FitOptions fo;
+    fo.keep_residual_trace = false;
+    const FitSummary fit = FitValveBanks(model, {truth.log}, fo);
+    EXPECT_EQ(fit.opening_shape, smooth ? "smooth" : "linear");
+    EXPECT_LT(smooth ? fit.residual_rms_smooth : fit.residual_rms_linear,
+              smooth ? fit.residual_rms_linear : fit.residual_rms_smooth);
+    fo.opening_shape = FitOptions::OpeningShape::kConfigured;
+    const FitSummary fixed = FitValveBanks(model, {truth.log}, fo);
+    EXPECT_EQ(fixed.opening_shape, "linear");
+    EXPECT_TRUE(std::isnan(fixed.residual_rms_linear));
+    const Errors selected = Compare(fit, truth), configured = Compare(fixed, truth);
+    std::printf("  %s log: worst rating error %.3f %% selected, %.3f %% with linear fixed\n",
+                smooth ? "smooth" : "linear", 100 * selected.worst_rating,
+                100 * configured.worst_rating);
+    if (smooth) {
+      EXPECT_LT(selected.worst_rating, configured.worst_rating);
+    } else {
+      EXPECT_DOUBLE_EQ(selected.worst_rating, configured.worst_rating);
+    }
+  }
 }
 
 }  // namespace
