@@ -165,9 +165,9 @@ TEST(IndependentRigTest, SimulatorIsDeterministicAndWritesTheRigLogFormat) {
 
 // Twenty seeded independent-rig logs (2+2, 10 kHz, 0.3 s; ratings perturbed by up to 10 %):
 // every fit within the bounds and every log flagged as a model mismatch. With the sensor
-// lag fitted (22 us against the rig's 30 us first-order lag) B is -0.33 % off on average (RMS
+// lag fitted (22 us against the rig's 30 us first-order lag) B is -0.32 % off on average (RMS
 // 0.33 %; -2.23 % without it); the ratings within 0.72 %. The coverage of 2 sigma stays low
-// (GN / HAC: P1 1/3, P2 7/17, T1 0/0, T2 3/6, B 0/0 of 20): what is left are biases of the
+// (GN / HAC: P1 1/4, P2 7/17, T1 0/0, T2 3/6, B 0/0 of 20): what is left are biases of the
 // mismatch (the rig's piecewise orifice and laminar line), larger than the noise's sigma; the
 // report says so (ModelMismatchWarning, residual 2.5-4.2x the noise floor here).
 TEST(IndependentRigTest, TwentySeededLogsStayWithinBoundsAndAreFlaggedAsMismatch) {
