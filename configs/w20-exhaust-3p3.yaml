@@ -96,6 +96,14 @@ controller:
   mbdc:
     search: exhaustive
     request_lead_ms: 0.5      # dead-time compensation shorter than the 0.75 ms default
+    # Landing (mbdc_controller.h): in the closing tail below 1 mm the smallest tank valve stays
+    # open where the search would lock chamber A; at 400 rpm the valve otherwise stopped on the
+    # locked oil, rebounded 0.2-0.4 mm and fell onto the seat through the vent at 0.55-0.74 m/s
+    # (default grid: seating below 0.5 m/s at 13 of the 27 400 rpm points, 27 of 27 with it).
+    # Full at 400 rpm, tapered to none at 820 rpm (there it cost 0.1-0.3 mm of tracking).
+    landing_lift_mm: 1.0
+    landing_full_rpm: 400
+    landing_off_rpm: 820
     # Dynamic pressure feedback (mbdc/pressure_damping.h): damps the oil-column resonance that
     # otherwise rings through the dwell at 400 rpm (2.7 -> 0.5 mm at 17 mm / dp_evo 1.4 / 28 MPa).
     pressure_damping_m_s_per_mpa: 0.04

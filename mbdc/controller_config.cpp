@@ -238,6 +238,13 @@ ControllerConfig LoadControllerSection(const ConfigNode& c) {
   m.seat_drain_lift_m =
       d.Number("seat_drain_lift_mm", m.seat_drain_lift_m / units::kMPerMm, {0.0, 5.0}) *
       units::kMPerMm;
+  m.landing_lift_m =
+      d.Number("landing_lift_mm", m.landing_lift_m / units::kMPerMm, {0.0, 5.0}) * units::kMPerMm;
+  m.landing_full_rpm = d.Number("landing_full_rpm", m.landing_full_rpm, Range::NonNegative());
+  m.landing_off_rpm = d.Number("landing_off_rpm", m.landing_off_rpm, Range::NonNegative());
+  if (m.landing_off_rpm > 0.0 && !(m.landing_off_rpm > m.landing_full_rpm)) {
+    d.Fail("landing_off_rpm", "a speed above landing_full_rpm (or 0: no taper)");
+  }
   m.pressure_damping.gain_m_s_per_pa =
       d.Number("pressure_damping_m_s_per_mpa", m.pressure_damping.gain_m_s_per_pa * 1e6,
                Range::NonNegative()) *

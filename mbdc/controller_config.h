@@ -23,6 +23,8 @@
 //            velocity_scale_m_s: 0.1, pressure_scale_mpa: 1, pressure_ref_mpa: 8,
 //            chamber_volume_l: 0.047, bulk_modulus_mpa: 1200, min_on_ms: 0, min_off_ms: 0,
 //            seat_drain_lift_mm: 0 (off; see MbdcParams::seat_drain_lift_m),
+//            landing_lift_mm: 0 (off; see MbdcParams::landing_lift_m), landing_full_rpm: 0,
+//            landing_off_rpm: 0 (no taper),
 //            prediction_lead_ms: (absent: the banks' longest full response),
 //            request_lead_ms: (absent: latency + the valves' delay + half transition; 0: off)}
 //     closed_phase: {enabled: true, vent_after_close_deg: -10, prefill_before_open_deg: 30,

@@ -557,6 +557,12 @@ void MbdcController::FollowCommand(const Measurements& m, const ReferenceSample&
   last_v_req_ = 0.0;
 }
 
+double MbdcController::LandingLiftM(double rpm) const {
+  const double full = params_.landing_full_rpm, off = params_.landing_off_rpm;
+  if (!(off > full)) return params_.landing_lift_m;
+  return params_.landing_lift_m * std::clamp((off - rpm) / (off - full), 0.0, 1.0);
+}
+
 void MbdcController::Step(const Measurements& m, const ReferenceSample& ref, ValveCommand* out) {
   if (ref.max_lift_m != gains_lift_m_ || m.rpm != gains_rpm_) {
     table_gains_.Lookup(ref.max_lift_m, m.rpm, params_.dp_evo_pa, &gains_);
@@ -601,6 +607,10 @@ void MbdcController::Step(const Measurements& m, const ReferenceSample& ref, Val
   if (params_.seat_drain_lift_m > 0.0 && ref.phase == ProfilePhase::kClosed && cp == 0 && ct == 0 &&
       m.position_m > params_.seat_drain_lift_m && table_t_.entries().size() > 1) {
     ct = table_t_.entries()[1].code & ~stuck_t_;  // smallest flow state above "all closed"
+  }
+  if (params_.landing_lift_m > 0.0 && ref.phase == ProfilePhase::kClosing && cp == 0 && ct == 0 &&
+      ref.position_m < LandingLiftM(m.rpm) && table_t_.entries().size() > 1) {
+    ct = table_t_.entries()[1].code & ~stuck_t_;
   }
 
   const double t_apply = m.time_s + params_.command_latency_s;

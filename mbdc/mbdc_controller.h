@@ -128,6 +128,18 @@ struct MbdcParams {
   // springs seat the valve (with the flow-limited approach velocity of that state) instead of
   // leaving it hovering inside the controller's dead band. 0 disables.
   double seat_drain_lift_m = 0.0;
+  // Landing: in the reference's closing tail (closing phase, reference below this lift), when
+  // the search commands nothing, the smallest tank-edge flow state is opened instead. With one
+  // tank step (~0.4 m/s at 6 MPa) against a request of 0.1-0.3 m/s, the search otherwise
+  // locks chamber A late in a slow closing; the valve then stops on the locked oil, rebounds
+  // (0.2-0.4 mm at 400 rpm) and falls onto the seat through the vent at 0.55-0.75 m/s. Kept
+  // draining, it lands at the flow-limited approach velocity K_T1 g(p_A - p_T) / A_A. 0: off.
+  double landing_lift_m = 0.0;
+  // The landing lift tapers with the speed: in full up to landing_full_rpm, linearly to 0 at
+  // landing_off_rpm (a fast closing, 820-900 rpm on the W20 grid, needs the locked chamber to
+  // brake its tail: there the landing cost 0.1-0.3 mm of tracking). off <= full: no taper.
+  double landing_full_rpm = 0.0;
+  double landing_off_rpm = 0.0;
   // High-passed p_A feedback on the request (mbdc/pressure_damping.h); gain 0: off.
   PressureDampingParams pressure_damping;
 };
@@ -212,6 +224,8 @@ class MbdcController final : public Controller {
   int last_evaluated_codes() const { return last_evaluated_; }
   double last_velocity_request_m_s() const { return last_v_req_; }
   bool start_boost_active() const { return boost_.active(); }
+  // Landing lift at this speed (landing_lift_m with its taper over rpm).
+  double LandingLiftM(double rpm) const;
 
  private:
   void RefreshFaultData();

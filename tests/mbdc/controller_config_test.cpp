@@ -41,6 +41,7 @@ TEST(ControllerConfigTest, DefaultsWhenTheSectionIsAbsent) {
   EXPECT_DOUBLE_EQ(c.mbdc.weights.pressure, 0.0);
   EXPECT_LT(c.mbdc.request_lead_s, 0.0);                           // automatic
   EXPECT_DOUBLE_EQ(c.mbdc.pressure_damping.gain_m_s_per_pa, 0.0);  // pressure damping off
+  EXPECT_DOUBLE_EQ(c.mbdc.landing_lift_m, 0.0);                    // landing off
   EXPECT_DOUBLE_EQ(c.mbc.start_boost_lift_m, 0.0);                 // boost off by default
   EXPECT_GT(c.mbdc.weights.cross_flow, 100.0 * c.mbdc.weights.switching);
 }
@@ -75,6 +76,9 @@ controller:
     request_lead_ms: 0.4
     pressure_damping_m_s_per_mpa: 0.05
     pressure_damping_time_ms: 2
+    landing_lift_mm: 0.8
+    landing_full_rpm: 450
+    landing_off_rpm: 800
 )");
   EXPECT_EQ(c.kind, ControllerKind::kMbdc);
   EXPECT_DOUBLE_EQ(c.period_s, 0.25e-3);
@@ -111,6 +115,9 @@ controller:
   EXPECT_DOUBLE_EQ(c.mbdc.request_lead_s, 0.4e-3);
   EXPECT_DOUBLE_EQ(c.mbdc.pressure_damping.gain_m_s_per_pa, 0.05e-6);
   EXPECT_DOUBLE_EQ(c.mbdc.pressure_damping.time_constant_s, 2e-3);
+  EXPECT_DOUBLE_EQ(c.mbdc.landing_lift_m, 0.8e-3);
+  EXPECT_DOUBLE_EQ(c.mbdc.landing_full_rpm, 450.0);
+  EXPECT_DOUBLE_EQ(c.mbdc.landing_off_rpm, 800.0);
   // MBDC shares the MBC gain table and start boost.
   EXPECT_EQ(c.mbdc.gain_rows.size(), 2u);
   EXPECT_DOUBLE_EQ(c.mbdc.start_boost_lift_m, 0.5e-3);
@@ -153,6 +160,12 @@ TEST(ControllerConfigTest, BadInputNamesTheKey) {
   EXPECT_NE(ErrorOf("controller:\n  p: {kp_open: 40}\n").find("controller.p.kp_open"),
             std::string::npos);
   EXPECT_NE(ErrorOf("controller:\n  mbdc: {hamming: 2}\n").find("controller.mbdc.hamming"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf("controller:\n  mbdc: {landing_lift_mm: 9}\n")
+                .find("controller.mbdc.landing_lift_mm"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf("controller:\n  mbdc: {landing_full_rpm: 800, landing_off_rpm: 400}\n")
+                .find("controller.mbdc.landing_off_rpm"),
             std::string::npos);
 }
 

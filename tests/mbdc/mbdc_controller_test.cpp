@@ -727,5 +727,64 @@ TEST(MbdcControllerTest, SeatDrainOpensTheSmallestTankStateInTheClosedPeriod) {
   EXPECT_EQ(out.tank_code, 0u);
 }
 
+// Landing: late in the reference's closing, where the request is smaller than half the
+// smallest tank step (the search would lock chamber A), the smallest tank state drains A when
+// the option is on; above the landing lift, outside the closing, and with the option off (the
+// default) the search's choice stands. The landing lift tapers to 0 over the configured speeds.
+TEST(MbdcControllerTest, LandingKeepsTheSmallestTankStateOpenInTheClosingTail) {
+  const ValveBank supply = Bank(3, 2.5);
+  const ValveBank tank = Bank(3, 4.5);
+  Measurements m;
+  m.time_s = 0.05;
+  m.rpm = 400.0;
+  m.position_m = 0.5e-3;
+  m.p_supply_pa = 25e6;
+  m.p_a_pa = 6e6;
+  m.p_tank_pa = 0.2e6;
+  ReferenceSample ref;  // closing tail: 0.5 mm, coming down at 0.02 m/s
+  ref.phase = ProfilePhase::kClosing;
+  ref.position_m = 0.5e-3;
+  ref.velocity_m_s = -0.02;
+  ref.max_lift_m = 0.017;
+  MbdcParams p;
+  p.gain_rows = {{0.017, 400.0, {100.0, 100.0, 1.0, 1.0, 0.0}}};  // request -0.02 m/s
+  p.request_lead_s = 0.0;
+  ValveCommand out;
+  auto run = [&](const MbdcParams& q, const Measurements& mm, const ReferenceSample& r) {
+    MbdcController c(q, supply, tank);
+    c.Step(mm, r, &out);
+    return out.tank_code;
+  };
+  EXPECT_EQ(run(p, m, ref), 0u);  // off: chamber A locked
+  EXPECT_EQ(out.supply_code, 0u);
+  p.landing_lift_m = 1.0e-3;
+  EXPECT_EQ(run(p, m, ref), 0b001u);  // the smallest tank valve
+  EXPECT_EQ(out.supply_code, 0u);
+  ReferenceSample high = ref;  // above the landing lift
+  high.position_m = 1.5e-3;
+  Measurements mh = m;
+  mh.position_m = 1.5e-3;
+  EXPECT_EQ(run(p, mh, high), 0u);
+  ReferenceSample dwell = ref;  // not closing
+  dwell.phase = ProfilePhase::kDwell;
+  dwell.velocity_m_s = 0.0;
+  EXPECT_EQ(run(p, m, dwell), 0u);
+  // A request the search meets with a larger state is left alone.
+  ReferenceSample fast = ref;
+  fast.velocity_m_s = -0.8;
+  EXPECT_GT(run(p, m, fast), 0b001u);
+  // Taper: full up to 400 rpm, none from 800 rpm on, linear in between.
+  p.landing_full_rpm = 400.0;
+  p.landing_off_rpm = 800.0;
+  const MbdcController taper(p, supply, tank);
+  EXPECT_DOUBLE_EQ(taper.LandingLiftM(300.0), 1.0e-3);
+  EXPECT_DOUBLE_EQ(taper.LandingLiftM(600.0), 0.5e-3);
+  EXPECT_DOUBLE_EQ(taper.LandingLiftM(900.0), 0.0);
+  Measurements m_fast_engine = m;
+  m_fast_engine.rpm = 900.0;
+  EXPECT_EQ(run(p, m_fast_engine, ref), 0u);
+  EXPECT_EQ(run(p, m, ref), 0b001u);
+}
+
 }  // namespace
 }  // namespace digihyd
