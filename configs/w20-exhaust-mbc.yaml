@@ -36,7 +36,9 @@ controller:
   # on the default grid (81 points; each node tuned on its 3 supply pressures) from the former
   # hand-tuned table (Kp 300/200, Kff 0.7/0.8, start velocity 0.3 m/s at 900 rpm and 0.15 at
   # 400 rpm, tuned at 17 mm / 900 rpm / dp_evo 2 MPa; Kp above ~500 1/s limit-cycled in the
-  # dwell there: spool 200 Hz + chamber lag).
+  # dwell there: spool 200 Hz + chamber lag). The row 12.5 mm / 820 rpm / dp_evo 2.8 then from
+  #   digihyd tune --config configs/w20-exhaust-mbc.yaml --grid FILE --budget 80 --cycles 16 --settled 8
+  # on that node's 3 points (0.82 -> 0.54 mm at 22 MPa over 20 cycles).
   schedule:
     # [lift_mm, rpm, dp_evo_mpa, kp_open, kp_close, kff_open, kff_close, start_velocity_m_s]
     - [8.5, 400, 0, 470.49, 291, 0.86, 0.88, 0.15]
@@ -53,7 +55,7 @@ controller:
     - [12.5, 400, 2.8, 558.29, 254.91, 0.86, 0.88, 0.15]
     - [12.5, 820, 0, 323.37, 165.81, 0.7, 0.8, 0.276]
     - [12.5, 820, 1.4, 390.05, 145.41, 0.7, 0.8, 0.276]
-    - [12.5, 820, 2.8, 401.18, 184.68, 0.7, 0.8, 0.276]
+    - [12.5, 820, 2.8, 378.44, 177.75, 0.7722, 0.8141, 0.276]
     - [12.5, 900, 0, 317.36, 201.88, 0.73, 0.795, 0.3]
     - [12.5, 900, 1.4, 352.04, 174.78, 0.7, 0.8, 0.3]
     - [12.5, 900, 2.8, 335.72, 162.73, 0.7, 0.8, 0.3]
