@@ -65,7 +65,10 @@ controller:
   # 4. with the landing below on, the 400 rpm rows only, three passes (each from the result of
   #    the one before; a fourth changed four rows and no count) of
   #      digihyd tune --config configs/w20-exhaust-3p3.yaml --grid FILE --budget 20 --cycles 14 --settled 7
-  #    (FILE: the 27 points of the default grid at 400 rpm).
+  #    (FILE: the 27 points of the default grid at 400 rpm), then the row 12.5 mm / 400 rpm /
+  #    dp_evo 2.8 with --budget 60 on its 3 points (0.55 -> 0.48 mm at 22 MPa). (The same run
+  #    took 12.5 mm / 900 rpm / dp_evo 2.8 from 0.64 to 0.39-0.45 mm over 14 cycles, but one
+  #    cycle of 40 at 22 MPa then reached 0.78 mm: not kept.)
   schedule:
     # [lift_mm, rpm, dp_evo_mpa, kp_open, kp_close, kff_open, kff_close, start_velocity_m_s]
     - [8.5, 400, 0, 521.78, 330.41, 0.9, 0.85, 0.075]
@@ -79,7 +82,7 @@ controller:
     - [8.5, 900, 2.8, 469.57, 291.15, 0.9, 0.85, 0.48]
     - [12.5, 400, 0, 362.85, 415.74, 0.9, 0.93, 0.075]
     - [12.5, 400, 1.4, 448.57, 433.13, 0.74, 1.08, 0.09]
-    - [12.5, 400, 2.8, 487.5, 198.22, 0.74, 0.97, 0.12]
+    - [12.5, 400, 2.8, 487.5, 198.22, 0.725, 0.982, 0.1425]
     - [12.5, 820, 0, 288.38, 469.62, 0.9, 0.85, 0.264]
     - [12.5, 820, 1.4, 175.47, 487.57, 0.9, 0.85, 0.3168]
     - [12.5, 820, 2.8, 51.382, 347.9, 0.9, 0.85, 0.4224]
