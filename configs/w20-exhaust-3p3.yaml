@@ -62,29 +62,36 @@ controller:
   #    Kp close x1.25 (x1.35 and Kff close 0.9 at 17 mm / 900 rpm / dp_evo > 0);
   # 3. from that table, three passes (each from the result of the one before) of
   #      digihyd tune --config configs/w20-exhaust-3p3.yaml --grid default --budget 10 --cycles 14 --settled 7
+  # 4. with the landing below on, the 400 rpm rows only, three passes (each from the result of
+  #    the one before; a fourth changed four rows and no count) of
+  #      digihyd tune --config configs/w20-exhaust-3p3.yaml --grid FILE --budget 20 --cycles 14 --settled 7
+  #    (FILE: the 27 points of the default grid at 400 rpm), then the row 12.5 mm / 400 rpm /
+  #    dp_evo 2.8 with --budget 60 on its 3 points (0.55 -> 0.48 mm at 22 MPa). (The same run
+  #    took 12.5 mm / 900 rpm / dp_evo 2.8 from 0.64 to 0.39-0.45 mm over 14 cycles, but one
+  #    cycle of 40 at 22 MPa then reached 0.78 mm: not kept.)
   schedule:
     # [lift_mm, rpm, dp_evo_mpa, kp_open, kp_close, kff_open, kff_close, start_velocity_m_s]
-    - [8.5, 400, 0, 629.39, 446.01, 0.9, 0.85, 0.075]
-    - [8.5, 400, 1.4, 585.29, 172.23, 0.9, 0.85, 0.09]
-    - [8.5, 400, 2.8, 487.5, 375, 0.9, 0.85, 0.12]
+    - [8.5, 400, 0, 521.78, 330.41, 0.9, 0.85, 0.075]
+    - [8.5, 400, 1.4, 585.29, 270.11, 0.82, 0.93, 0.09]
+    - [8.5, 400, 2.8, 435.63, 262.61, 0.86, 0.83, 0.12]
     - [8.5, 820, 0, 506.13, 633.92, 0.9, 0.85, 0.264]
     - [8.5, 820, 1.4, 272.61, 633.91, 0.82, 0.93, 0.3168]
     - [8.5, 820, 2.8, 277.77, 469.62, 0.9, 0.85, 0.4224]
     - [8.5, 900, 0, 280.39, 393, 0.9, 0.85, 0.3]
     - [8.5, 900, 1.4, 588.04, 257.74, 0.9, 0.85, 0.36]
     - [8.5, 900, 2.8, 469.57, 291.15, 0.9, 0.85, 0.48]
-    - [12.5, 400, 0, 341.4, 435.69, 0.9, 0.85, 0.075]
-    - [12.5, 400, 1.4, 525.46, 435.68, 0.9, 0.85, 0.09]
-    - [12.5, 400, 2.8, 361.15, 198.22, 0.74, 0.97, 0.12]
+    - [12.5, 400, 0, 362.85, 415.74, 0.9, 0.93, 0.075]
+    - [12.5, 400, 1.4, 448.57, 433.13, 0.74, 1.08, 0.09]
+    - [12.5, 400, 2.8, 487.5, 198.22, 0.725, 0.982, 0.1425]
     - [12.5, 820, 0, 288.38, 469.62, 0.9, 0.85, 0.264]
     - [12.5, 820, 1.4, 175.47, 487.57, 0.9, 0.85, 0.3168]
     - [12.5, 820, 2.8, 51.382, 347.9, 0.9, 0.85, 0.4224]
     - [12.5, 900, 0, 178.78, 280.42, 0.98, 0.85, 0.3]
     - [12.5, 900, 1.4, 187.48, 338.26, 0.9, 0.85, 0.36]
     - [12.5, 900, 2.8, 85.647, 538, 0.9, 0.85, 0.48]
-    - [17, 400, 0, 793.77, 267.58, 0.9, 0.93, 0.075]
-    - [17, 400, 1.4, 658.06, 506.2, 0.9, 0.85, 0.15]
-    - [17, 400, 2.8, 566.39, 375, 0.9, 0.85, 0.15]
+    - [17, 400, 0, 633.84, 310.89, 0.9, 0.85, 0.075]
+    - [17, 400, 1.4, 555.88, 582.63, 0.9, 0.85, 0.15]
+    - [17, 400, 2.8, 431.56, 460.9, 0.9, 0.93, 0.15]
     - [17, 820, 0, 263.81, 346.27, 0.9, 0.85, 0.264]
     - [17, 820, 1.4, 200.14, 283.07, 0.9, 0.85, 0.528]
     - [17, 820, 2.8, 147.01, 277.81, 0.9, 0.85, 0.528]
@@ -96,6 +103,14 @@ controller:
   mbdc:
     search: exhaustive
     request_lead_ms: 0.5      # dead-time compensation shorter than the 0.75 ms default
+    # Landing (mbdc_controller.h): in the closing tail below 1 mm the smallest tank valve stays
+    # open where the search would lock chamber A; at 400 rpm the valve otherwise stopped on the
+    # locked oil, rebounded 0.2-0.4 mm and fell onto the seat through the vent at 0.55-0.74 m/s
+    # (default grid: seating below 0.5 m/s at 13 of the 27 400 rpm points, 27 of 27 with it).
+    # Full at 400 rpm, tapered to none at 820 rpm (there it cost 0.1-0.3 mm of tracking).
+    landing_lift_mm: 1.0
+    landing_full_rpm: 400
+    landing_off_rpm: 820
     # Dynamic pressure feedback (mbdc/pressure_damping.h): damps the oil-column resonance that
     # otherwise rings through the dwell at 400 rpm (2.7 -> 0.5 mm at 17 mm / dp_evo 1.4 / 28 MPa).
     pressure_damping_m_s_per_mpa: 0.04
