@@ -572,8 +572,11 @@ IntegrationReport RosenbrockIntegrator::Advance(double t, double t_end, const Pl
     // A quiet step: the valve held on its seat and the step set by the segment end, not by the
     // error. ROS2 (two stages) is tried first; its own error test and the switch check decide,
     // else the step is redone with the full method.
+    // (The segment is compared with a tolerance: t_end - tc of a 200 us control period is
+    // often one ulp above 200 us, which would send every other quiet segment to the full method.)
     bool quiet = false;
-    if (options_.quiet_steps && h == left && h_proposed >= left && !ValveOffSeat(*x)) {
+    if (options_.quiet_steps && h == left && h_proposed >= left * (1.0 - 1e-9) &&
+        !ValveOffSeat(*x)) {
       const double norm = Attempt(quiet_tableau_, &w_quiet_, tc, h, u, *x, f0, &next);
       quiet = norm <= 1.0 && SwitchFraction(*x, next, h) >= 1.0;
       if (quiet) ++stats_.quiet_steps;
