@@ -15,6 +15,7 @@ namespace {
 
 constexpr int kN = RosenbrockIntegrator::kImplicitSize;
 constexpr int kD = RosenbrockIntegrator::kDynamicSize;
+constexpr int kA = RosenbrockIntegrator::kAccumulatorSize;
 // The factorization of I - gamma h_f J is reused while h / h_f stays in [0.8, 1.25] (wider
 // bands were tried: [0.5, 2] saved 37 % of the factorizations but cost 29 % more rejections).
 constexpr double kRefactorAbove = 1.25;
@@ -52,6 +53,22 @@ bool RosenbrockOptions::IsValid(std::string* why) const {
   return true;
 }
 
+void RosenbrockIntegrator::SetQuadratureWeights(Tableau* t) {
+  // For a state with a zero row in J the transformed stages are u_j = gamma (h f_j +
+  // sum_l C_jl u_l): with f = unit rate at stage i and h = 1, b_i = sum_j m_j u_j.
+  for (int i = 0; i < t->stages; ++i) {
+    double u[kMaxStages] = {};
+    double bi = 0.0;
+    for (int j = 0; j < t->stages; ++j) {
+      double s = j == i ? 1.0 : 0.0;
+      for (int l = 0; l < j; ++l) s += t->c_coupling[j][l] * u[l];
+      u[j] = t->gamma * s;
+      bi += t->m[j] * u[j];
+    }
+    t->b[i] = bi;
+  }
+}
+
 RosenbrockIntegrator::Tableau RosenbrockIntegrator::MakeTableau(RosenbrockMethod method) {
   Tableau t;
   if (method == RosenbrockMethod::kRos2) {
@@ -68,6 +85,7 @@ RosenbrockIntegrator::Tableau RosenbrockIntegrator::MakeTableau(RosenbrockMethod
     t.m[1] = 0.5 / g;
     t.e[0] = 0.5 / g;
     t.e[1] = 0.5 / g;
+    SetQuadratureWeights(&t);
     return t;
   }
   // ROS34PW2 (Rang & Angermann 2005), transformed from its (alpha, gamma, b, b^) form:
@@ -98,6 +116,7 @@ RosenbrockIntegrator::Tableau RosenbrockIntegrator::MakeTableau(RosenbrockMethod
   t.e[1] = -1.4032398951759992;
   t.e[2] = 1.7726301276675507;
   t.e[3] = 0.5;
+  SetQuadratureWeights(&t);
   return t;
 }
 
@@ -486,34 +505,42 @@ void RosenbrockIntegrator::TryStep(const Tableau& tb, const WMatrix& w, double t
                                    const PlantInput& u, const StateVector& x, const StateVector& f0,
                                    StateVector* next, StateVector* err) {
   const double gh = tb.gamma * h;
-  // The derivative reads only the dynamic states (y_a .. spool_v): the stage arguments and the
-  // error estimate are formed on those; the energy accumulators (two thirds of the vector)
-  // keep x in y and get their increments from the stages' u below.
+  // The derivative reads only the dynamic states (y_a .. spool_v): the stages, their arguments
+  // and the error estimate are formed on those. The energy accumulators (two thirds of the
+  // vector) have zero rows in J, so their stage increments are gh times the plain rates plus
+  // the couplings, and their step is the quadrature y + h sum b_i f_i(Y_i) with the method's
+  // weights b (Tableau::b): the same sum in the transformed form, formed once per step.
   StateVector y = x, r;
+  AccumulatorVector acc = AccumulatorVector::Zero();
   for (int i = 0; i < tb.stages; ++i) {
     // r = f(t + c_i h, x + sum a_ij u_j) + sum (C_ij / h) u_j
+    DynamicVector ri;
     if (i == 0) {
-      r = f0;
+      ri = f0.head<kD>();
+      acc = tb.b[0] * f0.tail<kA>();
     } else {
       y.head<kD>() = x.head<kD>();
-      for (int j = 0; j < i; ++j) y.head<kD>() += tb.a[i][j] * stage_u_[j].head<kD>();
+      for (int j = 0; j < i; ++j) y.head<kD>() += tb.a[i][j] * stage_u_[j];
       plant_.Derivative(t + tb.c[i] * h, y, u, &r, &last_stage_eval_);
       ++stats_.derivative_calls;
-      for (int j = 0; j < i; ++j) r += (tb.c_coupling[i][j] / h) * stage_u_[j];
+      ri = r.head<kD>();
+      for (int j = 0; j < i; ++j) ri += (tb.c_coupling[i][j] / h) * stage_u_[j];
+      acc += tb.b[i] * r.tail<kA>();
     }
     // u_i = gamma h (I - gamma h J)^-1 r on the implicit states, gamma h r on the others.
-    StateVector& ui = stage_u_[i];
-    ui = gh * r;
+    DynamicVector& ui = stage_u_[i];
+    ui = gh * ri;
     double b[kN];
     for (int k = 0; k < kN; ++k) b[k] = ui[kImplicitStates[k]];
     Solve(w, b);
     for (int k = 0; k < kN; ++k) ui[kImplicitStates[k]] = b[k];
   }
-  *next = x;
+  next->head<kD>() = x.head<kD>();
+  next->tail<kA>() = x.tail<kA>() + h * acc;
   err->setZero();  // (ErrorNorm reads the dynamic states only)
   for (int i = 0; i < tb.stages; ++i) {
-    *next += tb.m[i] * stage_u_[i];
-    err->head<kD>() += tb.e[i] * stage_u_[i].head<kD>();
+    next->head<kD>() += tb.m[i] * stage_u_[i];
+    err->head<kD>() += tb.e[i] * stage_u_[i];
   }
 }
 

@@ -98,6 +98,7 @@ class RosenbrockIntegrator final : public PlantIntegrator {
   static constexpr std::array<int, kImplicitSize> kImplicitStates = {kYa, kVa,    kYv, kVv,
                                                                      kPa, kPtank, kPb};
   static constexpr int kDynamicSize = kSpoolV + 1;  // y_a .. spool_v: error-controlled
+  static constexpr int kAccumulatorSize = kStateSize - kDynamicSize;  // the energy integrals
   static constexpr int kMaxStages = 4;
   static constexpr int kSwitchCount = 9;
 
@@ -121,8 +122,14 @@ class RosenbrockIntegrator final : public PlantIntegrator {
     double c[kMaxStages] = {};
     double m[kMaxStages] = {};
     double e[kMaxStages] = {};
+    // Weights of the untransformed form (y+ = y + h sum b_i k_i), derived from the above: the
+    // quadrature of the states with zero rows in J (the energy accumulators).
+    double b[kMaxStages] = {};
   };
   static Tableau MakeTableau(RosenbrockMethod method);
+  static void SetQuadratureWeights(Tableau* t);
+  using DynamicVector = Eigen::Matrix<double, kDynamicSize, 1>;
+  using AccumulatorVector = Eigen::Matrix<double, kAccumulatorSize, 1>;
 
   // The position rows of J are unit rows (y' = v): those two unknowns are eliminated and only
   // the 5x5 Schur complement on velocities and pressures is inverted (reduced_ set), else the
@@ -182,9 +189,9 @@ class RosenbrockIntegrator final : public PlantIntegrator {
   bool jacobian_valid_ = false;
   int jacobian_age_ = 0;
   std::uint32_t jacobian_active_set_ = 0;
-  WMatrix w_;                        // of tableau_
-  WMatrix w_quiet_;                  // of quiet_tableau_ (ROS2)
-  StateVector stage_u_[kMaxStages];  // u_i (all states)
+  WMatrix w_;                          // of tableau_
+  WMatrix w_quiet_;                    // of quiet_tableau_ (ROS2)
+  DynamicVector stage_u_[kMaxStages];  // u_i (dynamic states)
   PlantEvaluation<double> last_stage_eval_;
   IntegratorStats stats_;
 };
