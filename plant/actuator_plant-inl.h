@@ -235,6 +235,31 @@ void ActuatorPlant::Evaluate(double t, const StateVectorT<T>& x, const PlantInpu
 }
 
 template <typename T>
+void ActuatorPlant::FillDynamicRows(const StateVectorT<T>& x, const PlantEvaluation<T>& e,
+                                    StateVectorT<T>* xdot) const {
+  StateVectorT<T>& d = *xdot;
+  const bool lumped = params_.mode == PlantMode::kLumped;
+  d[kYa] = x[kVa];
+  d[kVa] = e.accel_a;
+  d[kYv] = lumped ? x[kVa] : x[kVv];
+  d[kVv] = e.accel_v;
+  d[kPa] = e.dp_a;
+  d[kPb] = e.dp_b;
+  d[kPrail] = e.dp_rail;
+  d[kPtank] = e.dp_tank;
+  d[kSpoolX] = e.spool_rate;
+  d[kSpoolV] = e.spool_accel;
+}
+
+template <typename T>
+void ActuatorPlant::DynamicsDerivative(double t, const StateVectorT<T>& x, const PlantInput& u,
+                                       StateVectorT<T>* xdot) const {
+  PlantEvaluation<T> e;
+  Evaluate(t, x, u, &e);
+  FillDynamicRows(x, e, xdot);
+}
+
+template <typename T>
 void ActuatorPlant::Derivative(double t, const StateVectorT<T>& x, const PlantInput& u,
                                StateVectorT<T>* xdot) const {
   PlantEvaluation<T> e;
@@ -248,16 +273,7 @@ void ActuatorPlant::Derivative(double t, const StateVectorT<T>& x, const PlantIn
   Evaluate(t, x, u, &e);
   StateVectorT<T>& d = *xdot;
   const bool lumped = params_.mode == PlantMode::kLumped;
-  d[kYa] = x[kVa];
-  d[kVa] = e.accel_a;
-  d[kYv] = lumped ? x[kVa] : x[kVv];
-  d[kVv] = e.accel_v;
-  d[kPa] = e.dp_a;
-  d[kPb] = e.dp_b;
-  d[kPrail] = e.dp_rail;
-  d[kPtank] = e.dp_tank;
-  d[kSpoolX] = e.spool_rate;
-  d[kSpoolV] = e.spool_accel;
+  FillDynamicRows(x, e, &d);
 
   const T v_a = x[kVa];
   const T v_v = lumped ? x[kVa] : x[kVv];

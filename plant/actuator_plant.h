@@ -96,6 +96,12 @@ class ActuatorPlant {
   void Derivative(double t, const StateVectorT<T>& x, const PlantInput& u, StateVectorT<T>* xdot,
                   PlantEvaluation<T>* evaluation) const;
 
+  // Only the rows of the dynamic states (y_a .. spool_v); the energy-accumulator rows of *xdot
+  // are left as they are. For the Jacobian, whose Jets need no energy rates.
+  template <typename T>
+  void DynamicsDerivative(double t, const StateVectorT<T>& x, const PlantInput& u,
+                          StateVectorT<T>* xdot) const;
+
   // All intermediate quantities at (t, x, u).
   template <typename T>
   void Evaluate(double t, const StateVectorT<T>& x, const PlantInput& u,
@@ -140,6 +146,9 @@ class ActuatorPlant {
   double EdgeFlowCoefficient() const { return k_edge_; }
 
  private:
+  template <typename T>
+  void FillDynamicRows(const StateVectorT<T>& x, const PlantEvaluation<T>& e,
+                       StateVectorT<T>* xdot) const;
   template <typename T>
   T RailCapacitance(const T& p) const;
   template <typename T>

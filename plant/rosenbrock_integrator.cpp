@@ -24,6 +24,7 @@ constexpr double kStretch = 1.05;
 // Implicit indices: the positions y_a, y_v and the reduced (velocity, pressure) rows.
 constexpr int kPositionRows[2] = {0, 2};
 constexpr int kReducedRows[5] = {1, 3, 4, 5, 6};
+constexpr int kPressureRows[] = {kPa, kPb, kPrail, kPtank};
 
 }  // namespace
 
@@ -224,7 +225,7 @@ void RosenbrockIntegrator::EvaluateJacobian(double t, const StateVector& x, cons
   StateVectorT<Jet> xj, dj;
   for (int i = 0; i < kStateSize; ++i) xj[i] = Jet(x[i]);
   for (int k = 0; k < kN; ++k) xj[kImplicitStates[k]].v[k] = 1.0;
-  plant_.Derivative(t, xj, u, &dj);
+  plant_.DynamicsDerivative(t, xj, u, &dj);  // (J reads the implicit rows only)
   for (int r = 0; r < kN; ++r) {
     for (int k = 0; k < kN; ++k) jacobian_[r][k] = dj[kImplicitStates[r]].v[k];
   }
@@ -437,6 +438,16 @@ double RosenbrockIntegrator::ErrorNorm(const StateVector& y0, const StateVector&
     worst = std::max(worst, std::abs(err[i]) / scale);
   }
   return worst;
+}
+
+bool RosenbrockIntegrator::StateWithinLimits(const StateVector& x) const {
+  // The conditions of CheckState: every entry finite, no pressure above the limit (NaN fails
+  // both comparisons through the sum).
+  if (!std::isfinite(x.sum())) return false;
+  for (int i : kPressureRows) {
+    if (!(x[i] <= max_pressure_pa_)) return false;
+  }
+  return true;
 }
 
 bool RosenbrockIntegrator::ValveOffSeat(const StateVector& x) const {
@@ -669,8 +680,11 @@ IntegrationReport RosenbrockIntegrator::Advance(double t, double t_end, const Pl
     }
     ClampToPhysicalLimits(plant_, &next);
     const double t_next = h == left ? t_end : tc + h;
-    report = CheckState(t_next, next, max_pressure_pa_);
-    if (!report.ok()) return report;
+    // The full report (with a copy of the state) only for a state that fails the check.
+    if (!StateWithinLimits(next)) {
+      report = CheckState(t_next, next, max_pressure_pa_);
+      if (!report.ok()) return report;
+    }
     *x = next;
     tc = t_next;
     ++jacobian_age_;

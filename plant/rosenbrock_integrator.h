@@ -158,6 +158,8 @@ class RosenbrockIntegrator final : public PlantIntegrator {
   // that changes sign in it is half its tolerance past zero; 1 if none switches.
   double SwitchFraction(const StateVector& a, const StateVector& b, double h) const;
   bool ValveOffSeat(const StateVector& x) const;
+  // CheckState's test without building its report.
+  bool StateWithinLimits(const StateVector& x) const;
   // A free body slowing into its friction stick band within about two steps of h (f = x').
   bool StickApproach(const StateVector& x, const StateVector& f, double h) const;
   // The same for the stick / breakaway switch of the friction law (applied force against the
