@@ -245,6 +245,7 @@ void RosenbrockIntegrator::EvaluateJacobian(double t, const StateVector& x, cons
     }
     if (unit < 0) reduced_ = false;
     position_velocity_[k] = unit;
+    reduced_velocity_[k] = unit == 1 ? 0 : 1;  // its column in the complement (kReducedRows)
   }
   jacobian_valid_ = true;
   jacobian_age_ = 0;
@@ -295,6 +296,47 @@ void InvertInPlace(int n, double (*a)[kStride], double (*inv)[kStride]) {
   }
 }
 
+// The inverse of the n x n matrix a (overwritten) by Gauss-Jordan elimination with partial
+// pivoting (Numerical Recipes' gaussj, rows only), written transposed into inv_t[column][row]
+// (rows padded to kPad). For the 5x5 complement: no separate triangular sweeps per column.
+template <int n, int kPad>
+void InvertGaussJordan(double (&a)[n][n], double (&inv_t)[n][kPad]) {
+  int pivot[n];
+  for (int k = 0; k < n; ++k) {
+    int p = k;
+    double best = std::abs(a[k][k]);
+    for (int r = k + 1; r < n; ++r) {
+      if (std::abs(a[r][k]) > best) {
+        best = std::abs(a[r][k]);
+        p = r;
+      }
+    }
+    pivot[k] = p;
+    if (p != k) {
+      for (int c = 0; c < n; ++c) std::swap(a[k][c], a[p][c]);
+    }
+    const double d = 1.0 / a[k][k];
+    a[k][k] = 1.0;
+    for (int c = 0; c < n; ++c) a[k][c] *= d;
+    for (int r = 0; r < n; ++r) {
+      if (r == k) continue;
+      const double f = a[r][k];
+      a[r][k] = 0.0;
+      for (int c = 0; c < n; ++c) a[r][c] -= f * a[k][c];
+    }
+  }
+  // Row swaps of the matrix are column swaps of its inverse, undone in reverse order.
+  for (int k = n - 1; k >= 0; --k) {
+    if (pivot[k] != k) {
+      for (int r = 0; r < n; ++r) std::swap(a[r][k], a[r][pivot[k]]);
+    }
+  }
+  for (int c = 0; c < n; ++c) {
+    for (int r = 0; r < n; ++r) inv_t[c][r] = a[r][c];
+    for (int r = n; r < kPad; ++r) inv_t[c][r] = 0.0;
+  }
+}
+
 }  // namespace
 
 void RosenbrockIntegrator::Factorize(const Tableau& tb, double h, WMatrix* wm) {
@@ -302,32 +344,27 @@ void RosenbrockIntegrator::Factorize(const Tableau& tb, double h, WMatrix* wm) {
   // uses the W-matrix of (h_f/h) J, which a W-method allows.
   if (wm->h > 0.0 && h <= kRefactorAbove * wm->h && h >= kRefactorBelow * wm->h) return;
   const double gh = tb.gamma * h;
-  double w[kN][kN];
-  for (int r = 0; r < kN; ++r) {
-    for (int k = 0; k < kN; ++k) w[r][k] = (r == k ? 1.0 : 0.0) - gh * jacobian_[r][k];
-  }
   if (reduced_) {
     // W u = b with u_p = b_p + gh u_v(p) on the position rows p: the other rows give
-    // (W_qq + gh W_qp at the columns v(p)) u_q = b_q - W_qp b_p.
+    // (W_qq + gh W_qp at the columns v(p)) u_q = b_q - W_qp b_p, with W = I - gh J.
     double m[kReducedSize][kReducedSize];
     for (int i = 0; i < kReducedSize; ++i) {
       const int q = kReducedRows[i];
-      for (int j = 0; j < kReducedSize; ++j) m[i][j] = w[q][kReducedRows[j]];
+      for (int j = 0; j < kReducedSize; ++j) {
+        m[i][j] = (i == j ? 1.0 : 0.0) - gh * jacobian_[q][kReducedRows[j]];
+      }
       for (int k = 0; k < 2; ++k) {
-        const int pr = kPositionRows[k];
-        wm->coupling[i][k] = w[q][pr];
-        const int v = position_velocity_[k];
-        for (int j = 0; j < kReducedSize; ++j) {
-          if (kReducedRows[j] == v) m[i][j] += gh * w[q][pr];
-        }
+        const double w_qp = -gh * jacobian_[q][kPositionRows[k]];
+        wm->coupling[i][k] = w_qp;
+        m[i][reduced_velocity_[k]] += gh * w_qp;
       }
     }
-    double inv[kReducedSize][kReducedSize];
-    InvertInPlace<kReducedSize>(kReducedSize, m, inv);
-    for (int i = 0; i < kReducedSize; ++i) {
-      for (int j = 0; j < kReducedSize; ++j) wm->inverse[i][j] = inv[i][j];
-    }
+    InvertGaussJordan(m, wm->reduced_inverse_t);
   } else {
+    double w[kN][kN];
+    for (int r = 0; r < kN; ++r) {
+      for (int k = 0; k < kN; ++k) w[r][k] = (r == k ? 1.0 : 0.0) - gh * jacobian_[r][k];
+    }
     InvertInPlace<kN>(kN, w, wm->inverse);
   }
   wm->h = h;
@@ -344,11 +381,12 @@ void RosenbrockIntegrator::Solve(const WMatrix& w, double* b) const {
     for (int i = 0; i < kReducedSize; ++i) {
       rhs[i] = b[kReducedRows[i]] - w.coupling[i][0] * b0 - w.coupling[i][1] * b1;
     }
-    for (int r = 0; r < kReducedSize; ++r) {
-      double s = 0.0;
-      for (int c = 0; c < kReducedSize; ++c) s += w.inverse[r][c] * rhs[c];
-      out[r] = s;
+    // Column by column over the padded columns of the inverse (three SSE2 pairs each).
+    double acc[kReducedPad] = {};
+    for (int c = 0; c < kReducedSize; ++c) {
+      for (int r = 0; r < kReducedPad; ++r) acc[r] += w.reduced_inverse_t[c][r] * rhs[c];
     }
+    for (int r = 0; r < kReducedSize; ++r) out[r] = acc[r];
     for (int i = 0; i < kReducedSize; ++i) b[kReducedRows[i]] = out[i];
     b[kPositionRows[0]] = b0 + w.gh * b[position_velocity_[0]];
     b[kPositionRows[1]] = b1 + w.gh * b[position_velocity_[1]];

@@ -135,14 +135,18 @@ class RosenbrockIntegrator final : public PlantIntegrator {
   // the 5x5 Schur complement on velocities and pressures is inverted (reduced_ set), else the
   // full 7x7 matrix.
   static constexpr int kReducedSize = kImplicitSize - 2;
+  static constexpr int kReducedPad = 6;
   bool reduced_ = false;
   int position_velocity_[2] = {};  // implicit index of the velocity each position row holds
+  int reduced_velocity_[2] = {};   // the same velocity's index in the complement
   // The factorized iteration matrix I - gamma h J of one method.
   struct WMatrix {
     double h = -1.0;  // the step it was factorized for; <= 0: none
     double gh = 0.0;
     double coupling[kReducedSize][2] = {};              // W[q][position p], q the reduced rows
-    double inverse[kImplicitSize][kImplicitSize] = {};  // W^-1, or that of the 5x5 complement
+    double inverse[kImplicitSize][kImplicitSize] = {};  // W^-1 (full 7x7 form)
+    // The complement's inverse, transposed ([column][row]) with the rows padded to kReducedPad.
+    double reduced_inverse_t[kReducedSize][kReducedPad] = {};
   };
 
   // Bit set of the branches the derivative takes at x: contacts engaged, friction stick / slip,
