@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <type_traits>
 
 #include "core/orifice.h"
 #include "plant/chamber.h"
@@ -14,6 +15,21 @@ template <typename T>
 T ActuatorPlant::RailCapacitance(const T& p) const {
   using std::exp;
   using std::log;
+  if constexpr (std::is_arithmetic_v<T>) {
+    // Doubles inside the node range: the node's value and the binomial series (see
+    // gas_cap_nodes_), equal to the closed form below to rounding.
+    if (p > precharge_pa_ && p < gas_cap_p_end_) {
+      const std::size_t last = gas_cap_nodes_.size() / 3 - 1;
+      const std::size_t k =
+          std::min(static_cast<std::size_t>((p - precharge_pa_) * gas_cap_inv_h_), last);
+      const double* node = &gas_cap_nodes_[3 * k];
+      const double e = (p - node[1]) * node[2];
+      const double* c = gas_cap_series_;
+      const double series =
+          c[0] + e * (c[1] + e * (c[2] + e * (c[3] + e * (c[4] + e * (c[5] + e * c[6])))));
+      return rail_oil_capacitance_ + node[0] * series;
+    }
+  }
   T cap = T(rail_oil_capacitance_);
   // Gas accumulator above precharge: V_gas = V_0 (p_0/p)^(1/n), dV/dp = V_gas/(n p). The power
   // as exp((1/n) ln(p_0/p)): the same value to rounding, at about half the cost of pow.

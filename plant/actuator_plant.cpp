@@ -38,6 +38,7 @@ ActuatorPlant::ActuatorPlant(const PlantParams& params, CylinderPressureTable cy
   tank_capacitance_ =
       (params_.supply.tank_node_volume_m3 + tank_line_.volume_m3) / oil.bulk_modulus_pa;
   precharge_pa_ = params_.supply.PrechargePressurePa();
+  BuildGasCapacitanceNodes();
   gas_area_m2_ = params_.gas.PoppetAreaM2() * params_.gas.valve_count;
   relief_gain_ =
       params_.supply.relief_rating_flow_m3s / params_.supply.relief_rating_overpressure_pa;
@@ -52,6 +53,36 @@ ActuatorPlant::ActuatorPlant(const PlantParams& params, CylinderPressureTable cy
       std::min(b.actuator_friction.stick_velocity_m_s, b.valve_train_friction.stick_velocity_m_s);
   lumped_friction_.stribeck_velocity_m_s = std::min(b.actuator_friction.stribeck_velocity_m_s,
                                                     b.valve_train_friction.stribeck_velocity_m_s);
+}
+
+void ActuatorPlant::BuildGasCapacitanceNodes() {
+  constexpr double kGasNodeSpacing = 0.005;  // h / p_0: e <= 0.005 between nodes
+  constexpr std::size_t kMaxNodes = 4096;
+  const double p0 = precharge_pa_;
+  const double p_end = 2.0 * params_.supply.set_pressure_pa;
+  gas_cap_nodes_.clear();
+  gas_cap_p_end_ = 0.0;
+  if (!(p0 > 0.0) || !(p_end > p0) || !(params_.supply.accumulator_volume_m3 > 0.0)) return;
+  const double h = kGasNodeSpacing * p0;
+  const auto intervals = static_cast<std::size_t>(std::ceil((p_end - p0) / h));
+  if (intervals + 1 > kMaxNodes) return;
+  const double n = params_.supply.accumulator_polytropic_exponent;
+  gas_cap_nodes_.reserve(3 * (intervals + 1));
+  for (std::size_t k = 0; k <= intervals; ++k) {
+    const double p = p0 + static_cast<double>(k) * h;
+    // As RailCapacitance: V_gas = V_0 (p_0/p)^(1/n) as exp((1/n) ln(p_0/p)).
+    const double v_gas =
+        params_.supply.accumulator_volume_m3 * std::exp(std::log(p0 / p) * (1.0 / n));
+    gas_cap_nodes_.push_back(v_gas / (n * p));
+    gas_cap_nodes_.push_back(p);
+    gas_cap_nodes_.push_back(1.0 / p);
+  }
+  gas_cap_inv_h_ = 1.0 / h;
+  gas_cap_p_end_ = p0 + static_cast<double>(intervals) * h;
+  // (1 + e)^m, m = -(1 + 1/n): c_j = c_(j-1) (m - j + 1) / j.
+  const double m = -(1.0 + 1.0 / n);
+  gas_cap_series_[0] = 1.0;
+  for (int j = 1; j < 7; ++j) gas_cap_series_[j] = gas_cap_series_[j - 1] * (m - j + 1) / j;
 }
 
 double ActuatorPlant::GasForceN(double theta_deg) const {

@@ -35,6 +35,7 @@
 // integrate these powers; ComputeEnergyBalance checks the identity between two states.
 
 #include <limits>
+#include <vector>
 
 #include "core/cylinder_pressure.h"
 #include "plant/hydraulic_elements.h"
@@ -156,6 +157,7 @@ class ActuatorPlant {
   // Effective chamber-A area at actuator position y_a and the chamber volume (TwoStageParams).
   template <typename T>
   void ChamberAGeometry(const T& y_a, T* area, T* volume) const;
+  void BuildGasCapacitanceNodes();  // gas_cap_nodes_ from params_.supply
 
   PlantParams params_;
   CylinderPressureTable cylinder_pressure_;
@@ -164,6 +166,14 @@ class ActuatorPlant {
   double omega_spool_ = 0.0;  // rad/s
   double rail_oil_capacitance_ = 0.0, tank_capacitance_ = 0.0;
   double precharge_pa_ = 0.0;
+  // The gas accumulator's capacitance C_g(p) = V_gas/(n p) for doubles: nodes p_k = p_0 + k h
+  // (h = kGasNodeSpacing p_0) up to twice the supply pressure, triples (C_g(p_k), p_k, 1/p_k);
+  // between nodes C_g(p_k) (1 + e)^-(1 + 1/n), e = (p - p_k)/p_k <= 0.005, by its binomial
+  // series to e^6 (the first term left out is below 4e-16 relative). Empty: exp/log throughout.
+  std::vector<double> gas_cap_nodes_;
+  double gas_cap_inv_h_ = 0.0;
+  double gas_cap_p_end_ = 0.0;
+  double gas_cap_series_[7] = {};
   double gas_area_m2_ = 0.0;  // A_poppet * n
   double relief_gain_ = 0.0;  // m^3/s per Pa above the crack pressure
   double lumped_mass_kg_ = 0.0;

@@ -623,6 +623,31 @@ TEST(ActuatorPlantTest, JetsRunThroughTheDerivative) {
   }
 }
 
+TEST(ActuatorPlantTest, RailCapacitanceOfDoublesEqualsTheClosedForm) {
+  // Doubles take the accumulator's capacitance from nodes and a series, Jets from exp/log:
+  // the same to 1e-13 relative from the precharge up to twice the supply pressure and beyond.
+  const PlantParams params;
+  const ActuatorPlant plant(params, NoLoad());
+  const double p0 = params.supply.PrechargePressurePa();
+  const double p_set = params.supply.set_pressure_pa;
+  const StateVector rest = plant.EquilibriumState();
+  PlantInput u;
+  double worst = 0.0;
+  for (int i = 0; i <= 5000; ++i) {
+    StateVector x = rest;
+    x[kPrail] = 0.5 * p0 + (2.5 * p_set - 0.5 * p0) * i / 5000.0;
+    PlantEvaluation<double> e;
+    plant.Evaluate(0.0, x, u, &e);
+    StateVectorT<Jet5> xj;
+    for (int k = 0; k < kStateSize; ++k) xj[k] = Jet5(x[k]);
+    PlantEvaluation<Jet5> ej;
+    plant.Evaluate(0.0, xj, u, &ej);
+    worst = std::max(worst, std::abs(e.cap_rail / ej.cap_rail.a - 1.0));
+  }
+  EXPECT_LT(worst, 1e-13);
+  std::printf("[ measured ] rail capacitance, nodes vs exp/log: %.2e relative at most\n", worst);
+}
+
 TEST(ActuatorPlantTest, LumpedLinearizationIsTheThesisModel) {
   // §7: with stiction and Coulomb friction off, the lumped derivative linearized at rest with
   // chamber A closed is exactly [-k_s/m, -r/m, A_A/m; -A_A B/V] and B = B K sqrt(p_P - p_A)/V.
