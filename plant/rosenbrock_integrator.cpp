@@ -5,6 +5,9 @@
 #include <string>
 
 #include <ceres/jet.h>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 #include "core/config.h"
 #include "core/units.h"
@@ -382,10 +385,25 @@ void RosenbrockIntegrator::Solve(const WMatrix& w, double* b) const {
       rhs[i] = b[kReducedRows[i]] - w.coupling[i][0] * b0 - w.coupling[i][1] * b1;
     }
     // Column by column over the padded columns of the inverse (three SSE2 pairs each).
+#if defined(__SSE2__)
+    __m128d a0 = _mm_setzero_pd(), a1 = _mm_setzero_pd(), a2 = _mm_setzero_pd();
+    for (int c = 0; c < kReducedSize; ++c) {
+      const __m128d r = _mm_set1_pd(rhs[c]);
+      const double* col = w.reduced_inverse_t[c];
+      a0 = _mm_add_pd(a0, _mm_mul_pd(_mm_loadu_pd(col), r));
+      a1 = _mm_add_pd(a1, _mm_mul_pd(_mm_loadu_pd(col + 2), r));
+      a2 = _mm_add_pd(a2, _mm_mul_pd(_mm_loadu_pd(col + 4), r));
+    }
+    double acc[kReducedPad];
+    _mm_storeu_pd(acc, a0);
+    _mm_storeu_pd(acc + 2, a1);
+    _mm_storeu_pd(acc + 4, a2);
+#else
     double acc[kReducedPad] = {};
     for (int c = 0; c < kReducedSize; ++c) {
       for (int r = 0; r < kReducedPad; ++r) acc[r] += w.reduced_inverse_t[c][r] * rhs[c];
     }
+#endif
     for (int r = 0; r < kReducedSize; ++r) out[r] = acc[r];
     for (int i = 0; i < kReducedSize; ++i) b[kReducedRows[i]] = out[i];
     b[kPositionRows[0]] = b0 + w.gh * b[position_velocity_[0]];
