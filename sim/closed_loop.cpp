@@ -158,7 +158,9 @@ class Runner final : public StepObserver {
           FillBankInput(t, &u);
         }
         u.t0_s = t;
-        u.theta0_deg = clock_.AngleDeg(t);
+        // Wrapped: the cylinder-pressure lookup then needs no wrap inside the segment (the
+        // plant's crank angle only feeds that periodic table).
+        u.theta0_deg = clock_.WrappedAngleDeg(t);
         const IntegrationReport ir = integrator_->Advance(t, t_next, u, &x, this);
         if (!ir.ok()) {
           throw SimulationDiverged(DescribeDivergence(ir,
