@@ -604,8 +604,10 @@ void RosenbrockIntegrator::TryStep(const Tableau& tb, const WMatrix& w, double t
   }
   next->head<kD>() = x.head<kD>();
   next->tail<kA>() = x.tail<kA>() + h * acc;
-  err->setZero();  // (ErrorNorm reads the dynamic states only)
-  for (int i = 0; i < tb.stages; ++i) {
+  // (ErrorNorm and the filter read the dynamic states of err only.)
+  err->head<kD>() = tb.e[0] * stage_u_[0];
+  next->head<kD>() += tb.m[0] * stage_u_[0];
+  for (int i = 1; i < tb.stages; ++i) {
     next->head<kD>() += tb.m[i] * stage_u_[i];
     err->head<kD>() += tb.e[i] * stage_u_[i];
   }
