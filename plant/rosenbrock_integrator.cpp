@@ -5,6 +5,9 @@
 #include <string>
 
 #include <ceres/jet.h>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 #include "core/config.h"
 #include "core/units.h"
@@ -15,6 +18,7 @@ namespace {
 
 constexpr int kN = RosenbrockIntegrator::kImplicitSize;
 constexpr int kD = RosenbrockIntegrator::kDynamicSize;
+constexpr int kA = RosenbrockIntegrator::kAccumulatorSize;
 // The factorization of I - gamma h_f J is reused while h / h_f stays in [0.8, 1.25] (wider
 // bands were tried: [0.5, 2] saved 37 % of the factorizations but cost 29 % more rejections).
 constexpr double kRefactorAbove = 1.25;
@@ -23,6 +27,7 @@ constexpr double kStretch = 1.05;
 // Implicit indices: the positions y_a, y_v and the reduced (velocity, pressure) rows.
 constexpr int kPositionRows[2] = {0, 2};
 constexpr int kReducedRows[5] = {1, 3, 4, 5, 6};
+constexpr int kPressureRows[] = {kPa, kPb, kPrail, kPtank};
 
 }  // namespace
 
@@ -52,6 +57,22 @@ bool RosenbrockOptions::IsValid(std::string* why) const {
   return true;
 }
 
+void RosenbrockIntegrator::SetQuadratureWeights(Tableau* t) {
+  // For a state with a zero row in J the transformed stages are u_j = gamma (h f_j +
+  // sum_l C_jl u_l): with f = unit rate at stage i and h = 1, b_i = sum_j m_j u_j.
+  for (int i = 0; i < t->stages; ++i) {
+    double u[kMaxStages] = {};
+    double bi = 0.0;
+    for (int j = 0; j < t->stages; ++j) {
+      double s = j == i ? 1.0 : 0.0;
+      for (int l = 0; l < j; ++l) s += t->c_coupling[j][l] * u[l];
+      u[j] = t->gamma * s;
+      bi += t->m[j] * u[j];
+    }
+    t->b[i] = bi;
+  }
+}
+
 RosenbrockIntegrator::Tableau RosenbrockIntegrator::MakeTableau(RosenbrockMethod method) {
   Tableau t;
   if (method == RosenbrockMethod::kRos2) {
@@ -68,6 +89,7 @@ RosenbrockIntegrator::Tableau RosenbrockIntegrator::MakeTableau(RosenbrockMethod
     t.m[1] = 0.5 / g;
     t.e[0] = 0.5 / g;
     t.e[1] = 0.5 / g;
+    SetQuadratureWeights(&t);
     return t;
   }
   // ROS34PW2 (Rang & Angermann 2005), transformed from its (alpha, gamma, b, b^) form:
@@ -98,6 +120,7 @@ RosenbrockIntegrator::Tableau RosenbrockIntegrator::MakeTableau(RosenbrockMethod
   t.e[1] = -1.4032398951759992;
   t.e[2] = 1.7726301276675507;
   t.e[3] = 0.5;
+  SetQuadratureWeights(&t);
   return t;
 }
 
@@ -205,7 +228,7 @@ void RosenbrockIntegrator::EvaluateJacobian(double t, const StateVector& x, cons
   StateVectorT<Jet> xj, dj;
   for (int i = 0; i < kStateSize; ++i) xj[i] = Jet(x[i]);
   for (int k = 0; k < kN; ++k) xj[kImplicitStates[k]].v[k] = 1.0;
-  plant_.Derivative(t, xj, u, &dj);
+  plant_.DynamicsDerivative(t, xj, u, &dj);  // (J reads the implicit rows only)
   for (int r = 0; r < kN; ++r) {
     for (int k = 0; k < kN; ++k) jacobian_[r][k] = dj[kImplicitStates[r]].v[k];
   }
@@ -225,6 +248,7 @@ void RosenbrockIntegrator::EvaluateJacobian(double t, const StateVector& x, cons
     }
     if (unit < 0) reduced_ = false;
     position_velocity_[k] = unit;
+    reduced_velocity_[k] = unit == 1 ? 0 : 1;  // its column in the complement (kReducedRows)
   }
   jacobian_valid_ = true;
   jacobian_age_ = 0;
@@ -275,6 +299,47 @@ void InvertInPlace(int n, double (*a)[kStride], double (*inv)[kStride]) {
   }
 }
 
+// The inverse of the n x n matrix a (overwritten) by Gauss-Jordan elimination with partial
+// pivoting (Numerical Recipes' gaussj, rows only), written transposed into inv_t[column][row]
+// (rows padded to kPad). For the 5x5 complement: no separate triangular sweeps per column.
+template <int n, int kPad>
+void InvertGaussJordan(double (&a)[n][n], double (&inv_t)[n][kPad]) {
+  int pivot[n];
+  for (int k = 0; k < n; ++k) {
+    int p = k;
+    double best = std::abs(a[k][k]);
+    for (int r = k + 1; r < n; ++r) {
+      if (std::abs(a[r][k]) > best) {
+        best = std::abs(a[r][k]);
+        p = r;
+      }
+    }
+    pivot[k] = p;
+    if (p != k) {
+      for (int c = 0; c < n; ++c) std::swap(a[k][c], a[p][c]);
+    }
+    const double d = 1.0 / a[k][k];
+    a[k][k] = 1.0;
+    for (int c = 0; c < n; ++c) a[k][c] *= d;
+    for (int r = 0; r < n; ++r) {
+      if (r == k) continue;
+      const double f = a[r][k];
+      a[r][k] = 0.0;
+      for (int c = 0; c < n; ++c) a[r][c] -= f * a[k][c];
+    }
+  }
+  // Row swaps of the matrix are column swaps of its inverse, undone in reverse order.
+  for (int k = n - 1; k >= 0; --k) {
+    if (pivot[k] != k) {
+      for (int r = 0; r < n; ++r) std::swap(a[r][k], a[r][pivot[k]]);
+    }
+  }
+  for (int c = 0; c < n; ++c) {
+    for (int r = 0; r < n; ++r) inv_t[c][r] = a[r][c];
+    for (int r = n; r < kPad; ++r) inv_t[c][r] = 0.0;
+  }
+}
+
 }  // namespace
 
 void RosenbrockIntegrator::Factorize(const Tableau& tb, double h, WMatrix* wm) {
@@ -282,32 +347,27 @@ void RosenbrockIntegrator::Factorize(const Tableau& tb, double h, WMatrix* wm) {
   // uses the W-matrix of (h_f/h) J, which a W-method allows.
   if (wm->h > 0.0 && h <= kRefactorAbove * wm->h && h >= kRefactorBelow * wm->h) return;
   const double gh = tb.gamma * h;
-  double w[kN][kN];
-  for (int r = 0; r < kN; ++r) {
-    for (int k = 0; k < kN; ++k) w[r][k] = (r == k ? 1.0 : 0.0) - gh * jacobian_[r][k];
-  }
   if (reduced_) {
     // W u = b with u_p = b_p + gh u_v(p) on the position rows p: the other rows give
-    // (W_qq + gh W_qp at the columns v(p)) u_q = b_q - W_qp b_p.
+    // (W_qq + gh W_qp at the columns v(p)) u_q = b_q - W_qp b_p, with W = I - gh J.
     double m[kReducedSize][kReducedSize];
     for (int i = 0; i < kReducedSize; ++i) {
       const int q = kReducedRows[i];
-      for (int j = 0; j < kReducedSize; ++j) m[i][j] = w[q][kReducedRows[j]];
+      for (int j = 0; j < kReducedSize; ++j) {
+        m[i][j] = (i == j ? 1.0 : 0.0) - gh * jacobian_[q][kReducedRows[j]];
+      }
       for (int k = 0; k < 2; ++k) {
-        const int pr = kPositionRows[k];
-        wm->coupling[i][k] = w[q][pr];
-        const int v = position_velocity_[k];
-        for (int j = 0; j < kReducedSize; ++j) {
-          if (kReducedRows[j] == v) m[i][j] += gh * w[q][pr];
-        }
+        const double w_qp = -gh * jacobian_[q][kPositionRows[k]];
+        wm->coupling[i][k] = w_qp;
+        m[i][reduced_velocity_[k]] += gh * w_qp;
       }
     }
-    double inv[kReducedSize][kReducedSize];
-    InvertInPlace<kReducedSize>(kReducedSize, m, inv);
-    for (int i = 0; i < kReducedSize; ++i) {
-      for (int j = 0; j < kReducedSize; ++j) wm->inverse[i][j] = inv[i][j];
-    }
+    InvertGaussJordan(m, wm->reduced_inverse_t);
   } else {
+    double w[kN][kN];
+    for (int r = 0; r < kN; ++r) {
+      for (int k = 0; k < kN; ++k) w[r][k] = (r == k ? 1.0 : 0.0) - gh * jacobian_[r][k];
+    }
     InvertInPlace<kN>(kN, w, wm->inverse);
   }
   wm->h = h;
@@ -324,11 +384,27 @@ void RosenbrockIntegrator::Solve(const WMatrix& w, double* b) const {
     for (int i = 0; i < kReducedSize; ++i) {
       rhs[i] = b[kReducedRows[i]] - w.coupling[i][0] * b0 - w.coupling[i][1] * b1;
     }
-    for (int r = 0; r < kReducedSize; ++r) {
-      double s = 0.0;
-      for (int c = 0; c < kReducedSize; ++c) s += w.inverse[r][c] * rhs[c];
-      out[r] = s;
+    // Column by column over the padded columns of the inverse (three SSE2 pairs each).
+#if defined(__SSE2__)
+    __m128d a0 = _mm_setzero_pd(), a1 = _mm_setzero_pd(), a2 = _mm_setzero_pd();
+    for (int c = 0; c < kReducedSize; ++c) {
+      const __m128d r = _mm_set1_pd(rhs[c]);
+      const double* col = w.reduced_inverse_t[c];
+      a0 = _mm_add_pd(a0, _mm_mul_pd(_mm_loadu_pd(col), r));
+      a1 = _mm_add_pd(a1, _mm_mul_pd(_mm_loadu_pd(col + 2), r));
+      a2 = _mm_add_pd(a2, _mm_mul_pd(_mm_loadu_pd(col + 4), r));
     }
+    double acc[kReducedPad];
+    _mm_storeu_pd(acc, a0);
+    _mm_storeu_pd(acc + 2, a1);
+    _mm_storeu_pd(acc + 4, a2);
+#else
+    double acc[kReducedPad] = {};
+    for (int c = 0; c < kReducedSize; ++c) {
+      for (int r = 0; r < kReducedPad; ++r) acc[r] += w.reduced_inverse_t[c][r] * rhs[c];
+    }
+#endif
+    for (int r = 0; r < kReducedSize; ++r) out[r] = acc[r];
     for (int i = 0; i < kReducedSize; ++i) b[kReducedRows[i]] = out[i];
     b[kPositionRows[0]] = b0 + w.gh * b[position_velocity_[0]];
     b[kPositionRows[1]] = b1 + w.gh * b[position_velocity_[1]];
@@ -420,6 +496,16 @@ double RosenbrockIntegrator::ErrorNorm(const StateVector& y0, const StateVector&
   return worst;
 }
 
+bool RosenbrockIntegrator::StateWithinLimits(const StateVector& x) const {
+  // The conditions of CheckState: every entry finite, no pressure above the limit (NaN fails
+  // both comparisons through the sum).
+  if (!std::isfinite(x.sum())) return false;
+  for (int i : kPressureRows) {
+    if (!(x[i] <= max_pressure_pa_)) return false;
+  }
+  return true;
+}
+
 bool RosenbrockIntegrator::ValveOffSeat(const StateVector& x) const {
   const PlantParams& p = plant_.params();
   const double y_v = p.mode == PlantMode::kLumped ? x[kYa] - p.geometry.lash_m : x[kYv];
@@ -486,34 +572,44 @@ void RosenbrockIntegrator::TryStep(const Tableau& tb, const WMatrix& w, double t
                                    const PlantInput& u, const StateVector& x, const StateVector& f0,
                                    StateVector* next, StateVector* err) {
   const double gh = tb.gamma * h;
-  // The derivative reads only the dynamic states (y_a .. spool_v): the stage arguments and the
-  // error estimate are formed on those; the energy accumulators (two thirds of the vector)
-  // keep x in y and get their increments from the stages' u below.
+  // The derivative reads only the dynamic states (y_a .. spool_v): the stages, their arguments
+  // and the error estimate are formed on those. The energy accumulators (two thirds of the
+  // vector) have zero rows in J, so their stage increments are gh times the plain rates plus
+  // the couplings, and their step is the quadrature y + h sum b_i f_i(Y_i) with the method's
+  // weights b (Tableau::b): the same sum in the transformed form, formed once per step.
   StateVector y = x, r;
+  AccumulatorVector acc = AccumulatorVector::Zero();
   for (int i = 0; i < tb.stages; ++i) {
     // r = f(t + c_i h, x + sum a_ij u_j) + sum (C_ij / h) u_j
+    DynamicVector ri;
     if (i == 0) {
-      r = f0;
+      ri = f0.head<kD>();
+      acc = tb.b[0] * f0.tail<kA>();
     } else {
       y.head<kD>() = x.head<kD>();
-      for (int j = 0; j < i; ++j) y.head<kD>() += tb.a[i][j] * stage_u_[j].head<kD>();
+      for (int j = 0; j < i; ++j) y.head<kD>() += tb.a[i][j] * stage_u_[j];
       plant_.Derivative(t + tb.c[i] * h, y, u, &r, &last_stage_eval_);
       ++stats_.derivative_calls;
-      for (int j = 0; j < i; ++j) r += (tb.c_coupling[i][j] / h) * stage_u_[j];
+      ri = r.head<kD>();
+      for (int j = 0; j < i; ++j) ri += (tb.c_coupling[i][j] / h) * stage_u_[j];
+      acc += tb.b[i] * r.tail<kA>();
     }
     // u_i = gamma h (I - gamma h J)^-1 r on the implicit states, gamma h r on the others.
-    StateVector& ui = stage_u_[i];
-    ui = gh * r;
+    DynamicVector& ui = stage_u_[i];
+    ui = gh * ri;
     double b[kN];
     for (int k = 0; k < kN; ++k) b[k] = ui[kImplicitStates[k]];
     Solve(w, b);
     for (int k = 0; k < kN; ++k) ui[kImplicitStates[k]] = b[k];
   }
-  *next = x;
-  err->setZero();  // (ErrorNorm reads the dynamic states only)
-  for (int i = 0; i < tb.stages; ++i) {
-    *next += tb.m[i] * stage_u_[i];
-    err->head<kD>() += tb.e[i] * stage_u_[i].head<kD>();
+  next->head<kD>() = x.head<kD>();
+  next->tail<kA>() = x.tail<kA>() + h * acc;
+  // (ErrorNorm and the filter read the dynamic states of err only.)
+  err->head<kD>() = tb.e[0] * stage_u_[0];
+  next->head<kD>() += tb.m[0] * stage_u_[0];
+  for (int i = 1; i < tb.stages; ++i) {
+    next->head<kD>() += tb.m[i] * stage_u_[i];
+    err->head<kD>() += tb.e[i] * stage_u_[i];
   }
 }
 
@@ -572,8 +668,11 @@ IntegrationReport RosenbrockIntegrator::Advance(double t, double t_end, const Pl
     // A quiet step: the valve held on its seat and the step set by the segment end, not by the
     // error. ROS2 (two stages) is tried first; its own error test and the switch check decide,
     // else the step is redone with the full method.
+    // (The segment is compared with a tolerance: t_end - tc of a 200 us control period is
+    // often one ulp above 200 us, which would send every other quiet segment to the full method.)
     bool quiet = false;
-    if (options_.quiet_steps && h == left && h_proposed >= left && !ValveOffSeat(*x)) {
+    if (options_.quiet_steps && h == left && h_proposed >= left * (1.0 - 1e-9) &&
+        !ValveOffSeat(*x)) {
       const double norm = Attempt(quiet_tableau_, &w_quiet_, tc, h, u, *x, f0, &next);
       quiet = norm <= 1.0 && SwitchFraction(*x, next, h) >= 1.0;
       if (quiet) ++stats_.quiet_steps;
@@ -639,8 +738,11 @@ IntegrationReport RosenbrockIntegrator::Advance(double t, double t_end, const Pl
     }
     ClampToPhysicalLimits(plant_, &next);
     const double t_next = h == left ? t_end : tc + h;
-    report = CheckState(t_next, next, max_pressure_pa_);
-    if (!report.ok()) return report;
+    // The full report (with a copy of the state) only for a state that fails the check.
+    if (!StateWithinLimits(next)) {
+      report = CheckState(t_next, next, max_pressure_pa_);
+      if (!report.ok()) return report;
+    }
     *x = next;
     tc = t_next;
     ++jacobian_age_;

@@ -98,6 +98,7 @@ class RosenbrockIntegrator final : public PlantIntegrator {
   static constexpr std::array<int, kImplicitSize> kImplicitStates = {kYa, kVa,    kYv, kVv,
                                                                      kPa, kPtank, kPb};
   static constexpr int kDynamicSize = kSpoolV + 1;  // y_a .. spool_v: error-controlled
+  static constexpr int kAccumulatorSize = kStateSize - kDynamicSize;  // the energy integrals
   static constexpr int kMaxStages = 4;
   static constexpr int kSwitchCount = 9;
 
@@ -121,21 +122,31 @@ class RosenbrockIntegrator final : public PlantIntegrator {
     double c[kMaxStages] = {};
     double m[kMaxStages] = {};
     double e[kMaxStages] = {};
+    // Weights of the untransformed form (y+ = y + h sum b_i k_i), derived from the above: the
+    // quadrature of the states with zero rows in J (the energy accumulators).
+    double b[kMaxStages] = {};
   };
   static Tableau MakeTableau(RosenbrockMethod method);
+  static void SetQuadratureWeights(Tableau* t);
+  using DynamicVector = Eigen::Matrix<double, kDynamicSize, 1>;
+  using AccumulatorVector = Eigen::Matrix<double, kAccumulatorSize, 1>;
 
   // The position rows of J are unit rows (y' = v): those two unknowns are eliminated and only
   // the 5x5 Schur complement on velocities and pressures is inverted (reduced_ set), else the
   // full 7x7 matrix.
   static constexpr int kReducedSize = kImplicitSize - 2;
+  static constexpr int kReducedPad = 6;
   bool reduced_ = false;
   int position_velocity_[2] = {};  // implicit index of the velocity each position row holds
+  int reduced_velocity_[2] = {};   // the same velocity's index in the complement
   // The factorized iteration matrix I - gamma h J of one method.
   struct WMatrix {
     double h = -1.0;  // the step it was factorized for; <= 0: none
     double gh = 0.0;
     double coupling[kReducedSize][2] = {};              // W[q][position p], q the reduced rows
-    double inverse[kImplicitSize][kImplicitSize] = {};  // W^-1, or that of the 5x5 complement
+    double inverse[kImplicitSize][kImplicitSize] = {};  // W^-1 (full 7x7 form)
+    // The complement's inverse, transposed ([column][row]) with the rows padded to kReducedPad.
+    double reduced_inverse_t[kReducedSize][kReducedPad] = {};
   };
 
   // Bit set of the branches the derivative takes at x: contacts engaged, friction stick / slip,
@@ -151,6 +162,8 @@ class RosenbrockIntegrator final : public PlantIntegrator {
   // that changes sign in it is half its tolerance past zero; 1 if none switches.
   double SwitchFraction(const StateVector& a, const StateVector& b, double h) const;
   bool ValveOffSeat(const StateVector& x) const;
+  // CheckState's test without building its report.
+  bool StateWithinLimits(const StateVector& x) const;
   // A free body slowing into its friction stick band within about two steps of h (f = x').
   bool StickApproach(const StateVector& x, const StateVector& f, double h) const;
   // The same for the stick / breakaway switch of the friction law (applied force against the
@@ -182,9 +195,9 @@ class RosenbrockIntegrator final : public PlantIntegrator {
   bool jacobian_valid_ = false;
   int jacobian_age_ = 0;
   std::uint32_t jacobian_active_set_ = 0;
-  WMatrix w_;                        // of tableau_
-  WMatrix w_quiet_;                  // of quiet_tableau_ (ROS2)
-  StateVector stage_u_[kMaxStages];  // u_i (all states)
+  WMatrix w_;                          // of tableau_
+  WMatrix w_quiet_;                    // of quiet_tableau_ (ROS2)
+  DynamicVector stage_u_[kMaxStages];  // u_i (dynamic states)
   PlantEvaluation<double> last_stage_eval_;
   IntegratorStats stats_;
 };
