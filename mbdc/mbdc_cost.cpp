@@ -54,12 +54,16 @@ template <int kLanes>
   return v;
 }
 
-// x in every lane. (0 + x turns -0 into +0, which changes no J: every term squares or adds
-// it; written this way GCC 12 emits one broadcast, where an initializer list became a lane-by-
-// lane insert inside the search loops.)
+// x in every lane: one broadcast (from memory where x is loaded), per lane width.
 template <int kLanes>
 [[gnu::always_inline]] inline typename LanesOf<kLanes>::type Broadcast(double x) {
-  return typename LanesOf<kLanes>::type{} + x;
+  if constexpr (kLanes == 2) {
+    return typename LanesOf<2>::type{x, x};
+  } else if constexpr (kLanes == 4) {
+    return typename LanesOf<4>::type{x, x, x, x};
+  } else {
+    return typename LanesOf<8>::type{x, x, x, x, x, x, x, x};
+  }
 }
 
 // Smallest lane, by halving (log2(kLanes) steps).
@@ -81,10 +85,12 @@ template <int kLanes>
 // supply codes of a row kLanes at a time, then the row's smallest lane. Few (np < 4 kLanes):
 // kLanes rows at a time, one per lane, against each supply code broadcast, so the lane-wise
 // minimum is the rows' minima (rows past nt are padding, J = +inf). Same CodeCost() either way.
-template <int kLanes, bool kPressure>
-[[gnu::always_inline]] inline double RowMinima(const EdgeCostTerms& p, int np,
-                                               const EdgeCostTerms& t, int nt, double* row_min) {
+template <int kLanes, bool kPressure, int kNp = 0, int kNt = 0>
+[[gnu::always_inline]] inline double RowMinima(const EdgeCostTerms& p, int np_arg,
+                                               const EdgeCostTerms& t, int nt_arg,
+                                               double* row_min) {
   using V = typename LanesOf<kLanes>::type;
+  const int np = kNp > 0 ? kNp : np_arg, nt = kNt > 0 ? kNt : nt_arg;
   if (np >= 4 * kLanes) {
     double overall = kInf;
     for (int ct = 0; ct < nt; ++ct) {
@@ -144,11 +150,12 @@ constexpr std::array<double, kMaxBankCodes> kCodeIndex = [] {
 
 // Pass 2 for one row: the smallest key among its codes with J = J*, or +inf. Lanes over the
 // supply codes (padding lanes past np masked off), no branches.
-template <int kLanes, bool kPressure>
-[[gnu::always_inline]] inline double RowBestKey(const EdgeCostTerms& p, int np,
+template <int kLanes, bool kPressure, int kNp = 0>
+[[gnu::always_inline]] inline double RowBestKey(const EdgeCostTerms& p, int np_arg,
                                                 const TankCodeTerms<double>& tank, double row_key,
                                                 double j_min) {
   using V = typename LanesOf<kLanes>::type;
+  const int np = kNp > 0 ? kNp : np_arg;
   using M = decltype(V{} < V{});
   const TankCodeTerms<V> row{Broadcast<kLanes>(tank.a), Broadcast<kLanes>(tank.x),
                              Broadcast<kLanes>(tank.b), Broadcast<kLanes>(tank.s)};
@@ -170,14 +177,17 @@ template <int kLanes, bool kPressure>
 }
 
 // Both passes: the key of the chosen code, or +inf when no J is comparable (all NaN).
-template <int kLanes, bool kPressure>
-[[gnu::always_inline]] inline double SearchKey(const EdgeCostTerms& p, int np,
-                                               const EdgeCostTerms& t, int nt, double* row_min) {
-  const double j_min = RowMinima<kLanes, kPressure>(p, np, t, nt, row_min);
+// kNp, kNt > 0: the sizes known at compile time (the common small banks: loops unrolled).
+template <int kLanes, bool kPressure, int kNp = 0, int kNt = 0>
+[[gnu::always_inline]] inline double SearchKey(const EdgeCostTerms& p, int np_arg,
+                                               const EdgeCostTerms& t, int nt_arg,
+                                               double* row_min) {
+  const int np = kNp > 0 ? kNp : np_arg, nt = kNt > 0 ? kNt : nt_arg;
+  const double j_min = RowMinima<kLanes, kPressure, kNp, kNt>(p, np, t, nt, row_min);
   double best = kInf;
   auto row = [&](int ct) {
     const double row_key = (kSupplyKey[ct] - ct) + static_cast<double>(ct) * np;  // open(c_T)
-    const double k = RowBestKey<kLanes, kPressure>(
+    const double k = RowBestKey<kLanes, kPressure, kNp>(
         p, np, TankTermsOf(t, static_cast<std::uint32_t>(ct)), row_key, j_min);
     best = k < best ? k : best;
   };
@@ -292,6 +302,8 @@ using FillFn = void (*)(const CostScales&, bool, const double*, double, int, std
   template <bool kPressure>                                                                      \
   TARGET double SearchKey##LANES(const EdgeCostTerms& p, int np, const EdgeCostTerms& t, int nt, \
                                  double* m) {                                                    \
+    if (np == 8 && nt == 8) return SearchKey<LANES, kPressure, 8, 8>(p, np, t, nt, m);           \
+    if (np == 4 && nt == 4) return SearchKey<LANES, kPressure, 4, 4>(p, np, t, nt, m);           \
     return SearchKey<LANES, kPressure>(p, np, t, nt, m);                                         \
   }                                                                                              \
   template <bool kPressure>                                                                      \
