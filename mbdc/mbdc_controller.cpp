@@ -225,20 +225,10 @@ void MbdcController::SetSettledCode(std::uint32_t supply_code, std::uint32_t tan
 }
 
 void MbdcController::ApplyToModel(std::uint32_t cp, std::uint32_t ct, double t_apply) {
-  // ValveBank::ApplyCode, for the valves whose command changes only (the others ignore an
-  // unchanged command), and their issued-flow paths.
-  auto apply = [t_apply](const ValveBank& bank, std::uint32_t code, ValveBankState* state,
-                         BankOpeningPaths* paths) {
-    const std::uint32_t changed = code ^ state->code;
-    for (std::uint32_t bits = changed; bits != 0; bits &= bits - 1) {
-      const int i = std::countr_zero(bits);
-      bank.valve(i).Command(((code >> i) & 1u) != 0, t_apply, &state->valves[i]);
-    }
-    state->code = code;
-    paths->Update(bank, *state, changed);
-  };
-  apply(bank_p_, cp, &state_p_, &paths_p_);
-  apply(bank_t_, ct, &state_t_, &paths_t_);
+  // ValveBank::ApplyCode for the valves whose command changes (the others ignore an unchanged
+  // command), and their issued-flow paths.
+  paths_p_.ApplyCode(bank_p_, cp, t_apply, &state_p_);
+  paths_t_.ApplyCode(bank_t_, ct, t_apply, &state_t_);
 }
 
 double MbdcController::IssuedMeanConductance(ValveEdge edge, double a, double b) const {

@@ -6,6 +6,7 @@
 
 #include "mbdc/mbdc_cost.h"
 #include "mbdc/valve_prediction.h"
+#include "valvebank/valve_switching.h"
 
 namespace digihyd {
 namespace {
@@ -35,6 +36,7 @@ void BankOpeningPaths::Rebuild(const ValveBank& bank, const ValveBankState& stat
   for (int i = 0; i < kMaxBankValves; ++i) {
     k_[i] = t0_[i] = t1_[i] = t2_[i] = t3_[i] = x0_[i] = x1_[i] = x3_[i] = m0_[i] = m2_[i] = 0.0;
     transition_on_[i] = transition_off_[i] = rate_on_[i] = rate_off_[i] = 0.0;
+    delay_on_[i] = delay_off_[i] = 0.0;
   }
   for (int i = 0; i < n_; ++i) {
     const OnOffValveParams& p = bank.valve(i).params();
@@ -43,6 +45,8 @@ void BankOpeningPaths::Rebuild(const ValveBank& bank, const ValveBankState& stat
     transition_off_[i] = p.transition_off_s;
     rate_on_[i] = p.transition_on_s > 0.0 ? 1.0 / p.transition_on_s : 0.0;
     rate_off_[i] = p.transition_off_s > 0.0 ? -1.0 / p.transition_off_s : 0.0;
+    delay_on_[i] = p.delay_on_s;
+    delay_off_[i] = p.delay_off_s;
     RebuildValve(bank, state, i);
   }
   RefreshRest();
@@ -68,6 +72,10 @@ void BankOpeningPaths::RebuildValve(const ValveBank& bank, const ValveBankState&
     m0_[i] = m2_[i] = 0.0;
     return;
   }
+  RebuildMotion(s, i);
+}
+
+void BankOpeningPaths::RebuildMotion(const OnOffValveState& s, int i) {
   // The motion in force: from (t0, x0) toward its end at the rate of a full stroke per
   // transition, ending at t0 + transition * |stroke| (the expression OnOffValve::MotionEnd
   // uses).
@@ -98,6 +106,49 @@ void BankOpeningPaths::RebuildValve(const ValveBank& bank, const ValveBankState&
   t3_[i] = tp + (up2 ? transition_on_[i] : transition_off_[i]) * std::abs(target2 - xp);
   x3_[i] = target2;
   m2_[i] = up2 ? rate_on_[i] : rate_off_[i];
+}
+
+void BankOpeningPaths::ApplyCode(const ValveBank& bank, std::uint32_t code, double t,
+                                 ValveBankState* state) {
+  const std::uint32_t changed = code ^ state->code;
+  for (std::uint32_t bits = changed; bits != 0; bits &= bits - 1) {
+    const int i = std::countr_zero(bits);
+    const bool open = ((code >> i) & 1u) != 0;
+    const OnOffValve& valve = bank.valve(i);
+    OnOffValveState& s = state->valves[i];
+    if (!linear_ || s.fault == ValveFault::kStuckClosed || s.fault == ValveFault::kStuckOpen) {
+      valve.Command(open, t, &s);
+      RebuildValve(bank, *state, i);
+      continue;
+    }
+    if (open != s.commanded_open) {
+      // OnOffValve::Command: SwitchingCommand (valvebank/valve_switching.h), linear ramp.
+      if (s.pending && t >= s.pending_effective_s) {
+        const bool up = s.motion_toward_open;
+        s.motion_start_x =
+            SwitchingMotion(up, s.motion_start_s, s.motion_start_x, s.pending_effective_s,
+                            up ? transition_on_[i] : transition_off_[i], false);
+        s.motion_toward_open = s.commanded_open;
+        s.motion_start_s = s.pending_effective_s;
+        s.pending = false;
+      }
+      s.commanded_open = open;
+      if (s.pending) {
+        s.pending = false;  // withdrawn before its delay elapsed: cancelled
+      } else {
+        s.pending = true;
+        s.pending_effective_s = t + (open ? delay_on_[i] : delay_off_[i]);
+      }
+      ++s.switch_count;
+      s.last_edge_s = t;
+    }
+    // OnOffValve::FlowCoefficient of a valve not stuck.
+    const double k = valve.NominalFlowCoefficient();
+    k_[i] = s.fault == ValveFault::kDegraded ? s.degrade_factor * k : k;
+    RebuildMotion(s, i);
+  }
+  state->code = code;
+  if (changed != 0) RefreshRest();
 }
 
 void BankOpeningPaths::RefreshRest() {

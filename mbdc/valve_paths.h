@@ -29,11 +29,19 @@ class BankOpeningPaths {
   void Rebuild(const ValveBank& bank, const ValveBankState& state);
   // Rebuilds the valves whose bit is set in `changed` (their command or fault changed).
   void Update(const ValveBank& bank, const ValveBankState& state, std::uint32_t changed);
+  // Commands the valves whose bit of `code` differs from state->code with that bit at t
+  // (OnOffValve::Command), sets state->code and rebuilds those valves' paths, as Command()
+  // per changed valve and then Update() do (bit-equal), in one pass: for linear ramps and a
+  // valve not stuck the command's switching law (valvebank/valve_switching.h) runs inline and
+  // the path is built from what it leaves.
+  void ApplyCode(const ValveBank& bank, std::uint32_t code, double t, ValveBankState* state);
   // K_mean(a, b) [m^3/s/sqrt(Pa)], b > a.
   double Mean(const ValveBank& bank, const ValveBankState& state, double a, double b) const;
 
  private:
   void RebuildValve(const ValveBank& bank, const ValveBankState& state, int i);
+  // The path of valve i, not stuck, from its motion in force and pending edge.
+  void RebuildMotion(const OnOffValveState& s, int i);
   void RefreshRest();
 
   int n_ = 0;
@@ -44,6 +52,7 @@ class BankOpeningPaths {
   alignas(16) std::array<double, kMaxBankValves> x0_{}, x1_{}, x3_{}, m0_{}, m2_{};
   // The valves' transition times and rates +1/transition_on, -1/transition_off.
   std::array<double, kMaxBankValves> transition_on_{}, transition_off_{}, rate_on_{}, rate_off_{};
+  std::array<double, kMaxBankValves> delay_on_{}, delay_off_{};
   double rest_k_ = 0.0;   // sum_i K_eff_i * x_3,i
   double rest_from_ = 0;  // max_i t_3,i: from here on K_mean = rest_k_
 };

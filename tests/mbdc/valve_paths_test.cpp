@@ -110,5 +110,69 @@ TEST(BankOpeningPathsTest, RebuildMatchesIncrementalUpdates) {
   }
 }
 
+// ApplyCode (the command and the path in one pass, the controller's step) leaves the valve
+// states and paths bit-equal to commanding every changed valve and then Update(), for random
+// codes at random times (pulses shorter than the delays, reversals mid-stroke) with faults
+// (stuck valves take the reference path inside ApplyCode, degraded ones the inline one).
+void CheckApplyCode(ValveRamp ramp) {
+  const ValveBank bank = Bank(ramp);
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> step(0.05e-3, 1.5e-3), offset(-1e-3, 2e-3),
+      factor(0.2, 1.0);
+  std::uniform_int_distribution<std::uint32_t> code(0, 7);
+  std::uniform_int_distribution<int> valve(0, 2), kind(0, 40);
+  ValveBankState ref_state = bank.InitialState(), state = ref_state;
+  BankOpeningPaths ref_paths, paths;
+  ref_paths.Rebuild(bank, ref_state);
+  paths.Rebuild(bank, state);
+  double t = 0.0;
+  for (int k = 0; k < 4000; ++k) {
+    t += step(rng);
+    if (kind(rng) == 0) {
+      const ValveFault f[] = {ValveFault::kStuckClosed, ValveFault::kStuckOpen,
+                              ValveFault::kDegraded, ValveFault::kHealthy};
+      const int i = valve(rng);
+      const double fac = factor(rng);
+      bank.SetFault(i, f[k % 4], fac, t, &ref_state);
+      bank.SetFault(i, f[k % 4], fac, t, &state);
+      ref_paths.Rebuild(bank, ref_state);
+      paths.Rebuild(bank, state);
+    }
+    const std::uint32_t c = code(rng);
+    const std::uint32_t changed = c ^ ref_state.code;
+    for (int i = 0; i < 3; ++i) {
+      if ((changed >> i) & 1u) bank.valve(i).Command(((c >> i) & 1u) != 0, t, &ref_state.valves[i]);
+    }
+    ref_state.code = c;
+    ref_paths.Update(bank, ref_state, changed);
+    paths.ApplyCode(bank, c, t, &state);
+    ASSERT_EQ(state.code, ref_state.code);
+    for (int i = 0; i < 3; ++i) {
+      const OnOffValveState &a = state.valves[i], &b = ref_state.valves[i];
+      ASSERT_EQ(a.commanded_open, b.commanded_open) << "step " << k << " valve " << i;
+      ASSERT_EQ(a.motion_toward_open, b.motion_toward_open);
+      ASSERT_EQ(a.pending, b.pending);
+      ASSERT_EQ(a.motion_start_s, b.motion_start_s);
+      ASSERT_EQ(a.motion_start_x, b.motion_start_x);
+      ASSERT_EQ(a.pending_effective_s, b.pending_effective_s);
+      ASSERT_EQ(a.last_edge_s, b.last_edge_s);
+      ASSERT_EQ(a.switch_count, b.switch_count);
+    }
+    for (int w = 0; w < 3; ++w) {
+      const double a = t + offset(rng), b = a + 0.7e-3;
+      ASSERT_EQ(paths.Mean(bank, state, a, b), ref_paths.Mean(bank, ref_state, a, b))
+          << "step " << k;
+    }
+  }
+}
+
+TEST(BankOpeningPathsTest, ApplyCodeEqualsCommandThenUpdateLinear) {
+  CheckApplyCode(ValveRamp::kLinear);
+}
+
+TEST(BankOpeningPathsTest, ApplyCodeEqualsCommandThenUpdateSmooth) {
+  CheckApplyCode(ValveRamp::kSmooth);
+}
+
 }  // namespace
 }  // namespace digihyd
