@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <bit>
 #include <cmath>
+#include <cstring>
 
 #include "mbdc/mbdc_cost.h"
 #include "mbdc/valve_prediction.h"
@@ -20,15 +21,59 @@ inline const V* Lanes(const std::array<double, kMaxBankValves>& a) {
   return reinterpret_cast<const V*>(a.data());
 }
 
-// Integral over [lo, hi] = [clamp(a), clamp(b)] of the ramp x_k + m_k (t - t_k) on
-// [t_k, t_k1] (zero when the window misses it).
-inline V RampIntegral(V a, V b, V tk, V tk1, V xk, V mk) {
-  const V lo = Min(Max(a, tk), tk1);
-  const V hi = Min(Max(b, tk), tk1);
-  return (hi - lo) * (xk + mk * (Splat(0.5) * (lo + hi) - tk));
+// (The 4-lane instance is inlined into the AVX2 kernel: no call passes a vector across the ABI
+// GCC warns about.)
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic ignored "-Wpsabi"
+#endif
+// Integral over [a, b] of the paths in the lanes: the pieces before t0, the first ramp, the
+// flat piece, the second ramp and after t3 (a template so that the 2- and 4-lane forms run the
+// same operations).
+template <class W>
+[[gnu::always_inline]] inline W PathIntegral(W a, W b, W t0, W t1, W t2, W t3, W x0, W x1, W x3,
+                                             W m0, W m2) {
+  auto min = [](W p, W q) { return p < q ? p : q; };
+  auto max = [](W p, W q) { return p > q ? p : q; };
+  auto ramp = [&](W tk, W tk1, W xk, W mk) {
+    const W lo = min(max(a, tk), tk1);
+    const W hi = min(max(b, tk), tk1);
+    return (hi - lo) * (xk + mk * ((W{} + 0.5) * (lo + hi) - tk));
+  };
+  return x0 * (min(b, t0) - min(a, t0)) + ramp(t0, t1, x0, m0) +
+         x1 * (min(max(b, t1), t2) - min(max(a, t1), t2)) + ramp(t2, t3, x1, m2) +
+         x3 * (max(b, t3) - max(a, t3));
 }
 
 }  // namespace
+
+#if defined(__x86_64__) && defined(__GNUC__)
+// Up to four valves in one AVX2 pass, summed as the 2-lane loop of Mean() sums them:
+// ((0 + p0) + p2) + ((0 + p1) + p3), p_i = K_i * integral_i, so the result is bit-equal.
+__attribute__((target("avx2"))) double BankOpeningPaths::Sum4(const BankOpeningPaths& p, double a,
+                                                              double b) {
+  using W = double __attribute__((vector_size(32)));
+  auto load = [](const std::array<double, kMaxBankValves>& v) {
+    W w;
+    std::memcpy(&w, v.data(), sizeof(W));
+    return w;
+  };
+  const W wa = W{} + a, wb = W{} + b;
+  const W prod =
+      load(p.k_) * PathIntegral(wa, wb, load(p.t0_), load(p.t1_), load(p.t2_), load(p.t3_),
+                                load(p.x0_), load(p.x1_), load(p.x3_), load(p.m0_), load(p.m2_));
+  return ((0.0 + prod[0]) + prod[2]) + ((0.0 + prod[1]) + prod[3]);
+}
+
+namespace {
+BankOpeningPaths::SumFn SelectSum4() {
+  __builtin_cpu_init();
+  return __builtin_cpu_supports("avx2") ? &BankOpeningPaths::Sum4 : nullptr;
+}
+}  // namespace
+const BankOpeningPaths::SumFn BankOpeningPaths::kSum4 = SelectSum4();
+#else
+const BankOpeningPaths::SumFn BankOpeningPaths::kSum4 = nullptr;
+#endif
 
 void BankOpeningPaths::Rebuild(const ValveBank& bank, const ValveBankState& state) {
   n_ = bank.valve_count();
@@ -168,18 +213,14 @@ double BankOpeningPaths::Mean(const ValveBank& bank, const ValveBankState& state
     return k;
   }
   if (a >= rest_from_) return rest_k_;  // every valve at rest over the window
+  if (n_ <= 4 && kSum4 != nullptr) return kSum4(*this, a, b) / (b - a);
   const V va = Splat(a), vb = Splat(b);
   V sum = Splat(0.0);
   const int lanes = (n_ + kCostLanes - 1) / kCostLanes;
   for (int l = 0; l < lanes; ++l) {
     const V t0 = Lanes(t0_)[l], t1 = Lanes(t1_)[l], t2 = Lanes(t2_)[l], t3 = Lanes(t3_)[l];
-    const V x0 = Lanes(x0_)[l], x3 = Lanes(x3_)[l];
-    const V x1 = Lanes(x1_)[l];
-    const V integral =
-        x0 * (Min(vb, t0) - Min(va, t0)) + RampIntegral(va, vb, t0, t1, x0, Lanes(m0_)[l]) +
-        x1 * (Min(Max(vb, t1), t2) - Min(Max(va, t1), t2)) +
-        RampIntegral(va, vb, t2, t3, x1, Lanes(m2_)[l]) + x3 * (Max(vb, t3) - Max(va, t3));
-    sum = sum + Lanes(k_)[l] * integral;
+    sum = sum + Lanes(k_)[l] * PathIntegral(va, vb, t0, t1, t2, t3, Lanes(x0_)[l], Lanes(x1_)[l],
+                                            Lanes(x3_)[l], Lanes(m0_)[l], Lanes(m2_)[l]);
   }
   return (sum[0] + sum[1]) / (b - a);
 }

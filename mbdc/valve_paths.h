@@ -40,6 +40,16 @@ class BankOpeningPaths {
 
  private:
   void RebuildValve(const ValveBank& bank, const ValveBankState& state, int i);
+
+ public:
+  // (Implementation detail, public for the kernel's definition.) sum_i K_i * integral_a^b x_i
+  // of up to four valves in one 4-lane pass, bit-equal to the 2-lane loop; kSum4 is null where
+  // the CPU lacks AVX2.
+  using SumFn = double (*)(const BankOpeningPaths&, double, double);
+  static double Sum4(const BankOpeningPaths& p, double a, double b);
+  static const SumFn kSum4;
+
+ private:
   // The path of valve i, not stuck, from its motion in force and pending edge.
   void RebuildMotion(const OnOffValveState& s, int i);
   void RefreshRest();
