@@ -144,6 +144,8 @@ MbdcController::MbdcController(const MbdcParams& params, const ValveBank& supply
   sqrt_wp_ = std::sqrt(params_.weights.pressure) / params_.pressure_scale_pa;
   has_pressure_ = params_.weights.pressure > 0.0;
   p_per_q_ = params_.period_s / params_.chamber_capacitance_m3_per_pa;
+  velocity_per_flow_ = sqrt_wv_ / params_.area_a_m2;
+  exhaustive_kernel_ = SelectExhaustiveKernel(has_pressure_, 1 << n_p_);
 
   // Neighbourhood: every XOR mask of weight 1 .. d over the nP + nT bits.
   const std::uint32_t all = (1u << n) - 1u;
@@ -302,12 +304,14 @@ void MbdcController::Prepare(const MbdcSearchInput& in) const {
     return transient->data();
   };
   CostScales k;
-  k.velocity_per_flow = sqrt_wv_ / params_.area_a_m2;
+  k.velocity_per_flow = velocity_per_flow_;
   k.velocity_offset = sqrt_wv_ * in.v_req_m_s;
   k.cross_per_flow = sqrt_wx_;
-  k.pressure_per_flow = sqrt_wp_ * p_per_q_;
-  k.pressure_offset = sqrt_wp_ * (in.p_a_pa - params_.pressure_ref_pa -
-                                  p_per_q_ * params_.area_a_m2 * in.v_ref_m_s);
+  if (has_pressure_) {
+    k.pressure_per_flow = sqrt_wp_ * p_per_q_;
+    k.pressure_offset = sqrt_wp_ * (in.p_a_pa - params_.pressure_ref_pa -
+                                    p_per_q_ * params_.area_a_m2 * in.v_ref_m_s);
+  }
   k.switching = ws_;
   k.with_pressure = has_pressure_;
   FillEdgeCostTerms(k, true, code_k(s.k_on_p, s.k_off_p, n_p_, k_sum_p_, &s.transient_k_p), s.g_p,
@@ -348,14 +352,10 @@ struct Best {
 void MbdcController::Exhaustive(std::uint32_t* cp, std::uint32_t* ct) const {
   const Scratch& s = s_;
   const std::uint32_t all_p = (1u << n_p_) - 1u, all_t = (1u << n_t_) - 1u;
-  if (s.base_p == 0 && s.free_p == all_p && s.base_t == 0 && s.free_t == all_t) {
+  if ((s.base_p | s.base_t) == 0 && s.free_p == all_p && s.free_t == all_t) {
     const int np = 1 << n_p_, nt = 1 << n_t_;
-    double* jb = s_.j_buffer.data();
-    if (has_pressure_) {
-      ExhaustiveSearch<true>(s.terms_p, np, s.terms_t, nt, jb, cp, ct);
-    } else {
-      ExhaustiveSearch<false>(s.terms_p, np, s.terms_t, nt, jb, cp, ct);
-    }
+    DecodeSearchKey(exhaustive_kernel_(s.terms_p, np, s.terms_t, nt, s_.j_buffer.data()), np, cp,
+                    ct);
     s_.evaluated += np * nt;
     return;
   }
@@ -383,7 +383,6 @@ void MbdcController::CrossFree(std::uint32_t* cp, std::uint32_t* ct) const {
   const std::uint32_t all_p = (1u << n_p_) - 1u, all_t = (1u << n_t_) - 1u;
   if (s.base_p == 0 && s.free_p == all_p && s.base_t == 0 && s.free_t == all_t) {
     const int np = 1 << n_p_, nt = 1 << n_t_;
-    double* jb = s_.j_buffer.data();
     if (has_pressure_) {
       CrossFreeSearch<true>(s.terms_p, np, s.terms_t, nt, cp, ct);
     } else {

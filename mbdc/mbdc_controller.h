@@ -239,6 +239,8 @@ class MbdcController final : public Controller {
   bool has_pressure_ = false;         // w_p > 0
   double p_per_q_ = 0.0;              // T / C_A: pressure change per unit net flow over one period
   std::vector<std::uint32_t> flips_;  // neighbourhood: XOR masks of weight 1..d
+  SearchKeyFn exhaustive_kernel_ = nullptr;  // the exhaustive search's kernel for this CPU
+  double velocity_per_flow_ = 0.0;           // sqrt(w_v) / A_A
 
   // Model state.
   ValveBankState state_p_, state_t_;

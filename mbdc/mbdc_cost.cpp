@@ -292,7 +292,6 @@ template <int kLanes>
   }
 }
 
-using SearchKeyFn = double (*)(const EdgeCostTerms&, int, const EdgeCostTerms&, int, double*);
 using CrossFreeKeyFn = double (*)(const EdgeCostTerms&, int, const EdgeCostTerms&, int);
 using FillFn = void (*)(const CostScales&, bool, const double*, double, int, std::uint32_t, double*,
                         EdgeCostTerms*);
@@ -375,10 +374,7 @@ FillFn SelectFill() {
 }
 
 void DecodeKey(double key, int np, std::uint32_t* best_p, std::uint32_t* best_t) {
-  // key = open valves * 2^16 + combined code, an exact integer below 2^21.
-  const std::uint32_t combined = key < kInf ? static_cast<std::uint32_t>(key) & 0xFFFFu : 0u;
-  *best_p = combined & static_cast<std::uint32_t>(np - 1);
-  *best_t = combined >> std::countr_zero(static_cast<unsigned>(np));
+  DecodeSearchKey(key, np, best_p, best_t);
 }
 
 }  // namespace
@@ -402,6 +398,11 @@ void FillEdgeCostTerms(const CostScales& k, bool supply_edge, const double* code
 // rows whose minimum is J* (usually one) are evaluated again and the smallest tie-break key
 // among their codes with J = J* is taken (RowBestKey): the fewest open valves, then the lowest
 // combined code. Both passes evaluate CodeCost(), so the J compared are bit-equal.
+SearchKeyFn SelectExhaustiveKernel(bool with_pressure, int np) {
+  const int lanes = np >= 16 ? 8 : 4;
+  return with_pressure ? SearchKeyOnLanes<true>(lanes) : SearchKeyOnLanes<false>(lanes);
+}
+
 template <bool kPressure>
 void ExhaustiveSearch(const EdgeCostTerms& p, int np, const EdgeCostTerms& t, int nt,
                       double* row_buffer, std::uint32_t* best_p, std::uint32_t* best_t) {

@@ -24,7 +24,9 @@
 // fuses a multiply-add that another path rounds twice).
 
 #include <array>
+#include <bit>
 #include <cstdint>
+#include <limits>
 
 #include "valvebank/coding.h"
 
@@ -119,6 +121,21 @@ inline double CodeCostOf(const EdgeCostTerms& p, std::uint32_t cp, const EdgeCos
 template <bool kPressure>
 void ExhaustiveSearch(const EdgeCostTerms& p, int np, const EdgeCostTerms& t, int nt,
                       double* row_buffer, std::uint32_t* best_p, std::uint32_t* best_t);
+
+// The kernel ExhaustiveSearch() runs for np supply codes (per CPU, chosen once by the caller):
+// returns the tie-break key of the best code (open valves * 2^16 + c_P | c_T << nP), +inf when
+// no J is comparable; DecodeSearchKey() turns it into the codes (0, 0 for +inf).
+using SearchKeyFn = double (*)(const EdgeCostTerms& p, int np, const EdgeCostTerms& t, int nt,
+                               double* row_buffer);
+SearchKeyFn SelectExhaustiveKernel(bool with_pressure, int np);
+inline void DecodeSearchKey(double key, int np, std::uint32_t* best_p, std::uint32_t* best_t) {
+  // key = open valves * 2^16 + combined code, an exact integer below 2^21.
+  const std::uint32_t combined = key < std::numeric_limits<double>::infinity()
+                                     ? static_cast<std::uint32_t>(key) & 0xFFFFu
+                                     : 0u;
+  *best_p = combined & static_cast<std::uint32_t>(np - 1);
+  *best_t = combined >> std::countr_zero(static_cast<unsigned>(np));
+}
 
 // Crossfree search with every bit free: (c_P, 0) for every c_P and (0, c_T) for every c_T,
 // 2^nP + 2^nT - 1 codes, the same tie-break.

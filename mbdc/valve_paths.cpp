@@ -197,12 +197,14 @@ void BankOpeningPaths::ApplyCode(const ValveBank& bank, std::uint32_t code, doub
 }
 
 void BankOpeningPaths::RefreshRest() {
-  rest_k_ = 0.0;
-  rest_from_ = -1e300;
+  // (Sums in locals: stored to the members in the loop, GCC wrote both back every valve.)
+  double rest_k = 0.0, rest_from = -1e300;
   for (int i = 0; i < n_; ++i) {
-    rest_k_ += k_[i] * x3_[i];
-    rest_from_ = std::max(rest_from_, t3_[i]);
+    rest_k += k_[i] * x3_[i];
+    rest_from = std::max(rest_from, t3_[i]);
   }
+  rest_k_ = rest_k;
+  rest_from_ = rest_from;
 }
 
 double BankOpeningPaths::Mean(const ValveBank& bank, const ValveBankState& state, double a,
