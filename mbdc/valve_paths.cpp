@@ -64,15 +64,40 @@ __attribute__((target("avx2"))) double BankOpeningPaths::Sum4(const BankOpeningP
   return ((0.0 + prod[0]) + prod[2]) + ((0.0 + prod[1]) + prod[3]);
 }
 
+// Up to eight valves in two 4-lane passes, summed as the 2-lane loop sums them: lane 0 of that
+// loop accumulates p0, p2, p4, p6 in turn, lane 1 p1, p3, p5, p7.
+__attribute__((target("avx2"))) double BankOpeningPaths::Sum8(const BankOpeningPaths& p, double a,
+                                                              double b) {
+  using W = double __attribute__((vector_size(32)));
+  auto load = [](const std::array<double, kMaxBankValves>& v, int at) {
+    W w;
+    std::memcpy(&w, v.data() + at, sizeof(W));
+    return w;
+  };
+  const W wa = W{} + a, wb = W{} + b;
+  auto prod = [&](int at) {
+    return load(p.k_, at) * PathIntegral(wa, wb, load(p.t0_, at), load(p.t1_, at), load(p.t2_, at),
+                                         load(p.t3_, at), load(p.x0_, at), load(p.x1_, at),
+                                         load(p.x3_, at), load(p.m0_, at), load(p.m2_, at));
+  };
+  static_assert(kMaxBankValves == 8);
+  const W lo = prod(0), hi = prod(4);
+  return ((((0.0 + lo[0]) + lo[2]) + hi[0]) + hi[2]) + ((((0.0 + lo[1]) + lo[3]) + hi[1]) + hi[3]);
+}
+
 namespace {
-BankOpeningPaths::SumFn SelectSum4() {
+bool HasAvx2() {
   __builtin_cpu_init();
-  return __builtin_cpu_supports("avx2") ? &BankOpeningPaths::Sum4 : nullptr;
+  return __builtin_cpu_supports("avx2");
 }
 }  // namespace
-const BankOpeningPaths::SumFn BankOpeningPaths::kSum4 = SelectSum4();
+const BankOpeningPaths::SumFn BankOpeningPaths::kSum4 =
+    HasAvx2() ? &BankOpeningPaths::Sum4 : nullptr;
+const BankOpeningPaths::SumFn BankOpeningPaths::kSum8 =
+    HasAvx2() ? &BankOpeningPaths::Sum8 : nullptr;
 #else
 const BankOpeningPaths::SumFn BankOpeningPaths::kSum4 = nullptr;
+const BankOpeningPaths::SumFn BankOpeningPaths::kSum8 = nullptr;
 #endif
 
 void BankOpeningPaths::Rebuild(const ValveBank& bank, const ValveBankState& state) {
@@ -215,7 +240,7 @@ double BankOpeningPaths::Mean(const ValveBank& bank, const ValveBankState& state
     return k;
   }
   if (a >= rest_from_) return rest_k_;  // every valve at rest over the window
-  if (n_ <= 4 && kSum4 != nullptr) return kSum4(*this, a, b) / (b - a);
+  if (kSum4 != nullptr) return (n_ <= 4 ? kSum4 : kSum8)(*this, a, b) / (b - a);
   const V va = Splat(a), vb = Splat(b);
   V sum = Splat(0.0);
   const int lanes = (n_ + kCostLanes - 1) / kCostLanes;

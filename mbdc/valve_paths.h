@@ -42,12 +42,13 @@ class BankOpeningPaths {
   void RebuildValve(const ValveBank& bank, const ValveBankState& state, int i);
 
  public:
-  // (Implementation detail, public for the kernel's definition.) sum_i K_i * integral_a^b x_i
-  // of up to four valves in one 4-lane pass, bit-equal to the 2-lane loop; kSum4 is null where
-  // the CPU lacks AVX2.
+  // (Implementation detail, public for the kernels' definitions.) sum_i K_i * integral_a^b x_i
+  // of up to four (eight) valves in one (two) 4-lane passes, bit-equal to the 2-lane loop;
+  // null where the CPU lacks AVX2.
   using SumFn = double (*)(const BankOpeningPaths&, double, double);
   static double Sum4(const BankOpeningPaths& p, double a, double b);
-  static const SumFn kSum4;
+  static double Sum8(const BankOpeningPaths& p, double a, double b);
+  static const SumFn kSum4, kSum8;
 
  private:
   // The path of valve i, not stuck, from its motion in force and pending edge.
