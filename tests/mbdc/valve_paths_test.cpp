@@ -110,6 +110,42 @@ TEST(BankOpeningPathsTest, RebuildMatchesIncrementalUpdates) {
   }
 }
 
+// Six valves (the wide pass of Mean: more than four valves): after random commands the mean
+// conductance equals the valve prediction summed over the valves, for windows before, inside
+// and after the motions.
+TEST(BankOpeningPathsTest, SixValvesEqualTheValvePrediction) {
+  ValveBankParams p;
+  for (int i = 0; i < 6; ++i) {
+    OnOffValveParams v;
+    v.rating_m3s = units::Lpm(2.5 * (1 << i));
+    v.delay_on_s = (0.3 + 0.1 * i) * 1e-3;
+    v.delay_off_s = (0.6 - 0.05 * i) * 1e-3;
+    v.transition_on_s = (0.2 + 0.15 * i) * 1e-3;
+    v.transition_off_s = (0.9 - 0.1 * i) * 1e-3;
+    p.valves.push_back(v);
+  }
+  const ValveBank bank(p);
+  double k_all = 0.0;
+  for (int i = 0; i < 6; ++i) k_all += bank.valve(i).NominalFlowCoefficient();
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> step(0.05e-3, 1.5e-3), window(0.01e-3, 2e-3),
+      offset(-1e-3, 2e-3);
+  std::uniform_int_distribution<std::uint32_t> code(0, 63);
+  ValveBankState state = bank.InitialState();
+  BankOpeningPaths paths;
+  paths.Rebuild(bank, state);
+  double t = 0.0;
+  for (int k = 0; k < 2000; ++k) {
+    t += step(rng);
+    paths.ApplyCode(bank, code(rng), t, &state);
+    for (int w = 0; w < 3; ++w) {
+      const double a = t + offset(rng), b = a + window(rng);
+      ASSERT_NEAR(paths.Mean(bank, state, a, b), Reference(bank, state, a, b), 1e-12 * k_all)
+          << "step " << k;
+    }
+  }
+}
+
 // ApplyCode (the command and the path in one pass, the controller's step) leaves the valve
 // states and paths bit-equal to commanding every changed valve and then Update(), for random
 // codes at random times (pulses shorter than the delays, reversals mid-stroke) with faults
