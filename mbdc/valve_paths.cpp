@@ -240,7 +240,8 @@ double BankOpeningPaths::Mean(const ValveBank& bank, const ValveBankState& state
     return k;
   }
   if (a >= rest_from_) return rest_k_;  // every valve at rest over the window
-  if (kSum4 != nullptr) return (n_ <= 4 ? kSum4 : kSum8)(*this, a, b) / (b - a);
+  // (Null before the kernels are chosen at static initialisation, or without AVX2.)
+  if (const SumFn sum = n_ <= 4 ? kSum4 : kSum8; sum != nullptr) return sum(*this, a, b) / (b - a);
   const V va = Splat(a), vb = Splat(b);
   V sum = Splat(0.0);
   const int lanes = (n_ + kCostLanes - 1) / kCostLanes;
