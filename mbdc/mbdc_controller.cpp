@@ -146,6 +146,7 @@ MbdcController::MbdcController(const MbdcParams& params, const ValveBank& supply
   p_per_q_ = params_.period_s / params_.chamber_capacitance_m3_per_pa;
   velocity_per_flow_ = sqrt_wv_ / params_.area_a_m2;
   exhaustive_kernel_ = SelectExhaustiveKernel(has_pressure_, 1 << n_p_);
+  fill_kernel_ = SelectFillKernel();
 
   // Neighbourhood: every XOR mask of weight 1 .. d over the nP + nT bits.
   const std::uint32_t all = (1u << n) - 1u;
@@ -314,10 +315,10 @@ void MbdcController::Prepare(const MbdcSearchInput& in) const {
   }
   k.switching = ws_;
   k.with_pressure = has_pressure_;
-  FillEdgeCostTerms(k, true, code_k(s.k_on_p, s.k_off_p, n_p_, k_sum_p_, &s.transient_k_p), s.g_p,
-                    1 << n_p_, prev_p_, s.q_p.data(), &s.terms_p);
-  FillEdgeCostTerms(k, false, code_k(s.k_on_t, s.k_off_t, n_t_, k_sum_t_, &s.transient_k_t), s.g_t,
-                    1 << n_t_, prev_t_, s.q_t.data(), &s.terms_t);
+  fill_kernel_(k, true, code_k(s.k_on_p, s.k_off_p, n_p_, k_sum_p_, &s.transient_k_p), s.g_p,
+               1 << n_p_, prev_p_, s.q_p.data(), &s.terms_p);
+  fill_kernel_(k, false, code_k(s.k_on_t, s.k_off_t, n_t_, k_sum_t_, &s.transient_k_t), s.g_t,
+               1 << n_t_, prev_t_, s.q_t.data(), &s.terms_t);
   s.evaluated = 0;
 }
 

@@ -240,6 +240,7 @@ class MbdcController final : public Controller {
   double p_per_q_ = 0.0;              // T / C_A: pressure change per unit net flow over one period
   std::vector<std::uint32_t> flips_;  // neighbourhood: XOR masks of weight 1..d
   SearchKeyFn exhaustive_kernel_ = nullptr;  // the exhaustive search's kernel for this CPU
+  FillFn fill_kernel_ = nullptr;             // FillEdgeCostTerms' kernel for this CPU
   double velocity_per_flow_ = 0.0;           // sqrt(w_v) / A_A
 
   // Model state.

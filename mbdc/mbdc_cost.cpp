@@ -293,8 +293,6 @@ template <int kLanes>
 }
 
 using CrossFreeKeyFn = double (*)(const EdgeCostTerms&, int, const EdgeCostTerms&, int);
-using FillFn = void (*)(const CostScales&, bool, const double*, double, int, std::uint32_t, double*,
-                        EdgeCostTerms*);
 
 // The kernels for one lane width, built for the instruction set it needs.
 #define DIGIHYD_SEARCH_KERNELS(LANES, TARGET)                                                    \
@@ -366,12 +364,16 @@ CrossFreeKeyFn CrossFreeKeyOnLanes(int lanes) {
 // Measured on Zen 5 (bench_mbdc): the 8-wide kernels pay off for the exhaustive search from
 // 16 supply codes on (6+6: 1.0 vs 1.5 us) and lose below that and in the crossfree search
 // (6+6: 440 vs 270 ns), so those run 4 wide.
-FillFn SelectFill() {
+}  // namespace
+
+FillFn SelectFillKernel() {
 #if defined(__x86_64__) && defined(__GNUC__)
   if (LanesHere() >= 4) return &Fill4;
 #endif
   return &Fill2;
 }
+
+namespace {
 
 void DecodeKey(double key, int np, std::uint32_t* best_p, std::uint32_t* best_t) {
   DecodeSearchKey(key, np, best_p, best_t);
@@ -390,7 +392,7 @@ void PadEdgeCostTerms(int count, EdgeCostTerms* out) {
 
 void FillEdgeCostTerms(const CostScales& k, bool supply_edge, const double* code_k, double g,
                        int count, std::uint32_t previous_code, double* q, EdgeCostTerms* out) {
-  static const FillFn fill = SelectFill();
+  static const FillFn fill = SelectFillKernel();
   fill(k, supply_edge, code_k, g, count, previous_code, q, out);
 }
 

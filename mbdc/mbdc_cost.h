@@ -103,6 +103,11 @@ void PadEdgeCostTerms(int count, EdgeCostTerms* out);
 void FillEdgeCostTerms(const CostScales& k, bool supply_edge, const double* code_k, double g,
                        int count, std::uint32_t previous_code, double* q, EdgeCostTerms* out);
 
+// The kernel FillEdgeCostTerms() runs on this CPU (a caller may keep it and call it directly).
+using FillFn = void (*)(const CostScales& k, bool supply_edge, const double* code_k, double g,
+                        int count, std::uint32_t previous_code, double* q, EdgeCostTerms* out);
+FillFn SelectFillKernel();
+
 inline TankCodeTerms<double> TankTermsOf(const EdgeCostTerms& t, std::uint32_t code) {
   return {t.velocity[code], t.cross_flow[code], t.pressure[code], t.switching[code]};
 }
