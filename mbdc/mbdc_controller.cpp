@@ -144,6 +144,9 @@ MbdcController::MbdcController(const MbdcParams& params, const ValveBank& supply
   sqrt_wp_ = std::sqrt(params_.weights.pressure) / params_.pressure_scale_pa;
   has_pressure_ = params_.weights.pressure > 0.0;
   p_per_q_ = params_.period_s / params_.chamber_capacitance_m3_per_pa;
+  velocity_per_flow_ = sqrt_wv_ / params_.area_a_m2;
+  exhaustive_kernel_ = SelectExhaustiveKernel(has_pressure_, 1 << n_p_);
+  fill_kernel_ = SelectFillKernel();
 
   // Neighbourhood: every XOR mask of weight 1 .. d over the nP + nT bits.
   const std::uint32_t all = (1u << n) - 1u;
@@ -225,20 +228,10 @@ void MbdcController::SetSettledCode(std::uint32_t supply_code, std::uint32_t tan
 }
 
 void MbdcController::ApplyToModel(std::uint32_t cp, std::uint32_t ct, double t_apply) {
-  // ValveBank::ApplyCode, for the valves whose command changes only (the others ignore an
-  // unchanged command), and their issued-flow paths.
-  auto apply = [t_apply](const ValveBank& bank, std::uint32_t code, ValveBankState* state,
-                         BankOpeningPaths* paths) {
-    const std::uint32_t changed = code ^ state->code;
-    for (std::uint32_t bits = changed; bits != 0; bits &= bits - 1) {
-      const int i = std::countr_zero(bits);
-      bank.valve(i).Command(((code >> i) & 1u) != 0, t_apply, &state->valves[i]);
-    }
-    state->code = code;
-    paths->Update(bank, *state, changed);
-  };
-  apply(bank_p_, cp, &state_p_, &paths_p_);
-  apply(bank_t_, ct, &state_t_, &paths_t_);
+  // ValveBank::ApplyCode for the valves whose command changes (the others ignore an unchanged
+  // command), and their issued-flow paths.
+  paths_p_.ApplyCode(bank_p_, cp, t_apply, &state_p_);
+  paths_t_.ApplyCode(bank_t_, ct, t_apply, &state_t_);
 }
 
 double MbdcController::IssuedMeanConductance(ValveEdge edge, double a, double b) const {
@@ -312,18 +305,20 @@ void MbdcController::Prepare(const MbdcSearchInput& in) const {
     return transient->data();
   };
   CostScales k;
-  k.velocity_per_flow = sqrt_wv_ / params_.area_a_m2;
+  k.velocity_per_flow = velocity_per_flow_;
   k.velocity_offset = sqrt_wv_ * in.v_req_m_s;
   k.cross_per_flow = sqrt_wx_;
-  k.pressure_per_flow = sqrt_wp_ * p_per_q_;
-  k.pressure_offset = sqrt_wp_ * (in.p_a_pa - params_.pressure_ref_pa -
-                                  p_per_q_ * params_.area_a_m2 * in.v_ref_m_s);
+  if (has_pressure_) {
+    k.pressure_per_flow = sqrt_wp_ * p_per_q_;
+    k.pressure_offset = sqrt_wp_ * (in.p_a_pa - params_.pressure_ref_pa -
+                                    p_per_q_ * params_.area_a_m2 * in.v_ref_m_s);
+  }
   k.switching = ws_;
   k.with_pressure = has_pressure_;
-  FillEdgeCostTerms(k, true, code_k(s.k_on_p, s.k_off_p, n_p_, k_sum_p_, &s.transient_k_p), s.g_p,
-                    1 << n_p_, prev_p_, s.q_p.data(), &s.terms_p);
-  FillEdgeCostTerms(k, false, code_k(s.k_on_t, s.k_off_t, n_t_, k_sum_t_, &s.transient_k_t), s.g_t,
-                    1 << n_t_, prev_t_, s.q_t.data(), &s.terms_t);
+  fill_kernel_(k, true, code_k(s.k_on_p, s.k_off_p, n_p_, k_sum_p_, &s.transient_k_p), s.g_p,
+               1 << n_p_, prev_p_, s.q_p.data(), &s.terms_p);
+  fill_kernel_(k, false, code_k(s.k_on_t, s.k_off_t, n_t_, k_sum_t_, &s.transient_k_t), s.g_t,
+               1 << n_t_, prev_t_, s.q_t.data(), &s.terms_t);
   s.evaluated = 0;
 }
 
@@ -358,14 +353,10 @@ struct Best {
 void MbdcController::Exhaustive(std::uint32_t* cp, std::uint32_t* ct) const {
   const Scratch& s = s_;
   const std::uint32_t all_p = (1u << n_p_) - 1u, all_t = (1u << n_t_) - 1u;
-  if (s.base_p == 0 && s.free_p == all_p && s.base_t == 0 && s.free_t == all_t) {
+  if ((s.base_p | s.base_t) == 0 && s.free_p == all_p && s.free_t == all_t) {
     const int np = 1 << n_p_, nt = 1 << n_t_;
-    double* jb = s_.j_buffer.data();
-    if (has_pressure_) {
-      ExhaustiveSearch<true>(s.terms_p, np, s.terms_t, nt, jb, cp, ct);
-    } else {
-      ExhaustiveSearch<false>(s.terms_p, np, s.terms_t, nt, jb, cp, ct);
-    }
+    DecodeSearchKey(exhaustive_kernel_(s.terms_p, np, s.terms_t, nt, s_.j_buffer.data()), np, cp,
+                    ct);
     s_.evaluated += np * nt;
     return;
   }
@@ -393,7 +384,6 @@ void MbdcController::CrossFree(std::uint32_t* cp, std::uint32_t* ct) const {
   const std::uint32_t all_p = (1u << n_p_) - 1u, all_t = (1u << n_t_) - 1u;
   if (s.base_p == 0 && s.free_p == all_p && s.base_t == 0 && s.free_t == all_t) {
     const int np = 1 << n_p_, nt = 1 << n_t_;
-    double* jb = s_.j_buffer.data();
     if (has_pressure_) {
       CrossFreeSearch<true>(s.terms_p, np, s.terms_t, nt, cp, ct);
     } else {

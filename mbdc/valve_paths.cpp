@@ -3,9 +3,11 @@
 #include <algorithm>
 #include <bit>
 #include <cmath>
+#include <cstring>
 
 #include "mbdc/mbdc_cost.h"
 #include "mbdc/valve_prediction.h"
+#include "valvebank/valve_switching.h"
 
 namespace digihyd {
 namespace {
@@ -19,15 +21,84 @@ inline const V* Lanes(const std::array<double, kMaxBankValves>& a) {
   return reinterpret_cast<const V*>(a.data());
 }
 
-// Integral over [lo, hi] = [clamp(a), clamp(b)] of the ramp x_k + m_k (t - t_k) on
-// [t_k, t_k1] (zero when the window misses it).
-inline V RampIntegral(V a, V b, V tk, V tk1, V xk, V mk) {
-  const V lo = Min(Max(a, tk), tk1);
-  const V hi = Min(Max(b, tk), tk1);
-  return (hi - lo) * (xk + mk * (Splat(0.5) * (lo + hi) - tk));
+// (The 4-lane instance is inlined into the AVX2 kernel: no call passes a vector across the ABI
+// GCC warns about.)
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic ignored "-Wpsabi"
+#endif
+// Integral over [a, b] of the paths in the lanes: the pieces before t0, the first ramp, the
+// flat piece, the second ramp and after t3 (a template so that the 2- and 4-lane forms run the
+// same operations).
+template <class W>
+[[gnu::always_inline]] inline W PathIntegral(W a, W b, W t0, W t1, W t2, W t3, W x0, W x1, W x3,
+                                             W m0, W m2) {
+  auto min = [](W p, W q) { return p < q ? p : q; };
+  auto max = [](W p, W q) { return p > q ? p : q; };
+  auto ramp = [&](W tk, W tk1, W xk, W mk) {
+    const W lo = min(max(a, tk), tk1);
+    const W hi = min(max(b, tk), tk1);
+    return (hi - lo) * (xk + mk * ((W{} + 0.5) * (lo + hi) - tk));
+  };
+  return x0 * (min(b, t0) - min(a, t0)) + ramp(t0, t1, x0, m0) +
+         x1 * (min(max(b, t1), t2) - min(max(a, t1), t2)) + ramp(t2, t3, x1, m2) +
+         x3 * (max(b, t3) - max(a, t3));
 }
 
 }  // namespace
+
+#if defined(__x86_64__) && defined(__GNUC__)
+// Up to four valves in one AVX2 pass, summed as the 2-lane loop of Mean() sums them:
+// ((0 + p0) + p2) + ((0 + p1) + p3), p_i = K_i * integral_i, so the result is bit-equal.
+__attribute__((target("avx2"))) double BankOpeningPaths::Sum4(const BankOpeningPaths& p, double a,
+                                                              double b) {
+  using W = double __attribute__((vector_size(32)));
+  auto load = [](const std::array<double, kMaxBankValves>& v) {
+    W w;
+    std::memcpy(&w, v.data(), sizeof(W));
+    return w;
+  };
+  const W wa = W{} + a, wb = W{} + b;
+  const W prod =
+      load(p.k_) * PathIntegral(wa, wb, load(p.t0_), load(p.t1_), load(p.t2_), load(p.t3_),
+                                load(p.x0_), load(p.x1_), load(p.x3_), load(p.m0_), load(p.m2_));
+  return ((0.0 + prod[0]) + prod[2]) + ((0.0 + prod[1]) + prod[3]);
+}
+
+// Up to eight valves in two 4-lane passes, summed as the 2-lane loop sums them: lane 0 of that
+// loop accumulates p0, p2, p4, p6 in turn, lane 1 p1, p3, p5, p7.
+__attribute__((target("avx2"))) double BankOpeningPaths::Sum8(const BankOpeningPaths& p, double a,
+                                                              double b) {
+  using W = double __attribute__((vector_size(32)));
+  auto load = [](const std::array<double, kMaxBankValves>& v, int at) {
+    W w;
+    std::memcpy(&w, v.data() + at, sizeof(W));
+    return w;
+  };
+  const W wa = W{} + a, wb = W{} + b;
+  auto prod = [&](int at) {
+    return load(p.k_, at) * PathIntegral(wa, wb, load(p.t0_, at), load(p.t1_, at), load(p.t2_, at),
+                                         load(p.t3_, at), load(p.x0_, at), load(p.x1_, at),
+                                         load(p.x3_, at), load(p.m0_, at), load(p.m2_, at));
+  };
+  static_assert(kMaxBankValves == 8);
+  const W lo = prod(0), hi = prod(4);
+  return ((((0.0 + lo[0]) + lo[2]) + hi[0]) + hi[2]) + ((((0.0 + lo[1]) + lo[3]) + hi[1]) + hi[3]);
+}
+
+namespace {
+bool HasAvx2() {
+  __builtin_cpu_init();
+  return __builtin_cpu_supports("avx2");
+}
+}  // namespace
+const BankOpeningPaths::SumFn BankOpeningPaths::kSum4 =
+    HasAvx2() ? &BankOpeningPaths::Sum4 : nullptr;
+const BankOpeningPaths::SumFn BankOpeningPaths::kSum8 =
+    HasAvx2() ? &BankOpeningPaths::Sum8 : nullptr;
+#else
+const BankOpeningPaths::SumFn BankOpeningPaths::kSum4 = nullptr;
+const BankOpeningPaths::SumFn BankOpeningPaths::kSum8 = nullptr;
+#endif
 
 void BankOpeningPaths::Rebuild(const ValveBank& bank, const ValveBankState& state) {
   n_ = bank.valve_count();
@@ -35,6 +106,7 @@ void BankOpeningPaths::Rebuild(const ValveBank& bank, const ValveBankState& stat
   for (int i = 0; i < kMaxBankValves; ++i) {
     k_[i] = t0_[i] = t1_[i] = t2_[i] = t3_[i] = x0_[i] = x1_[i] = x3_[i] = m0_[i] = m2_[i] = 0.0;
     transition_on_[i] = transition_off_[i] = rate_on_[i] = rate_off_[i] = 0.0;
+    delay_on_[i] = delay_off_[i] = 0.0;
   }
   for (int i = 0; i < n_; ++i) {
     const OnOffValveParams& p = bank.valve(i).params();
@@ -43,6 +115,8 @@ void BankOpeningPaths::Rebuild(const ValveBank& bank, const ValveBankState& stat
     transition_off_[i] = p.transition_off_s;
     rate_on_[i] = p.transition_on_s > 0.0 ? 1.0 / p.transition_on_s : 0.0;
     rate_off_[i] = p.transition_off_s > 0.0 ? -1.0 / p.transition_off_s : 0.0;
+    delay_on_[i] = p.delay_on_s;
+    delay_off_[i] = p.delay_off_s;
     RebuildValve(bank, state, i);
   }
   RefreshRest();
@@ -68,6 +142,10 @@ void BankOpeningPaths::RebuildValve(const ValveBank& bank, const ValveBankState&
     m0_[i] = m2_[i] = 0.0;
     return;
   }
+  RebuildMotion(s, i);
+}
+
+void BankOpeningPaths::RebuildMotion(const OnOffValveState& s, int i) {
   // The motion in force: from (t0, x0) toward its end at the rate of a full stroke per
   // transition, ending at t0 + transition * |stroke| (the expression OnOffValve::MotionEnd
   // uses).
@@ -100,13 +178,58 @@ void BankOpeningPaths::RebuildValve(const ValveBank& bank, const ValveBankState&
   m2_[i] = up2 ? rate_on_[i] : rate_off_[i];
 }
 
-void BankOpeningPaths::RefreshRest() {
-  rest_k_ = 0.0;
-  rest_from_ = -1e300;
-  for (int i = 0; i < n_; ++i) {
-    rest_k_ += k_[i] * x3_[i];
-    rest_from_ = std::max(rest_from_, t3_[i]);
+void BankOpeningPaths::ApplyCode(const ValveBank& bank, std::uint32_t code, double t,
+                                 ValveBankState* state) {
+  const std::uint32_t changed = code ^ state->code;
+  for (std::uint32_t bits = changed; bits != 0; bits &= bits - 1) {
+    const int i = std::countr_zero(bits);
+    const bool open = ((code >> i) & 1u) != 0;
+    const OnOffValve& valve = bank.valve(i);
+    OnOffValveState& s = state->valves[i];
+    if (!linear_ || s.fault == ValveFault::kStuckClosed || s.fault == ValveFault::kStuckOpen) {
+      valve.Command(open, t, &s);
+      RebuildValve(bank, *state, i);
+      continue;
+    }
+    if (open != s.commanded_open) {
+      // OnOffValve::Command: SwitchingCommand (valvebank/valve_switching.h), linear ramp.
+      if (s.pending && t >= s.pending_effective_s) {
+        const bool up = s.motion_toward_open;
+        s.motion_start_x =
+            SwitchingMotion(up, s.motion_start_s, s.motion_start_x, s.pending_effective_s,
+                            up ? transition_on_[i] : transition_off_[i], false);
+        s.motion_toward_open = s.commanded_open;
+        s.motion_start_s = s.pending_effective_s;
+        s.pending = false;
+      }
+      s.commanded_open = open;
+      if (s.pending) {
+        s.pending = false;  // withdrawn before its delay elapsed: cancelled
+      } else {
+        s.pending = true;
+        s.pending_effective_s = t + (open ? delay_on_[i] : delay_off_[i]);
+      }
+      ++s.switch_count;
+      s.last_edge_s = t;
+    }
+    // OnOffValve::FlowCoefficient of a valve not stuck.
+    const double k = valve.NominalFlowCoefficient();
+    k_[i] = s.fault == ValveFault::kDegraded ? s.degrade_factor * k : k;
+    RebuildMotion(s, i);
   }
+  state->code = code;
+  if (changed != 0) RefreshRest();
+}
+
+void BankOpeningPaths::RefreshRest() {
+  // (Sums in locals: stored to the members in the loop, GCC wrote both back every valve.)
+  double rest_k = 0.0, rest_from = -1e300;
+  for (int i = 0; i < n_; ++i) {
+    rest_k += k_[i] * x3_[i];
+    rest_from = std::max(rest_from, t3_[i]);
+  }
+  rest_k_ = rest_k;
+  rest_from_ = rest_from;
 }
 
 double BankOpeningPaths::Mean(const ValveBank& bank, const ValveBankState& state, double a,
@@ -117,18 +240,15 @@ double BankOpeningPaths::Mean(const ValveBank& bank, const ValveBankState& state
     return k;
   }
   if (a >= rest_from_) return rest_k_;  // every valve at rest over the window
+  // (Null before the kernels are chosen at static initialisation, or without AVX2.)
+  if (const SumFn sum = n_ <= 4 ? kSum4 : kSum8; sum != nullptr) return sum(*this, a, b) / (b - a);
   const V va = Splat(a), vb = Splat(b);
   V sum = Splat(0.0);
   const int lanes = (n_ + kCostLanes - 1) / kCostLanes;
   for (int l = 0; l < lanes; ++l) {
     const V t0 = Lanes(t0_)[l], t1 = Lanes(t1_)[l], t2 = Lanes(t2_)[l], t3 = Lanes(t3_)[l];
-    const V x0 = Lanes(x0_)[l], x3 = Lanes(x3_)[l];
-    const V x1 = Lanes(x1_)[l];
-    const V integral =
-        x0 * (Min(vb, t0) - Min(va, t0)) + RampIntegral(va, vb, t0, t1, x0, Lanes(m0_)[l]) +
-        x1 * (Min(Max(vb, t1), t2) - Min(Max(va, t1), t2)) +
-        RampIntegral(va, vb, t2, t3, x1, Lanes(m2_)[l]) + x3 * (Max(vb, t3) - Max(va, t3));
-    sum = sum + Lanes(k_)[l] * integral;
+    sum = sum + Lanes(k_)[l] * PathIntegral(va, vb, t0, t1, t2, t3, Lanes(x0_)[l], Lanes(x1_)[l],
+                                            Lanes(x3_)[l], Lanes(m0_)[l], Lanes(m2_)[l]);
   }
   return (sum[0] + sum[1]) / (b - a);
 }

@@ -110,5 +110,105 @@ TEST(BankOpeningPathsTest, RebuildMatchesIncrementalUpdates) {
   }
 }
 
+// Six valves (the wide pass of Mean: more than four valves): after random commands the mean
+// conductance equals the valve prediction summed over the valves, for windows before, inside
+// and after the motions.
+TEST(BankOpeningPathsTest, SixValvesEqualTheValvePrediction) {
+  ValveBankParams p;
+  for (int i = 0; i < 6; ++i) {
+    OnOffValveParams v;
+    v.rating_m3s = units::Lpm(2.5 * (1 << i));
+    v.delay_on_s = (0.3 + 0.1 * i) * 1e-3;
+    v.delay_off_s = (0.6 - 0.05 * i) * 1e-3;
+    v.transition_on_s = (0.2 + 0.15 * i) * 1e-3;
+    v.transition_off_s = (0.9 - 0.1 * i) * 1e-3;
+    p.valves.push_back(v);
+  }
+  const ValveBank bank(p);
+  double k_all = 0.0;
+  for (int i = 0; i < 6; ++i) k_all += bank.valve(i).NominalFlowCoefficient();
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> step(0.05e-3, 1.5e-3), window(0.01e-3, 2e-3),
+      offset(-1e-3, 2e-3);
+  std::uniform_int_distribution<std::uint32_t> code(0, 63);
+  ValveBankState state = bank.InitialState();
+  BankOpeningPaths paths;
+  paths.Rebuild(bank, state);
+  double t = 0.0;
+  for (int k = 0; k < 2000; ++k) {
+    t += step(rng);
+    paths.ApplyCode(bank, code(rng), t, &state);
+    for (int w = 0; w < 3; ++w) {
+      const double a = t + offset(rng), b = a + window(rng);
+      ASSERT_NEAR(paths.Mean(bank, state, a, b), Reference(bank, state, a, b), 1e-12 * k_all)
+          << "step " << k;
+    }
+  }
+}
+
+// ApplyCode (the command and the path in one pass, the controller's step) leaves the valve
+// states and paths bit-equal to commanding every changed valve and then Update(), for random
+// codes at random times (pulses shorter than the delays, reversals mid-stroke) with faults
+// (stuck valves take the reference path inside ApplyCode, degraded ones the inline one).
+void CheckApplyCode(ValveRamp ramp) {
+  const ValveBank bank = Bank(ramp);
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> step(0.05e-3, 1.5e-3), offset(-1e-3, 2e-3),
+      factor(0.2, 1.0);
+  std::uniform_int_distribution<std::uint32_t> code(0, 7);
+  std::uniform_int_distribution<int> valve(0, 2), kind(0, 40);
+  ValveBankState ref_state = bank.InitialState(), state = ref_state;
+  BankOpeningPaths ref_paths, paths;
+  ref_paths.Rebuild(bank, ref_state);
+  paths.Rebuild(bank, state);
+  double t = 0.0;
+  for (int k = 0; k < 4000; ++k) {
+    t += step(rng);
+    if (kind(rng) == 0) {
+      const ValveFault f[] = {ValveFault::kStuckClosed, ValveFault::kStuckOpen,
+                              ValveFault::kDegraded, ValveFault::kHealthy};
+      const int i = valve(rng);
+      const double fac = factor(rng);
+      bank.SetFault(i, f[k % 4], fac, t, &ref_state);
+      bank.SetFault(i, f[k % 4], fac, t, &state);
+      ref_paths.Rebuild(bank, ref_state);
+      paths.Rebuild(bank, state);
+    }
+    const std::uint32_t c = code(rng);
+    const std::uint32_t changed = c ^ ref_state.code;
+    for (int i = 0; i < 3; ++i) {
+      if ((changed >> i) & 1u) bank.valve(i).Command(((c >> i) & 1u) != 0, t, &ref_state.valves[i]);
+    }
+    ref_state.code = c;
+    ref_paths.Update(bank, ref_state, changed);
+    paths.ApplyCode(bank, c, t, &state);
+    ASSERT_EQ(state.code, ref_state.code);
+    for (int i = 0; i < 3; ++i) {
+      const OnOffValveState &a = state.valves[i], &b = ref_state.valves[i];
+      ASSERT_EQ(a.commanded_open, b.commanded_open) << "step " << k << " valve " << i;
+      ASSERT_EQ(a.motion_toward_open, b.motion_toward_open);
+      ASSERT_EQ(a.pending, b.pending);
+      ASSERT_EQ(a.motion_start_s, b.motion_start_s);
+      ASSERT_EQ(a.motion_start_x, b.motion_start_x);
+      ASSERT_EQ(a.pending_effective_s, b.pending_effective_s);
+      ASSERT_EQ(a.last_edge_s, b.last_edge_s);
+      ASSERT_EQ(a.switch_count, b.switch_count);
+    }
+    for (int w = 0; w < 3; ++w) {
+      const double a = t + offset(rng), b = a + 0.7e-3;
+      ASSERT_EQ(paths.Mean(bank, state, a, b), ref_paths.Mean(bank, ref_state, a, b))
+          << "step " << k;
+    }
+  }
+}
+
+TEST(BankOpeningPathsTest, ApplyCodeEqualsCommandThenUpdateLinear) {
+  CheckApplyCode(ValveRamp::kLinear);
+}
+
+TEST(BankOpeningPathsTest, ApplyCodeEqualsCommandThenUpdateSmooth) {
+  CheckApplyCode(ValveRamp::kSmooth);
+}
+
 }  // namespace
 }  // namespace digihyd
