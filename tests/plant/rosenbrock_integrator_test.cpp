@@ -97,7 +97,7 @@ TEST(RosenbrockIntegratorTest, OrderOfBothMethodsOnTheSpoolDynamics) {
   const double w = 2.0 * units::kPi * 200.0, d = 0.5;
   PlantInput u;
   u.spool_demand = 0.4;
-  for (const auto [method, order] :
+  for (const auto& [method, order] :
        {std::pair{RosenbrockMethod::kRos34Pw2, 3.0}, std::pair{RosenbrockMethod::kRos2, 2.0}}) {
     auto error_at = [&](double h) {
       RosenbrockOptions o;
