@@ -261,22 +261,29 @@ namespace {
 
 // inv <- a^-1 for an n x n matrix (row stride kStride), LU with partial pivoting then column by
 // column. a is overwritten.
+// Partial pivoting at column k of the n x n matrix a (row stride kStride): the row below k with
+// the largest |a[r][k]| swapped into row k; returns that row.
+template <int kStride>
+int SwapInPivotRow(int n, int k, double (*a)[kStride]) {
+  int p = k;
+  double best = std::abs(a[k][k]);
+  for (int r = k + 1; r < n; ++r) {
+    if (std::abs(a[r][k]) > best) {
+      best = std::abs(a[r][k]);
+      p = r;
+    }
+  }
+  if (p != k) {
+    for (int c = 0; c < n; ++c) std::swap(a[k][c], a[p][c]);
+  }
+  return p;
+}
+
 template <int kStride>
 void InvertInPlace(int n, double (*a)[kStride], double (*inv)[kStride]) {
   int pivot[kStride];
   for (int k = 0; k < n; ++k) {
-    int p = k;
-    double best = std::abs(a[k][k]);
-    for (int r = k + 1; r < n; ++r) {
-      if (std::abs(a[r][k]) > best) {
-        best = std::abs(a[r][k]);
-        p = r;
-      }
-    }
-    pivot[k] = p;
-    if (p != k) {
-      for (int c = 0; c < n; ++c) std::swap(a[k][c], a[p][c]);
-    }
+    pivot[k] = SwapInPivotRow<kStride>(n, k, a);
     const double d = 1.0 / a[k][k];
     for (int r = k + 1; r < n; ++r) {
       const double f = a[r][k] * d;
@@ -306,18 +313,7 @@ template <int n, int kPad>
 void InvertGaussJordan(double (&a)[n][n], double (&inv_t)[n][kPad]) {
   int pivot[n];
   for (int k = 0; k < n; ++k) {
-    int p = k;
-    double best = std::abs(a[k][k]);
-    for (int r = k + 1; r < n; ++r) {
-      if (std::abs(a[r][k]) > best) {
-        best = std::abs(a[r][k]);
-        p = r;
-      }
-    }
-    pivot[k] = p;
-    if (p != k) {
-      for (int c = 0; c < n; ++c) std::swap(a[k][c], a[p][c]);
-    }
+    pivot[k] = SwapInPivotRow<n>(n, k, a);
     const double d = 1.0 / a[k][k];
     a[k][k] = 1.0;
     for (int c = 0; c < n; ++c) a[k][c] *= d;
