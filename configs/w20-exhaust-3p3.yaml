@@ -73,6 +73,10 @@ controller:
   #    3 points each, and 12.5 mm / 900 rpm / dp_evo 2.8 with --budget 50 --cycles 30 --settled 20
   #    on its 3 points (the longer run keeps late-cycle spikes out): default grid 70 -> 74 of 81
   #    within 0.5 mm; 12.5 / 900 / 2.8 at most 0.42 mm over cycles 11-40 at each supply pressure.
+  # 6. rows 12.5 mm / 400 rpm / dp_evo 2.8 and 17 mm / 400 rpm / dp_evo 2.8 from that table with
+  #    --budget 60 --cycles 20 --settled 10 on their 3 points each: 74 -> 76 of 81. (The same run
+  #    took 8.5 mm / 820 rpm / dp_evo 0 and 2.8 below 0.5 mm too, 78 of 81, but their closing
+  #    then took 30-31 ms in some cycles, 11.5-13 ms before: not kept.)
   schedule:
     # [lift_mm, rpm, dp_evo_mpa, kp_open, kp_close, kff_open, kff_close, start_velocity_m_s]
     - [8.5, 400, 0, 521.78, 330.41, 0.9, 0.85, 0.075]
@@ -86,7 +90,7 @@ controller:
     - [8.5, 900, 2.8, 469.57, 291.15, 0.9, 0.85, 0.48]
     - [12.5, 400, 0, 395.93, 417.69, 0.924, 0.9387, 0.09375]
     - [12.5, 400, 1.4, 448.57, 433.13, 0.74, 1.08, 0.09]
-    - [12.5, 400, 2.8, 487.5, 465.46, 0.7175, 1.051, 0.1613]
+    - [12.5, 400, 2.8, 533.5, 441.05, 0.7175, 1.051, 0.1613]
     - [12.5, 820, 0, 288.38, 469.62, 0.9, 0.85, 0.264]
     - [12.5, 820, 1.4, 175.47, 487.57, 0.9, 0.85, 0.3168]
     - [12.5, 820, 2.8, 51.382, 347.9, 0.9, 0.85, 0.4224]
@@ -95,7 +99,7 @@ controller:
     - [12.5, 900, 2.8, 85.647, 538, 0.8738, 0.5, 0.48]
     - [17, 400, 0, 633.84, 310.89, 0.9, 0.85, 0.075]
     - [17, 400, 1.4, 555.88, 582.63, 0.9, 0.85, 0.15]
-    - [17, 400, 2.8, 431.56, 460.9, 0.9, 0.93, 0.15]
+    - [17, 400, 2.8, 431.56, 460.9, 0.9, 0.83, 0.1688]
     - [17, 820, 0, 263.81, 346.27, 0.9, 0.85, 0.264]
     - [17, 820, 1.4, 200.14, 283.07, 0.9, 0.85, 0.528]
     - [17, 820, 2.8, 147.01, 277.81, 0.9, 0.85, 0.528]
