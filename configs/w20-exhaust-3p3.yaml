@@ -75,16 +75,19 @@ controller:
   #    within 0.5 mm; 12.5 / 900 / 2.8 at most 0.42 mm over cycles 11-40 at each supply pressure.
   # 6. rows 12.5 mm / 400 rpm / dp_evo 2.8 and 17 mm / 400 rpm / dp_evo 2.8 from that table with
   #    --budget 60 --cycles 20 --settled 10 on their 3 points each: 74 -> 76 of 81. (The same run
-  #    took 8.5 mm / 820 rpm / dp_evo 0 and 2.8 below 0.5 mm too, 78 of 81, but their closing
-  #    then took 30-31 ms in some cycles, 11.5-13 ms before: not kept.)
+  #    took 8.5 mm / 820 rpm / dp_evo 0 and 2.8 below 0.5 mm too, but their closing then took
+  #    30-31 ms in some cycles, 11.5-13 ms before.) Those two rows from that run with one gain
+  #    set back by hand, judged on their 3 points: dp_evo 2.8 with Kff open 0.8 (tuned 0.72,
+  #    was 0.9), dp_evo 0 with Kp open 450 (tuned 389, was 506) and the old start velocity:
+  #    76 -> 78 of 81, closing 11.6-13.1 ms on the grid.
   schedule:
     # [lift_mm, rpm, dp_evo_mpa, kp_open, kp_close, kff_open, kff_close, start_velocity_m_s]
     - [8.5, 400, 0, 521.78, 330.41, 0.9, 0.85, 0.075]
     - [8.5, 400, 1.4, 585.29, 270.11, 0.82, 0.93, 0.09]
     - [8.5, 400, 2.8, 435.63, 262.61, 0.86, 0.83, 0.12]
-    - [8.5, 820, 0, 506.13, 633.92, 0.9, 0.85, 0.264]
+    - [8.5, 820, 0, 450, 532.98, 0.9, 0.85, 0.264]
     - [8.5, 820, 1.4, 272.61, 633.91, 0.82, 0.93, 0.3168]
-    - [8.5, 820, 2.8, 277.77, 469.62, 0.9, 0.85, 0.4224]
+    - [8.5, 820, 2.8, 286.02, 456.08, 0.8, 0.8545, 0.4224]
     - [8.5, 900, 0, 280.39, 393, 0.9, 0.85, 0.3]
     - [8.5, 900, 1.4, 588.04, 257.74, 0.9, 0.85, 0.36]
     - [8.5, 900, 2.8, 469.57, 291.15, 0.9, 0.85, 0.48]
