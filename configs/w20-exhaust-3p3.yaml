@@ -79,7 +79,9 @@ controller:
   #    30-31 ms in some cycles, 11.5-13 ms before.) Those two rows from that run with one gain
   #    set back by hand, judged on their 3 points: dp_evo 2.8 with Kff open 0.8 (tuned 0.72,
   #    was 0.9), dp_evo 0 with Kp open 450 (tuned 389, was 506) and the old start velocity:
-  #    76 -> 78 of 81, closing 11.6-13.1 ms on the grid.
+  #    76 -> 78 of 81, closing 11.6-13.1 ms on the grid. Then 17 mm / 400 rpm / dp_evo 2.8 from
+  #    that table with --budget 80 --cycles 20 --settled 10 on its 3 points: 78 -> 79 of 81
+  #    (0.549 -> 0.456 mm at 28 MPa; at most 0.456 mm over cycles 11-40).
   schedule:
     # [lift_mm, rpm, dp_evo_mpa, kp_open, kp_close, kff_open, kff_close, start_velocity_m_s]
     - [8.5, 400, 0, 521.78, 330.41, 0.9, 0.85, 0.075]
@@ -102,7 +104,7 @@ controller:
     - [12.5, 900, 2.8, 85.647, 538, 0.8738, 0.5, 0.48]
     - [17, 400, 0, 633.84, 310.89, 0.9, 0.85, 0.075]
     - [17, 400, 1.4, 555.88, 582.63, 0.9, 0.85, 0.15]
-    - [17, 400, 2.8, 431.56, 460.9, 0.9, 0.83, 0.1688]
+    - [17, 400, 2.8, 398.38, 354.49, 0.7798, 0.815, 0.2301]
     - [17, 820, 0, 263.81, 346.27, 0.9, 0.85, 0.264]
     - [17, 820, 1.4, 200.14, 283.07, 0.9, 0.85, 0.528]
     - [17, 820, 2.8, 147.01, 277.81, 0.9, 0.85, 0.528]
