@@ -69,29 +69,42 @@ controller:
   #    dp_evo 2.8 with --budget 60 on its 3 points (0.55 -> 0.48 mm at 22 MPa). (The same run
   #    took 12.5 mm / 900 rpm / dp_evo 2.8 from 0.64 to 0.39-0.45 mm over 14 cycles, but one
   #    cycle of 40 at 22 MPa then reached 0.78 mm: not kept.)
+  # 5. rows 12.5 mm / 400 rpm / dp_evo 0 and 2.8 with --budget 60 (14 cycles, 7 settled) on their
+  #    3 points each, and 12.5 mm / 900 rpm / dp_evo 2.8 with --budget 50 --cycles 30 --settled 20
+  #    on its 3 points (the longer run keeps late-cycle spikes out): default grid 70 -> 74 of 81
+  #    within 0.5 mm; 12.5 / 900 / 2.8 at most 0.42 mm over cycles 11-40 at each supply pressure.
+  # 6. rows 12.5 mm / 400 rpm / dp_evo 2.8 and 17 mm / 400 rpm / dp_evo 2.8 from that table with
+  #    --budget 60 --cycles 20 --settled 10 on their 3 points each: 74 -> 76 of 81. (The same run
+  #    took 8.5 mm / 820 rpm / dp_evo 0 and 2.8 below 0.5 mm too, but their closing then took
+  #    30-31 ms in some cycles, 11.5-13 ms before.) Those two rows from that run with one gain
+  #    set back by hand, judged on their 3 points: dp_evo 2.8 with Kff open 0.8 (tuned 0.72,
+  #    was 0.9), dp_evo 0 with Kp open 450 (tuned 389, was 506) and the old start velocity:
+  #    76 -> 78 of 81, closing 11.6-13.1 ms on the grid. Then 17 mm / 400 rpm / dp_evo 2.8 from
+  #    that table with --budget 80 --cycles 20 --settled 10 on its 3 points: 78 -> 79 of 81
+  #    (0.549 -> 0.456 mm at 28 MPa; at most 0.456 mm over cycles 11-40).
   schedule:
     # [lift_mm, rpm, dp_evo_mpa, kp_open, kp_close, kff_open, kff_close, start_velocity_m_s]
     - [8.5, 400, 0, 521.78, 330.41, 0.9, 0.85, 0.075]
     - [8.5, 400, 1.4, 585.29, 270.11, 0.82, 0.93, 0.09]
     - [8.5, 400, 2.8, 435.63, 262.61, 0.86, 0.83, 0.12]
-    - [8.5, 820, 0, 506.13, 633.92, 0.9, 0.85, 0.264]
+    - [8.5, 820, 0, 450, 532.98, 0.9, 0.85, 0.264]
     - [8.5, 820, 1.4, 272.61, 633.91, 0.82, 0.93, 0.3168]
-    - [8.5, 820, 2.8, 277.77, 469.62, 0.9, 0.85, 0.4224]
+    - [8.5, 820, 2.8, 286.02, 456.08, 0.8, 0.8545, 0.4224]
     - [8.5, 900, 0, 280.39, 393, 0.9, 0.85, 0.3]
     - [8.5, 900, 1.4, 588.04, 257.74, 0.9, 0.85, 0.36]
     - [8.5, 900, 2.8, 469.57, 291.15, 0.9, 0.85, 0.48]
-    - [12.5, 400, 0, 362.85, 415.74, 0.9, 0.93, 0.075]
+    - [12.5, 400, 0, 395.93, 417.69, 0.924, 0.9387, 0.09375]
     - [12.5, 400, 1.4, 448.57, 433.13, 0.74, 1.08, 0.09]
-    - [12.5, 400, 2.8, 487.5, 198.22, 0.725, 0.982, 0.1425]
+    - [12.5, 400, 2.8, 533.5, 441.05, 0.7175, 1.051, 0.1613]
     - [12.5, 820, 0, 288.38, 469.62, 0.9, 0.85, 0.264]
     - [12.5, 820, 1.4, 175.47, 487.57, 0.9, 0.85, 0.3168]
     - [12.5, 820, 2.8, 51.382, 347.9, 0.9, 0.85, 0.4224]
     - [12.5, 900, 0, 178.78, 280.42, 0.98, 0.85, 0.3]
     - [12.5, 900, 1.4, 187.48, 338.26, 0.9, 0.85, 0.36]
-    - [12.5, 900, 2.8, 85.647, 538, 0.9, 0.85, 0.48]
+    - [12.5, 900, 2.8, 85.647, 538, 0.8738, 0.5, 0.48]
     - [17, 400, 0, 633.84, 310.89, 0.9, 0.85, 0.075]
     - [17, 400, 1.4, 555.88, 582.63, 0.9, 0.85, 0.15]
-    - [17, 400, 2.8, 431.56, 460.9, 0.9, 0.93, 0.15]
+    - [17, 400, 2.8, 398.38, 354.49, 0.7798, 0.815, 0.2301]
     - [17, 820, 0, 263.81, 346.27, 0.9, 0.85, 0.264]
     - [17, 820, 1.4, 200.14, 283.07, 0.9, 0.85, 0.528]
     - [17, 820, 2.8, 147.01, 277.81, 0.9, 0.85, 0.528]
