@@ -91,7 +91,8 @@ std::string FitSummaryTable(const FitSummary& s) {
     if (std::isfinite(s.residual_rms_linear) && std::isfinite(s.residual_rms_smooth)) {
       out << " (both tried, clipped residual RMS: linear ramp "
           << Number(s.residual_rms_linear, "%.4g") << " Pa, smooth "
-          << Number(s.residual_rms_smooth, "%.4g") << " Pa)";
+          << Number(s.residual_rms_smooth, "%.4g") << " Pa"
+          << (s.opening_shape_screened ? "; the other after a 3-iteration screening" : "") << ")";
     } else {
       out << " (given, not selected)";
     }
@@ -193,6 +194,7 @@ std::string FitSummaryJson(const FitSummary& s, int indent) {
   j["opening_shape"] = s.opening_shape;
   j["residual_rms_linear_pa"] = JsonNumber(s.residual_rms_linear);
   j["residual_rms_smooth_pa"] = JsonNumber(s.residual_rms_smooth);
+  j["opening_shape_screened"] = s.opening_shape_screened;
   j["samples_total"] = s.samples_total;
   j["samples_used"] = s.samples_used;
   j["samples_discounted"] = s.samples_discounted;

@@ -93,6 +93,9 @@ ceres::CostFunction* StageProblem::MakeCost(int active, const Segment& s, int re
   if (active <= 4) return MakeCostWithStride<Functor, 4>(s, residuals);
   if (active <= 8) return MakeCostWithStride<Functor, 8>(s, residuals);
   if (active <= 16) return MakeCostWithStride<Functor, 16>(s, residuals);
+  // 17..24: a 3+3 window with three valves switching, B, its start and the sensor lag (a Jet of
+  // 32 doubled the stage-2 time against 24).
+  if (active <= 24) return MakeCostWithStride<Functor, 24>(s, residuals);
   return MakeCostWithStride<Functor, 32>(s, residuals);
 }
 

@@ -300,11 +300,20 @@ FitSummary FitValveBanks(const FitModel& model, const std::vector<RigLog>& logs,
       ParameterStore other_store = store;
       std::vector<Segment> other_windows = windows;
       StageProblem other(true, &other_windows, &other_mc, &other_store, options, model);
-      const StageResult r_other =
-          SolveStage(&other, options, options.max_iterations, options.robust_passes);
+      // Screened with a short solve (one robust pass, at most 3 iterations): it has to beat the
+      // converged first shape before it is solved in full, which halves the usual cost.
+      StageResult r_other = SolveStage(&other, options, std::min(options.max_iterations, 3), 1);
       stage_result.iterations += r_other.iterations;
       const double rms_first = clipped_rms(final_stage.get());
-      const double rms_other = clipped_rms(&other);
+      double rms_other = clipped_rms(&other);
+      summary.opening_shape_screened = rms_other >= rms_first;
+      if (rms_other < rms_first) {
+        const StageResult full =
+            SolveStage(&other, options, options.max_iterations, options.robust_passes);
+        stage_result.iterations += full.iterations;
+        r_other = full;
+        rms_other = clipped_rms(&other);
+      }
       (first_smooth ? summary.residual_rms_smooth : summary.residual_rms_linear) = rms_first;
       (first_smooth ? summary.residual_rms_linear : summary.residual_rms_smooth) = rms_other;
       if (rms_other < rms_first) {

@@ -103,8 +103,8 @@ struct FitOptions {
   bool output_error = true;  // run stage 2 after stage 1
   // Valve opening shape between delay and full stroke (valvebank/valve_switching.h): as
   // configured, or both linear ramp and smooth 3-4-5 tried in stage 2 and the one with the
-  // smaller residual kept (kSelect; the stage is solved twice, the second from the first's
-  // estimates).
+  // smaller residual kept (kSelect: the other shape, started from the first's estimates, is
+  // screened by a 3-iteration solve and solved in full only if it is already better).
   enum class OpeningShape { kConfigured, kLinear, kSmooth, kSelect };
   OpeningShape opening_shape = OpeningShape::kSelect;
   // Stage 2 window start p_A: a fitted nuisance parameter per window (multiple shooting), or
@@ -227,6 +227,7 @@ struct FitSummary {
   // kSelect the final stage's residual RMS [Pa] with each shape (NaN: not tried).
   std::string opening_shape;
   double residual_rms_linear = 0.0, residual_rms_smooth = 0.0;
+  bool opening_shape_screened = false;   // the other shape lost after its 3-iteration screening
   std::vector<FitParameter> parameters;  // table rows
   std::vector<CorrelatedPair> correlations;
   std::string final_stage;              // "equation_error" or "output_error"
