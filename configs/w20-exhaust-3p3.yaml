@@ -82,6 +82,12 @@ controller:
   #    76 -> 78 of 81, closing 11.6-13.1 ms on the grid. Then 17 mm / 400 rpm / dp_evo 2.8 from
   #    that table with --budget 80 --cycles 20 --settled 10 on its 3 points: 78 -> 79 of 81
   #    (0.549 -> 0.456 mm at 28 MPa; at most 0.456 mm over cycles 11-40).
+  # 7. after the integrator's rounding-level changes (the speed work) two points seated at
+  #    0.514-0.517 m/s: 12.5 mm / 900 rpm / dp_evo 2.8 re-tuned as in 5 (--budget 50 --cycles 30
+  #    --settled 20; at most 0.458 mm, seating 0.446 m/s over cycles 11-40), and 17 mm / 400 rpm /
+  #    dp_evo 1.4 with Kp close 540 by hand (a scan of 540-760 on its 3 points; the tuner's row
+  #    gave 0.524 mm at 28 MPa; at most 0.494 mm, seating 0.430 m/s over cycles 11-40): default
+  #    grid 79 of 81 within 0.5 mm, seating below 0.5 m/s at 81 of 81 (worst 0.446 m/s).
   schedule:
     # [lift_mm, rpm, dp_evo_mpa, kp_open, kp_close, kff_open, kff_close, start_velocity_m_s]
     - [8.5, 400, 0, 521.78, 330.41, 0.9, 0.85, 0.075]
@@ -101,9 +107,9 @@ controller:
     - [12.5, 820, 2.8, 51.382, 347.9, 0.9, 0.85, 0.4224]
     - [12.5, 900, 0, 178.78, 280.42, 0.98, 0.85, 0.3]
     - [12.5, 900, 1.4, 187.48, 338.26, 0.9, 0.85, 0.36]
-    - [12.5, 900, 2.8, 85.647, 538, 0.8738, 0.5, 0.48]
+    - [12.5, 900, 2.8, 118.39, 577.7, 0.8588, 0.5, 0.48]
     - [17, 400, 0, 633.84, 310.89, 0.9, 0.85, 0.075]
-    - [17, 400, 1.4, 555.88, 582.63, 0.9, 0.85, 0.15]
+    - [17, 400, 1.4, 555.88, 540, 0.9, 0.85, 0.15]
     - [17, 400, 2.8, 398.38, 354.49, 0.7798, 0.815, 0.2301]
     - [17, 820, 0, 263.81, 346.27, 0.9, 0.85, 0.264]
     - [17, 820, 1.4, 200.14, 283.07, 0.9, 0.85, 0.528]
