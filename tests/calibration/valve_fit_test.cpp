@@ -246,6 +246,16 @@ TEST(ValveFitTest, OptionsAreValidated) {
   o = FitOptions{};
   o.window_s = -1.0;
   EXPECT_FALSE(o.IsValid(&why));
+  o = FitOptions{};
+  o.max_sensor_lag_s = 0.0;
+  EXPECT_FALSE(o.IsValid(&why));
+  EXPECT_NE(why.find("max_sensor_lag_s"), std::string::npos);
+  FitModel bad_lag = FitModelFromConfig(PlantParams{}, Banks(2));
+  bad_lag.pressure_sensor_lag_s = -1e-6;
+  EXPECT_FALSE(bad_lag.Validate(&why));
+  EXPECT_NE(why.find("pressure_sensor_lag_s"), std::string::npos);
+  o = FitOptions{};
+  o.window_s = -1.0;
   const FitModel model = FitModelFromConfig(PlantParams{}, Banks(2));
   EXPECT_THROW(FitValveBanks(model, {Log({2, false, 0, 3}).log}, o), InputError);
 }
@@ -299,6 +309,25 @@ TEST(ValveFitTest, OpeningShapeSelectionFindsTheLogsRamp) {
       EXPECT_DOUBLE_EQ(selected.worst_rating, configured.worst_rating);
     }
   }
+}
+
+// The former stage 2 (window start at the smoothed measurement, straight position path, no
+// sensor lag, configured shape) still recovers a noisy 3+3 log within the bounds: the options
+// are alternatives, not dead code.
+TEST(ValveFitTest, FixedWindowStartsStillRecoverTheValves) {
+  const SynthesizedRigLog& truth = Log({3, true, 0.0, 2});
+  const FitModel model = FitModelFromConfig(PlantParams{}, Banks(3));
+  FitOptions o;
+  o.keep_residual_trace = false;
+  o.fit_window_start = false;
+  o.cubic_position = false;
+  o.fit_sensor_lag = false;
+  o.opening_shape = FitOptions::OpeningShape::kConfigured;
+  const FitSummary fixed = FitValveBanks(model, {truth.log}, o);
+  const Errors e = Compare(fixed, truth);
+  EXPECT_LT(e.worst_rating, 0.02);
+  EXPECT_LT(e.bulk, 0.05);
+  EXPECT_EQ(fixed.pressure_sensor_lag_s, 0.0);
 }
 
 }  // namespace

@@ -78,6 +78,37 @@ TEST_F(FitCommandTest, BadInputGivesOneLineExitTwoAndNothingWritten) {
   EXPECT_NE(r.err.find("--share"), std::string::npos) << r.err;
   EXPECT_TRUE(r.out.empty()) << r.out;
   EXPECT_FALSE(fs::exists(out));
+  // An opening shape that is none of select, linear, smooth, configured.
+  r = Run("fit --config " + Config("w20-exhaust-2p2.yaml") + " --log " + good.string() +
+          " --opening-shape cubic --out " + out.string());
+  EXPECT_EQ(r.status, 2);
+  ExpectOneLine(r.err);
+  EXPECT_NE(r.err.find("--opening-shape"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(out));
+}
+
+// The sensor lag and the opening shape in the JSON: fitted and selected by default; held at 0
+// with --ideal-sensor and as configured with --opening-shape configured (the 2+2 config: linear).
+TEST_F(FitCommandTest, SensorLagAndOpeningShapeAreFittedOrHeldAsAsked) {
+  const fs::path log = RigLog("rig.csv", 24.0, 1200.0, 5);
+  const std::string base = "fit --config " + Config("w20-exhaust-2p2.yaml") +
+                           " --threads 1 --json --log " + log.string();
+  const auto fitted = Run(base);
+  ASSERT_EQ(fitted.status, 0) << fitted.err;
+  const auto j = nlohmann::json::parse(fitted.out);
+  // The independent rig's sensor has a 30 us first-order lag.
+  EXPECT_GT(j["pressure_sensor_lag_s"].get<double>(), 10e-6);
+  EXPECT_LT(j["pressure_sensor_lag_s"].get<double>(), 40e-6);
+  EXPECT_TRUE(j["residual_rms_linear_pa"].is_number());
+  EXPECT_TRUE(j["residual_rms_smooth_pa"].is_number());
+  const auto held = Run(base + " --ideal-sensor --opening-shape configured");
+  ASSERT_EQ(held.status, 0) << held.err;
+  const auto k = nlohmann::json::parse(held.out);
+  EXPECT_EQ(k["pressure_sensor_lag_s"].get<double>(), 0.0);
+  EXPECT_EQ(k["opening_shape"], "linear");
+  EXPECT_TRUE(k["residual_rms_linear_pa"].is_null());
+  // Without the lag the model misses the rig by more.
+  EXPECT_GT(k["residual_rms"].get<double>(), j["residual_rms"].get<double>());
 }
 
 }  // namespace
