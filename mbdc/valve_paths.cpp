@@ -29,19 +29,37 @@ inline const V* Lanes(const std::array<double, kMaxBankValves>& a) {
 // Integral over [a, b] of the paths in the lanes: the pieces before t0, the first ramp, the
 // flat piece, the second ramp and after t3 (a template so that the 2- and 4-lane forms run the
 // same operations).
+// Every helper is always_inline and no lambda is used: GCC does not give a lambda its enclosing
+// function's target("avx2"), so a lambda left out of line (sanitizer builds) passed 4-lane
+// vectors across the non-AVX ABI and read garbage.
+template <class W>
+[[gnu::always_inline]] inline W LaneMin(W p, W q) {
+  return p < q ? p : q;
+}
+template <class W>
+[[gnu::always_inline]] inline W LaneMax(W p, W q) {
+  return p > q ? p : q;
+}
+// Integral over [a, b] of the ramp from (tk, xk) with slope mk, clipped to [tk, tk1].
+template <class W>
+[[gnu::always_inline]] inline W RampIntegral(W a, W b, W tk, W tk1, W xk, W mk) {
+  const W lo = LaneMin(LaneMax(a, tk), tk1);
+  const W hi = LaneMin(LaneMax(b, tk), tk1);
+  return (hi - lo) * (xk + mk * ((W{} + 0.5) * (lo + hi) - tk));
+}
 template <class W>
 [[gnu::always_inline]] inline W PathIntegral(W a, W b, W t0, W t1, W t2, W t3, W x0, W x1, W x3,
                                              W m0, W m2) {
-  auto min = [](W p, W q) { return p < q ? p : q; };
-  auto max = [](W p, W q) { return p > q ? p : q; };
-  auto ramp = [&](W tk, W tk1, W xk, W mk) {
-    const W lo = min(max(a, tk), tk1);
-    const W hi = min(max(b, tk), tk1);
-    return (hi - lo) * (xk + mk * ((W{} + 0.5) * (lo + hi) - tk));
-  };
-  return x0 * (min(b, t0) - min(a, t0)) + ramp(t0, t1, x0, m0) +
-         x1 * (min(max(b, t1), t2) - min(max(a, t1), t2)) + ramp(t2, t3, x1, m2) +
-         x3 * (max(b, t3) - max(a, t3));
+  return x0 * (LaneMin(b, t0) - LaneMin(a, t0)) + RampIntegral(a, b, t0, t1, x0, m0) +
+         x1 * (LaneMin(LaneMax(b, t1), t2) - LaneMin(LaneMax(a, t1), t2)) +
+         RampIntegral(a, b, t2, t3, x1, m2) + x3 * (LaneMax(b, t3) - LaneMax(a, t3));
+}
+// Four doubles from `from` into a 4-lane vector (unaligned).
+template <class W>
+[[gnu::always_inline]] inline W LoadLanes(const double* from) {
+  W w;
+  std::memcpy(&w, from, sizeof(W));
+  return w;
 }
 
 }  // namespace
@@ -52,15 +70,13 @@ template <class W>
 __attribute__((target("avx2"))) double BankOpeningPaths::Sum4(const BankOpeningPaths& p, double a,
                                                               double b) {
   using W = double __attribute__((vector_size(32)));
-  auto load = [](const std::array<double, kMaxBankValves>& v) {
-    W w;
-    std::memcpy(&w, v.data(), sizeof(W));
-    return w;
-  };
   const W wa = W{} + a, wb = W{} + b;
-  const W prod =
-      load(p.k_) * PathIntegral(wa, wb, load(p.t0_), load(p.t1_), load(p.t2_), load(p.t3_),
-                                load(p.x0_), load(p.x1_), load(p.x3_), load(p.m0_), load(p.m2_));
+  const W prod = LoadLanes<W>(p.k_.data()) *
+                 PathIntegral(wa, wb, LoadLanes<W>(p.t0_.data()), LoadLanes<W>(p.t1_.data()),
+                              LoadLanes<W>(p.t2_.data()), LoadLanes<W>(p.t3_.data()),
+                              LoadLanes<W>(p.x0_.data()), LoadLanes<W>(p.x1_.data()),
+                              LoadLanes<W>(p.x3_.data()), LoadLanes<W>(p.m0_.data()),
+                              LoadLanes<W>(p.m2_.data()));
   return ((0.0 + prod[0]) + prod[2]) + ((0.0 + prod[1]) + prod[3]);
 }
 
@@ -69,19 +85,19 @@ __attribute__((target("avx2"))) double BankOpeningPaths::Sum4(const BankOpeningP
 __attribute__((target("avx2"))) double BankOpeningPaths::Sum8(const BankOpeningPaths& p, double a,
                                                               double b) {
   using W = double __attribute__((vector_size(32)));
-  auto load = [](const std::array<double, kMaxBankValves>& v, int at) {
-    W w;
-    std::memcpy(&w, v.data() + at, sizeof(W));
-    return w;
-  };
   const W wa = W{} + a, wb = W{} + b;
-  auto prod = [&](int at) {
-    return load(p.k_, at) * PathIntegral(wa, wb, load(p.t0_, at), load(p.t1_, at), load(p.t2_, at),
-                                         load(p.t3_, at), load(p.x0_, at), load(p.x1_, at),
-                                         load(p.x3_, at), load(p.m0_, at), load(p.m2_, at));
-  };
   static_assert(kMaxBankValves == 8);
-  const W lo = prod(0), hi = prod(4);
+  W pass[2];
+  for (int half = 0; half < 2; ++half) {
+    const int at = 4 * half;
+    pass[half] = LoadLanes<W>(p.k_.data() + at) *
+                 PathIntegral(wa, wb, LoadLanes<W>(p.t0_.data() + at),
+                              LoadLanes<W>(p.t1_.data() + at), LoadLanes<W>(p.t2_.data() + at),
+                              LoadLanes<W>(p.t3_.data() + at), LoadLanes<W>(p.x0_.data() + at),
+                              LoadLanes<W>(p.x1_.data() + at), LoadLanes<W>(p.x3_.data() + at),
+                              LoadLanes<W>(p.m0_.data() + at), LoadLanes<W>(p.m2_.data() + at));
+  }
+  const W lo = pass[0], hi = pass[1];
   return ((((0.0 + lo[0]) + lo[2]) + hi[0]) + hi[2]) + ((((0.0 + lo[1]) + lo[3]) + hi[1]) + hi[3]);
 }
 
