@@ -260,17 +260,24 @@ template <int kLanes, bool kPressure>
 // of a block of kLanes codes c = b + j (b a multiple of kLanes) is
 // w_s (popcount((b ^ prev) & ~(kLanes-1)) + popcount(j ^ (prev & (kLanes-1)))): one lookup
 // per block plus a lane pattern fixed for the step.
+template <class V>
+[[gnu::always_inline]] inline V LoadVector(const double* a) {
+  V v;
+  std::memcpy(&v, a, sizeof(V));
+  return v;
+}
+template <class V>
+[[gnu::always_inline]] inline void StoreVector(double* a, const V& v) {
+  std::memcpy(a, &v, sizeof(V));
+}
+
 template <int kLanes>
 [[gnu::always_inline]] inline void FillLanes(const CostScales& k, bool supply_edge,
                                              const double* code_k, double g, int count,
                                              std::uint32_t prev, double* q, EdgeCostTerms* out) {
   using V = typename LanesOf<kLanes>::type;
-  auto load = [](const double* a) {
-    V v;
-    std::memcpy(&v, a, sizeof(V));
-    return v;
-  };
-  auto store = [](double* a, const V& v) { std::memcpy(a, &v, sizeof(V)); };
+  // No lambdas here: GCC does not give a lambda the target("avx2") of the kernel it sits in, and
+  // one left out of line would pass a 4-lane vector across the non-AVX ABI.
   const V gv = Broadcast<kLanes>(g), v0 = Broadcast<kLanes>(supply_edge ? 0.0 : k.velocity_offset);
   const V kv = Broadcast<kLanes>(k.velocity_per_flow), kx = Broadcast<kLanes>(k.cross_per_flow);
   const V p0 = Broadcast<kLanes>(supply_edge ? 0.0 : k.pressure_offset);
@@ -279,16 +286,16 @@ template <int kLanes>
   const std::uint32_t low = prev & static_cast<std::uint32_t>(kLanes - 1);
   // (Loaded whole: a pattern assembled lane by lane on the stack and read back as one vector
   // missed store forwarding, 40 % of the fill.)
-  const V pattern = load(kLanePopCount[low].data());
+  const V pattern = LoadVector<V>(kLanePopCount[low].data());
   const std::uint32_t high = prev & ~static_cast<std::uint32_t>(kLanes - 1);
   for (int c = 0; c < count; c += kLanes) {
-    const V qc = load(code_k + c) * gv;
-    store(q + c, qc);
-    store(out->velocity.data() + c, v0 + kv * qc);
-    store(out->cross_flow.data() + c, kx * qc);
-    if (k.with_pressure) store(out->pressure.data() + c, p0 + kp * qc);
+    const V qc = LoadVector<V>(code_k + c) * gv;
+    StoreVector<V>(q + c, qc);
+    StoreVector<V>(out->velocity.data() + c, v0 + kv * qc);
+    StoreVector<V>(out->cross_flow.data() + c, kx * qc);
+    if (k.with_pressure) StoreVector<V>(out->pressure.data() + c, p0 + kp * qc);
     const V pop = Broadcast<kLanes>(kPopCount[static_cast<std::uint32_t>(c) ^ high]) + pattern;
-    store(out->switching.data() + c, ks * pop);
+    StoreVector<V>(out->switching.data() + c, ks * pop);
   }
 }
 
