@@ -72,9 +72,10 @@ TEST(FitUncertaintyTest, LargestWindowsComeFirstAndNeedHalfAWindowOfSamples) {
 // Measured with the defaults (free window starts, cubic position, sensor lag fitted), Gauss-Newton
 // / HAC: P1 16/16, P2 19/19, T1 19/19, T2 18/11, B 19/19. With the window start fixed at the
 // smoothed measurement (the former default) P1 10/10, P2 13/14, T2 18/12, B 17/17: its noise was
-// an offset shared by a window's residuals that neither covariance saw. HAC's T2 sigma scatters 4x between logs
-// (0.12-0.48 % against Gauss-Newton's 0.40-0.54 %): the largest tank valve's information comes
-// from few switching events, too few for the lag-window estimate of the score's variance.
+// an offset shared by a window's residuals that neither covariance saw. HAC's T2 sigma scatters 4x
+// between logs (0.12-0.48 % against Gauss-Newton's 0.40-0.54 %): the largest tank valve's
+// information comes from few switching events, too few for the lag-window estimate of the score's
+// variance.
 TEST(FitUncertaintyTest, HacSigmaCoverageOverTwentySeededLogs) {
   ValveBanksConfig banks = DefaultValveBanksConfig();
   banks.supply_bank.valves.resize(2);
