@@ -65,40 +65,55 @@ template <class W>
 }  // namespace
 
 #if defined(__x86_64__) && defined(__GNUC__)
-// Up to four valves in one AVX2 pass, summed as the 2-lane loop of Mean() sums them:
-// ((0 + p0) + p2) + ((0 + p1) + p3), p_i = K_i * integral_i, so the result is bit-equal.
+namespace {
+// The sum over 4 * kPasses valves, 4 lanes a pass, summed as the 2-lane loop of Mean() sums them
+// (lane 0 of that loop accumulates p0, p2, p4, p6 in turn, lane 1 p1, p3, p5, p7; p_i = K_i *
+// integral_i), so the result is bit-equal. Not a target function and no vector in its signature:
+// the AVX2 functions below call it (inlined) without a vector crossing a call between different
+// targets, which clang refuses and GCC compiles to the non-AVX ABI.
+// arrays: k, t0, t1, t2, t3, x0, x1, x3, m0, m2.
+template <class W, int kPasses>
+[[gnu::always_inline]] inline double FourLanePathSum(const double* const* arrays, double a,
+                                                     double b) {
+  const W wa = W{} + a, wb = W{} + b;
+  W pass[kPasses];
+  for (int half = 0; half < kPasses; ++half) {
+    const int at = 4 * half;
+    pass[half] = LoadLanes<W>(arrays[0] + at) *
+                 PathIntegral(wa, wb, LoadLanes<W>(arrays[1] + at), LoadLanes<W>(arrays[2] + at),
+                              LoadLanes<W>(arrays[3] + at), LoadLanes<W>(arrays[4] + at),
+                              LoadLanes<W>(arrays[5] + at), LoadLanes<W>(arrays[6] + at),
+                              LoadLanes<W>(arrays[7] + at), LoadLanes<W>(arrays[8] + at),
+                              LoadLanes<W>(arrays[9] + at));
+  }
+  if constexpr (kPasses == 1) {
+    const W prod = pass[0];
+    return ((0.0 + prod[0]) + prod[2]) + ((0.0 + prod[1]) + prod[3]);
+  } else {
+    const W lo = pass[0], hi = pass[1];
+    return ((((0.0 + lo[0]) + lo[2]) + hi[0]) + hi[2]) +
+           ((((0.0 + lo[1]) + lo[3]) + hi[1]) + hi[3]);
+  }
+}
+}  // namespace
+
+// Up to four valves in one AVX2 pass.
 __attribute__((target("avx2"))) double BankOpeningPaths::Sum4(const BankOpeningPaths& p, double a,
                                                               double b) {
   using W = double __attribute__((vector_size(32)));
-  const W wa = W{} + a, wb = W{} + b;
-  const W prod = LoadLanes<W>(p.k_.data()) *
-                 PathIntegral(wa, wb, LoadLanes<W>(p.t0_.data()), LoadLanes<W>(p.t1_.data()),
-                              LoadLanes<W>(p.t2_.data()), LoadLanes<W>(p.t3_.data()),
-                              LoadLanes<W>(p.x0_.data()), LoadLanes<W>(p.x1_.data()),
-                              LoadLanes<W>(p.x3_.data()), LoadLanes<W>(p.m0_.data()),
-                              LoadLanes<W>(p.m2_.data()));
-  return ((0.0 + prod[0]) + prod[2]) + ((0.0 + prod[1]) + prod[3]);
+  const double* arrays[10] = {p.k_.data(),  p.t0_.data(), p.t1_.data(), p.t2_.data(), p.t3_.data(),
+                              p.x0_.data(), p.x1_.data(), p.x3_.data(), p.m0_.data(), p.m2_.data()};
+  return FourLanePathSum<W, 1>(arrays, a, b);
 }
 
-// Up to eight valves in two 4-lane passes, summed as the 2-lane loop sums them: lane 0 of that
-// loop accumulates p0, p2, p4, p6 in turn, lane 1 p1, p3, p5, p7.
+// Up to eight valves in two 4-lane passes.
 __attribute__((target("avx2"))) double BankOpeningPaths::Sum8(const BankOpeningPaths& p, double a,
                                                               double b) {
   using W = double __attribute__((vector_size(32)));
-  const W wa = W{} + a, wb = W{} + b;
   static_assert(kMaxBankValves == 8);
-  W pass[2];
-  for (int half = 0; half < 2; ++half) {
-    const int at = 4 * half;
-    pass[half] = LoadLanes<W>(p.k_.data() + at) *
-                 PathIntegral(wa, wb, LoadLanes<W>(p.t0_.data() + at),
-                              LoadLanes<W>(p.t1_.data() + at), LoadLanes<W>(p.t2_.data() + at),
-                              LoadLanes<W>(p.t3_.data() + at), LoadLanes<W>(p.x0_.data() + at),
-                              LoadLanes<W>(p.x1_.data() + at), LoadLanes<W>(p.x3_.data() + at),
-                              LoadLanes<W>(p.m0_.data() + at), LoadLanes<W>(p.m2_.data() + at));
-  }
-  const W lo = pass[0], hi = pass[1];
-  return ((((0.0 + lo[0]) + lo[2]) + hi[0]) + hi[2]) + ((((0.0 + lo[1]) + lo[3]) + hi[1]) + hi[3]);
+  const double* arrays[10] = {p.k_.data(),  p.t0_.data(), p.t1_.data(), p.t2_.data(), p.t3_.data(),
+                              p.x0_.data(), p.x1_.data(), p.x3_.data(), p.m0_.data(), p.m2_.data()};
+  return FourLanePathSum<W, 2>(arrays, a, b);
 }
 
 namespace {

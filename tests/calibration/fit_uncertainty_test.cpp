@@ -109,7 +109,9 @@ TEST(FitUncertaintyTest, HacSigmaCoverageOverTwentySeededLogs) {
     std::printf("  %s: truth within 2 sigma in %d/%d logs (HAC), %d/%d (Gauss-Newton)\n", names[p],
                 covered_hac[p], logs, covered_gn[p], logs);
     EXPECT_GE(covered_gn[p], 16) << names[p];
-    if (p != 3) EXPECT_GE(covered_hac[p], 16) << names[p];
+    if (p != 3) {
+      EXPECT_GE(covered_hac[p], 16) << names[p];
+    }
   }
 }
 
