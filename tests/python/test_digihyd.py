@@ -26,16 +26,18 @@ def cli(*args):
     return subprocess.run([EXE, *args], capture_output=True, text=True)
 
 
-def same_values(a, b, rel=1e-9):
-    """Equal structure and values, floats to a relative tolerance."""
+def same_values(a, b, rel=1e-9, abs_tol=1e-12):
+    """Equal structure and values, floats to a relative tolerance (and a tiny absolute one, so that
+    a value near zero, such as the fitted sensor lag of a lag-free log, ~1e-10 s, may differ in its
+    last bits as the others do)."""
     if isinstance(a, dict):
         return isinstance(b, dict) and a.keys() == b.keys() and all(
-            same_values(a[k], b[k], rel) for k in a)
+            same_values(a[k], b[k], rel, abs_tol) for k in a)
     if isinstance(a, list):
         return isinstance(b, list) and len(a) == len(b) and all(
-            same_values(x, y, rel) for x, y in zip(a, b))
+            same_values(x, y, rel, abs_tol) for x, y in zip(a, b))
     if isinstance(a, float) or isinstance(b, float):
-        return a == b or abs(a - b) <= rel * max(abs(a), abs(b))
+        return a == b or abs(a - b) <= rel * max(abs(a), abs(b)) + abs_tol
     return a == b
 
 
@@ -139,8 +141,13 @@ def test_fit_matches_the_command_line(tmp_path):
     fitted = digihyd.fit(config("w20-exhaust-3p3.yaml"), [log], threads=1)
     timing = ("solve_time_s",)
     # The same fit, value for value: estimates and their sigmas agree to 1e-9 relative. (Not bit
-    # for bit: the covariance's dense linear algebra rounds its last bits differently from run to
-    # run — 5.3782149722412715e-06 against 5.378214972241275e-06 was seen.)
+    # for bit: the dense linear algebra rounds its last bits differently from run to run —
+    # 5.3782149722412715e-06 against 5.378214972241275e-06 was seen, and B 1198557676.3344865
+    # against ...882.)
+    # The solver's message prints its last step norm in text (3.175300e-09 against 3.175299e-09
+    # was seen): compared without it.
+    for summary in (fitted, expected):
+        summary["solver"].pop("message")
     assert same_values({k: v for k, v in fitted.items() if k not in timing},
                        {k: v for k, v in expected.items() if k not in timing})
     assert len(fitted["valves"]) == 6

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <mutex>
 #include <set>
 #include <stdexcept>
 #include <string>
@@ -124,8 +125,12 @@ TEST_F(StudyRunnerTest, ResumeSkipsFinishedJobsAndGivesTheUninterruptedResults) 
   EXPECT_EQ(part.Finished(), 4);
 
   std::set<std::string> rerun;
+  std::mutex rerun_mutex;  // three worker threads record into it
   auto counting = [&](const StudyJob& job, const JobContext& c) {
-    rerun.insert(job.id);
+    {
+      const std::lock_guard<std::mutex> lock(rerun_mutex);
+      rerun.insert(job.id);
+    }
     return Square(job, c);
   };
   const StudyOutcome rest = RunStudy(jobs, counting, Options(3, "resumed", true));
@@ -226,6 +231,7 @@ TEST_F(StudyRunnerTest, RanksTogetherRunEveryJobOnce) {
   const std::vector<StudyJob> jobs = Jobs(10);
   const StudyOutcome single = RunStudy(jobs, Square, Options(2, "single"));
   std::multiset<std::string> ran;
+  std::mutex ran_mutex;  // two worker threads per rank record into it
   StudyOutcome last;
   for (int rank = 0; rank < 3; ++rank) {
     FakeRanks ranks(rank, 3);
@@ -234,7 +240,10 @@ TEST_F(StudyRunnerTest, RanksTogetherRunEveryJobOnce) {
     last = RunStudy(
         jobs,
         [&](const StudyJob& j, const JobContext& c) {
-          ran.insert(j.id);
+          {
+            const std::lock_guard<std::mutex> lock(ran_mutex);
+            ran.insert(j.id);
+          }
           return Square(j, c);
         },
         o);
