@@ -7,6 +7,7 @@ digihyd_add_library(calibration
     fit_residual_model.cpp
     fit_solve.cpp
     valve_fit.cpp
+    fit_choices.cpp
     fit_uncertainty.cpp
     valve_diagnosis.cpp
     rig_log_synthesis.cpp

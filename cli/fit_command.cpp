@@ -1,7 +1,6 @@
 #include "cli/fit_command.h"
 
 #include <cstdio>
-#include <thread>
 
 #include <fmt/format.h>
 
@@ -15,39 +14,7 @@ namespace digihyd {
 
 int RunFit(const FitCommandOptions& o) {
   if (o.log_paths.empty()) throw InputError("fit: give at least one rig log (--log FILE)");
-  FitOptions fo;
-  if (o.loss == "huber") {
-    fo.loss = FitLoss::kHuber;
-  } else if (o.loss == "cauchy") {
-    fo.loss = FitLoss::kCauchy;
-  } else if (o.loss == "none") {
-    fo.loss = FitLoss::kNone;
-  } else {
-    throw InputError("fit: --loss must be huber, cauchy or none, got '" + o.loss + "'");
-  }
-  fo.loss_scale = o.loss_scale;
-  fo.fit_dead_volume = o.fit_dead_volume;
-  fo.fit_transition_pressure = o.fit_transition_pressure;
-  fo.fit_sensor_lag = !o.ideal_sensor;
-  using Shape = FitOptions::OpeningShape;
-  fo.opening_shape = o.opening_shape == "linear"       ? Shape::kLinear
-                     : o.opening_shape == "smooth"     ? Shape::kSmooth
-                     : o.opening_shape == "configured" ? Shape::kConfigured
-                                                       : Shape::kSelect;
-  fo.output_error = !o.equation_error_only;
-  fo.num_threads = o.threads > 0
-                       ? o.threads
-                       : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  for (const std::string& name : o.share) {
-    if (name != "bulk_modulus") {
-      throw InputError(
-          "fit: --share takes bulk_modulus (the valve parameters are always shared), got '" + name +
-          "'");
-    }
-    fo.share_bulk_modulus = true;
-  }
-  std::string why;
-  if (!fo.IsValid(&why)) throw InputError("fit: " + why);
+  const FitOptions fo = FitOptionsFromChoices(o.choices, ChoiceSpelling::kFlags);
 
   const RunConfig config = LoadRunConfig(o.config_path);
   if (config.plant.valve_kind != ValveKind::kBanks) {

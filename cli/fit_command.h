@@ -17,22 +17,16 @@
 #include <string>
 #include <vector>
 
+#include "calibration/fit_choices.h"
+
 namespace digihyd {
 
 struct FitCommandOptions {
   std::string config_path;
   std::vector<std::string> log_paths;
   bool json = false;
-  std::string out_dir;         // empty: nothing written
-  std::string loss = "huber";  // huber | cauchy | none
-  double loss_scale = 3.0;     // robust threshold in robust residual scales
-  bool fit_dead_volume = false;
-  bool fit_transition_pressure = false;
-  bool ideal_sensor = false;             // hold the p_A sensor lag at 0
-  std::string opening_shape = "select";  // select | linear | smooth | configured
-  bool equation_error_only = false;
-  int threads = 0;                 // 0: every core
-  std::vector<std::string> share;  // parameters shared by every log: "bulk_modulus"
+  std::string out_dir;  // empty: nothing written
+  FitChoices choices;   // loss, shape, sensor, threads, sharing (calibration/fit_choices.h)
 };
 
 // Returns the exit status (0). Throws InputError (exit 2) for bad input.

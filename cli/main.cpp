@@ -91,28 +91,28 @@ int main(int argc, char** argv) {
   fit_cmd->add_option("--log", fit.log_paths, "Rig log CSV (repeat for several)")->required();
   fit_cmd->add_flag("--json", fit.json, "Print one JSON object");
   fit_cmd->add_option("--out", fit.out_dir, "Folder for fit.json, valves_fit.yaml and plots");
-  fit_cmd->add_option("--loss", fit.loss, "Robust loss")
+  fit_cmd->add_option("--loss", fit.choices.loss, "Robust loss")
       ->check(CLI::IsMember({"huber", "cauchy", "none"}))
       ->capture_default_str();
-  fit_cmd->add_option("--loss-scale", fit.loss_scale, "Robust threshold in residual scales")
+  fit_cmd->add_option("--loss-scale", fit.choices.loss_scale, "Robust threshold in residual scales")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
-  fit_cmd->add_flag("--fit-dead-volume", fit.fit_dead_volume, "Also estimate V_A0");
-  fit_cmd->add_flag("--fit-transition-pressure", fit.fit_transition_pressure,
+  fit_cmd->add_flag("--fit-dead-volume", fit.choices.fit_dead_volume, "Also estimate V_A0");
+  fit_cmd->add_flag("--fit-transition-pressure", fit.choices.fit_transition_pressure,
                     "Also estimate the laminar transition dp_t");
   fit_cmd
-      ->add_option("--opening-shape", fit.opening_shape,
+      ->add_option("--opening-shape", fit.choices.opening_shape,
                    "Valve opening between delay and full stroke: select (try linear and "
                    "smooth, keep the better), linear, smooth or configured")
       ->check(CLI::IsMember({"select", "linear", "smooth", "configured"}))
       ->capture_default_str();
-  fit_cmd->add_flag("--ideal-sensor", fit.ideal_sensor,
+  fit_cmd->add_flag("--ideal-sensor", fit.choices.ideal_sensor,
                     "Hold the p_A sensor lag at 0 instead of fitting it");
-  fit_cmd->add_flag("--equation-error-only", fit.equation_error_only,
+  fit_cmd->add_flag("--equation-error-only", fit.choices.equation_error_only,
                     "Skip the output-error refinement");
-  fit_cmd->add_option("--threads", fit.threads, "Solver threads (0: every core)")
+  fit_cmd->add_option("--threads", fit.choices.threads, "Solver threads (0: every core)")
       ->check(CLI::NonNegativeNumber);
-  fit_cmd->add_option("--share", fit.share,
+  fit_cmd->add_option("--share", fit.choices.share,
                       "Share between the logs (bulk_modulus; default: one B per log)");
   digihyd::DiagnoseCommandOptions diagnose;
   diagnose.config_path = digihyd::ShippedConfigPath("w20-exhaust-3p3.yaml");

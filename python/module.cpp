@@ -12,10 +12,10 @@
 #include <memory>
 #include <sstream>
 #include <string>
-#include <thread>
 #include <utility>
 #include <vector>
 
+#include "calibration/fit_choices.h"
 #include "calibration/fit_report.h"
 #include "calibration/rig_log.h"
 #include "calibration/valve_fit.h"
@@ -112,30 +112,11 @@ std::string Linearize(const std::string& path, const std::string& out_dir) {
 
 // The JSON object of `digihyd fit --json`.
 std::string Fit(const PyConfig& config, const std::vector<std::string>& log_paths,
-                const std::string& loss, double loss_scale, bool fit_dead_volume,
-                bool fit_transition_pressure, bool equation_error_only, int threads,
-                const std::string& out_dir) {
+                const FitChoices& choices, const std::string& out_dir) {
   py::gil_scoped_release release;
   const RunConfig& cfg = *config.run;
   if (log_paths.empty()) throw InputError("fit: give at least one rig log");
-  FitOptions fo;
-  if (loss == "huber") {
-    fo.loss = FitLoss::kHuber;
-  } else if (loss == "cauchy") {
-    fo.loss = FitLoss::kCauchy;
-  } else if (loss == "none") {
-    fo.loss = FitLoss::kNone;
-  } else {
-    throw InputError("fit: loss must be huber, cauchy or none, got '" + loss + "'");
-  }
-  fo.loss_scale = loss_scale;
-  fo.fit_dead_volume = fit_dead_volume;
-  fo.fit_transition_pressure = fit_transition_pressure;
-  fo.output_error = !equation_error_only;
-  fo.num_threads =
-      threads > 0 ? threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  std::string why;
-  if (!fo.IsValid(&why)) throw InputError("fit: " + why);
+  const FitOptions fo = FitOptionsFromChoices(choices, ChoiceSpelling::kArguments);
   if (cfg.plant.valve_kind != ValveKind::kBanks) {
     throw InputError(cfg.source + ": fit needs a valve-bank configuration (valves.kind: banks)");
   }
@@ -220,8 +201,28 @@ PYBIND11_MODULE(_digihyd, m) {
   m.def("override_config", &digihyd::OverrideConfig, py::arg("config"), py::arg("overrides"));
   m.def("simulate", &digihyd::Simulate, py::arg("config"), py::arg("cycles"), py::arg("out_dir"));
   m.def("linearize", &digihyd::Linearize, py::arg("path"), py::arg("out_dir"));
-  m.def("fit", &digihyd::Fit, py::arg("config"), py::arg("logs"), py::arg("loss"),
-        py::arg("loss_scale"), py::arg("fit_dead_volume"), py::arg("fit_transition_pressure"),
-        py::arg("equation_error_only"), py::arg("threads"), py::arg("out_dir"));
+  m.def(
+      "fit",
+      [](const digihyd::PyConfig& config, const std::vector<std::string>& logs,
+         const std::string& loss, double loss_scale, bool fit_dead_volume,
+         bool fit_transition_pressure, bool ideal_sensor, const std::string& opening_shape,
+         bool equation_error_only, int threads, const std::vector<std::string>& share,
+         const std::string& out_dir) {
+        digihyd::FitChoices c;
+        c.loss = loss;
+        c.loss_scale = loss_scale;
+        c.fit_dead_volume = fit_dead_volume;
+        c.fit_transition_pressure = fit_transition_pressure;
+        c.ideal_sensor = ideal_sensor;
+        c.opening_shape = opening_shape;
+        c.equation_error_only = equation_error_only;
+        c.threads = threads;
+        c.share = share;
+        return digihyd::Fit(config, logs, c, out_dir);
+      },
+      py::arg("config"), py::arg("logs"), py::arg("loss"), py::arg("loss_scale"),
+      py::arg("fit_dead_volume"), py::arg("fit_transition_pressure"), py::arg("ideal_sensor"),
+      py::arg("opening_shape"), py::arg("equation_error_only"), py::arg("threads"),
+      py::arg("share"), py::arg("out_dir"));
   m.def("flow_state_table", &digihyd::FlowStateTableOf, py::arg("config"), py::arg("edge"));
 }

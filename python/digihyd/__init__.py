@@ -120,14 +120,19 @@ def linearize(config=None, out=None):
 
 def fit(config, logs, loss="huber", loss_scale=3.0, fit_dead_volume=False,
         fit_transition_pressure=False, equation_error_only=False, threads=0, out=None,
-        overrides=None):
+        overrides=None, ideal_sensor=False, opening_shape="select", share=()):
     """Valve-bank fit (`digihyd fit --json`) to one or more rig logs (paths). Returns the JSON
-    object as a dict."""
+    object as a dict. The arguments are the command's flags: opening_shape select | linear |
+    smooth | configured, ideal_sensor holds the p_A sensor lag at 0, share=["bulk_modulus"]
+    fits one bulk modulus for every log."""
     if isinstance(logs, (str, os.PathLike)):
         logs = [logs]
+    if isinstance(share, str):
+        share = [share]
     result = _digihyd.fit(_config(config, overrides), [os.fspath(p) for p in logs], loss,
                           float(loss_scale), bool(fit_dead_volume),
-                          bool(fit_transition_pressure), bool(equation_error_only), int(threads),
+                          bool(fit_transition_pressure), bool(ideal_sensor), opening_shape,
+                          bool(equation_error_only), int(threads), list(share),
                           os.fspath(out or ""))
     return json.loads(result)
 

@@ -1,5 +1,5 @@
 foreach(name rig_log signal_conditioning valve_response_model rig_log_synthesis log_conditioning
-             fit_residual_model fit_solve valve_fit fit_report fit_uncertainty)
+             fit_residual_model fit_solve valve_fit fit_choices fit_report fit_uncertainty)
   digihyd_add_test(calibration_${name}_test SOURCES ${name}_test.cpp DEPS digihyd::calibration)
 endforeach()
 

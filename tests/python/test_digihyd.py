@@ -153,6 +153,18 @@ def test_fit_matches_the_command_line(tmp_path):
     assert len(fitted["valves"]) == 6
 
 
+def test_fit_choices_are_checked_as_on_the_command_line(tmp_path):
+    log = str(tmp_path / "never-read.csv")
+    cfg = config("w20-exhaust-3p3.yaml")
+    # Named as arguments (the command line names its flags: --opening-shape).
+    with pytest.raises(digihyd.InputError, match="fit: opening_shape must be select, linear"):
+        digihyd.fit(cfg, [log], opening_shape="cubic")
+    with pytest.raises(digihyd.InputError, match="fit: share takes bulk_modulus"):
+        digihyd.fit(cfg, [log], share="delay_on")
+    with pytest.raises(digihyd.InputError, match="fit: loss must be huber"):
+        digihyd.fit(cfg, [log], loss="l1")
+
+
 def test_flow_state_table_of_the_binary_banks():
     cfg = digihyd.load_config(config("w20-exhaust-3p3.yaml"))
     supply = digihyd.flow_state_table(cfg, "supply")
