@@ -321,6 +321,59 @@ StageResult SolveStage(StageProblem* stage, const FitOptions& o, int max_iterati
   return result;
 }
 
+namespace {
+
+// Rms of the residuals that exist, each square capped at cap^2.
+double ClippedRms(StageProblem* stage, const std::vector<std::uint8_t>& exists, double cap) {
+  const std::vector<double> r = stage->RawResiduals();
+  double sum = 0.0;
+  std::size_t n = 0;
+  for (std::size_t i = 0; i < r.size(); ++i) {
+    if (!exists[i]) continue;
+    sum += std::min(r[i] * r[i], cap * cap);
+    ++n;
+  }
+  return n > 0 ? std::sqrt(sum / static_cast<double>(n)) : 0.0;
+}
+
+}  // namespace
+
+OpeningShapeChoice SelectOpeningShape(const FitOptions& o, const FitModel& model,
+                                      ModelConstants* mc, ParameterStore* store,
+                                      std::vector<Segment>* windows,
+                                      std::unique_ptr<StageProblem>* stage, StageResult* result) {
+  OpeningShapeChoice choice;
+  const std::vector<std::uint8_t> exists = (*stage)->ResidualExists();
+  const double cap = o.loss_scale * RobustScale((*stage)->RawResiduals(), exists);
+  const bool first_smooth = !mc->smooth_ramp.empty() && mc->smooth_ramp[0];
+  ModelConstants other_mc = *mc;
+  other_mc.smooth_ramp.assign(mc->smooth_ramp.size(), !first_smooth);
+  ParameterStore other_store = *store;
+  std::vector<Segment> other_windows = *windows;
+  StageProblem other(true, &other_windows, &other_mc, &other_store, o, model);
+  StageResult r_other = SolveStage(&other, o, std::min(o.max_iterations, 3), 1);
+  choice.iterations += r_other.iterations;
+  const double rms_first = ClippedRms(stage->get(), exists, cap);
+  double rms_other = ClippedRms(&other, exists, cap);
+  choice.screened = rms_other >= rms_first;
+  if (rms_other < rms_first) {
+    r_other = SolveStage(&other, o, o.max_iterations, o.robust_passes);
+    choice.iterations += r_other.iterations;
+    rms_other = ClippedRms(&other, exists, cap);
+  }
+  (first_smooth ? choice.rms_smooth : choice.rms_linear) = rms_first;
+  (first_smooth ? choice.rms_linear : choice.rms_smooth) = rms_other;
+  choice.switched = rms_other < rms_first;
+  if (choice.switched) {
+    *mc = other_mc;
+    *store = other_store;
+    *windows = other_windows;
+    *stage = std::make_unique<StageProblem>(true, windows, mc, store, o, model);
+    *result = r_other;
+  }
+  return choice;
+}
+
 ParameterUncertainty EstimateUncertainty(StageProblem* final_stage,
                                          const std::vector<ParameterEntry>& entries,
                                          const std::vector<int>& series, std::size_t samples_used,

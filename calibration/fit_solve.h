@@ -73,6 +73,23 @@ struct StageResult {
 // Solves with the robust scale re-estimated from the residuals before each pass.
 StageResult SolveStage(StageProblem* stage, const FitOptions& o, int max_iterations, int passes);
 
+// FitOptions::OpeningShape::kSelect after stage 2 was solved with the shape in `mc` (one for
+// every valve): the other shape, started from `store`'s estimates, judged on the same clipped
+// residual (each sample's square capped at loss_scale robust scales of the first, Huber-like).
+// It is screened by a short solve (one robust pass, at most 3 iterations) and solved in full
+// only when already better, which halves the usual cost. If it wins, mc, store, windows, stage
+// and result are replaced by the other shape's.
+struct OpeningShapeChoice {
+  double rms_linear = 0.0, rms_smooth = 0.0;  // clipped residual rms, stage unit
+  bool screened = false;                      // the other shape lost after its screening
+  bool switched = false;                      // the other shape was kept
+  int iterations = 0;                         // solver iterations spent on the other shape
+};
+OpeningShapeChoice SelectOpeningShape(const FitOptions& o, const FitModel& model,
+                                      ModelConstants* mc, ParameterStore* store,
+                                      std::vector<Segment>* windows,
+                                      std::unique_ptr<StageProblem>* stage, StageResult* result);
+
 // A reported parameter: one scalar of a parameter block (solver units).
 struct ParameterEntry {
   std::string name, unit;

@@ -30,6 +30,7 @@ using fit::MakeConstants;
 using fit::MakeSegments;
 using fit::MedianSampleInterval;
 using fit::ModelConstants;
+using fit::OpeningShapeChoice;
 using fit::ParameterEntry;
 using fit::ParameterStore;
 using fit::ParameterUncertainty;
@@ -37,6 +38,7 @@ using fit::PreparedLog;
 using fit::PrepareLog;
 using fit::RobustScale;
 using fit::Segment;
+using fit::SelectOpeningShape;
 using fit::SolveStage;
 using fit::StageProblem;
 using fit::StageResult;
@@ -279,50 +281,12 @@ FitSummary FitValveBanks(const FitModel& model, const std::vector<RigLog>& logs,
         SolveStage(final_stage.get(), options, options.max_iterations, options.robust_passes);
     stage_result.iterations += r2.iterations;
     if (options.opening_shape == Shape::kSelect) {
-      // The other shape, started from this one's estimates, judged on the same clipped residual
-      // (Huber-like: each sample's square capped at loss_scale robust scales of the first).
-      const std::vector<std::uint8_t> exists = final_stage->ResidualExists();
-      const double cap = options.loss_scale * RobustScale(final_stage->RawResiduals(), exists);
-      auto clipped_rms = [&](StageProblem* stage) {
-        const std::vector<double> r = stage->RawResiduals();
-        double sum = 0.0;
-        std::size_t n = 0;
-        for (std::size_t i = 0; i < r.size(); ++i) {
-          if (!exists[i]) continue;
-          sum += std::min(r[i] * r[i], cap * cap);
-          ++n;
-        }
-        return n > 0 ? std::sqrt(sum / static_cast<double>(n)) : 0.0;
-      };
-      const bool first_smooth = !mc.smooth_ramp.empty() && mc.smooth_ramp[0];
-      ModelConstants other_mc = mc;
-      other_mc.smooth_ramp.assign(mc.smooth_ramp.size(), !first_smooth);
-      ParameterStore other_store = store;
-      std::vector<Segment> other_windows = windows;
-      StageProblem other(true, &other_windows, &other_mc, &other_store, options, model);
-      // Screened with a short solve (one robust pass, at most 3 iterations): it has to beat the
-      // converged first shape before it is solved in full, which halves the usual cost.
-      StageResult r_other = SolveStage(&other, options, std::min(options.max_iterations, 3), 1);
-      stage_result.iterations += r_other.iterations;
-      const double rms_first = clipped_rms(final_stage.get());
-      double rms_other = clipped_rms(&other);
-      summary.opening_shape_screened = rms_other >= rms_first;
-      if (rms_other < rms_first) {
-        const StageResult full =
-            SolveStage(&other, options, options.max_iterations, options.robust_passes);
-        stage_result.iterations += full.iterations;
-        r_other = full;
-        rms_other = clipped_rms(&other);
-      }
-      (first_smooth ? summary.residual_rms_smooth : summary.residual_rms_linear) = rms_first;
-      (first_smooth ? summary.residual_rms_linear : summary.residual_rms_smooth) = rms_other;
-      if (rms_other < rms_first) {
-        mc = other_mc;
-        store = other_store;
-        windows = other_windows;
-        final_stage = std::make_unique<StageProblem>(true, &windows, &mc, &store, options, model);
-        r2 = r_other;
-      }
+      const OpeningShapeChoice choice =
+          SelectOpeningShape(options, model, &mc, &store, &windows, &final_stage, &r2);
+      stage_result.iterations += choice.iterations;
+      summary.residual_rms_linear = choice.rms_linear;
+      summary.residual_rms_smooth = choice.rms_smooth;
+      summary.opening_shape_screened = choice.screened;
     }
     stage_result.converged = r2.converged;
     stage_result.message = r2.message;
