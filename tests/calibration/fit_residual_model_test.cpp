@@ -158,7 +158,9 @@ TEST(FitResidualModelTest, OpenValveFillsTheChamberAsThePlantsElementsSay) {
   for (std::size_t i = 1; i < n; ++i) {
     const double previous = i == 1 ? s.p_a0 : r[i - 2];
     EXPECT_NEAR(lagged[i - 1], 0.5 * (r[i - 1] + previous), 1e-6 * r[i - 1]) << i;
-    if (r[i - 1] - previous > 1e3) EXPECT_LT(lagged[i - 1], r[i - 1]) << i;
+    if (r[i - 1] - previous > 1e3) {
+      EXPECT_LT(lagged[i - 1], r[i - 1]) << i;
+    }
   }
 }
 
