@@ -281,6 +281,8 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0, 4096))
       ->capture_default_str();
   tune_cmd->add_flag("--resume", tune.resume, "Continue an interrupted run from DIR.partial/");
+  tune_cmd->add_flag("--between", tune.between,
+                     "Also judge each node at the midpoints to its neighbouring nodes");
   tune_cmd->add_flag("--evaluate", tune.evaluate,
                      "No tuning: run the configuration over the grid, write the envelope table");
   tune_cmd->add_flag_function(

@@ -68,10 +68,13 @@ std::string TuningTable(const TuneResult& r) {
                        gains);
       continue;
     }
-    for (const TunedPointResult& p : n.points) {
-      s += fmt::format("{:<40} {:>26}  {:>5} -> {:<5}  {:.3f}, {}{}\n", PointLabel(p.point), gains,
-                       Mm(p.start_worst_error_m), Mm(p.worst_error_m), p.worst_seating_m_s,
-                       p.cycles_unseated, p.ran ? "" : " (run failed: " + p.error + ")");
+    for (const auto* points : {&n.points, &n.between}) {
+      for (const TunedPointResult& p : *points) {
+        s += fmt::format("{:<40} {:>26}  {:>5} -> {:<5}  {:.3f}, {}{}{}\n", PointLabel(p.point),
+                         gains, Mm(p.start_worst_error_m), Mm(p.worst_error_m), p.worst_seating_m_s,
+                         p.cycles_unseated, points == &n.between ? " (between)" : "",
+                         p.ran ? "" : " (run failed: " + p.error + ")");
+      }
     }
   }
   return s;
@@ -100,6 +103,7 @@ int RunTune(const TuneCommandOptions& c) {
   o.budget = c.budget;
   o.threads = c.jobs;
   o.resume = c.resume;
+  o.between_points = c.between;
   CheckSettledCycles(o.settled_cycles, o.cycles);
   std::unique_ptr<RankGroup> ranks = JoinLaunchRanks();
   const bool lead = ranks->rank() == 0;

@@ -1,7 +1,9 @@
 #pragma once
 // `digihyd tune --config FILE [--grid default|small|FILE] [--budget 40] [--cycles 16]
 //               [--settled 8] [--set KEY=VALUE ...] [--jobs N] [--resume] [--no-progress]
-//               [--evaluate] --out DIR`
+//               [--between] [--evaluate] --out DIR`
+//
+// --between: each node is also judged at the midpoints to its neighbouring nodes (study/tune.h).
 //
 // Fills the configuration's adaptive gain table (mbdc/gain_schedule.h) by closed-loop search
 // at every node of the grid (study/tune.h) and writes DIR/tuned.yaml (the `controller` section
@@ -27,6 +29,7 @@ struct TuneCommandOptions {
   std::vector<std::string> overrides;
   int jobs = 0;
   bool resume = false;
+  bool between = false;  // also judge each node at the midpoints to its neighbours
   bool progress = true;
   bool evaluate = false;
   std::string out_dir;

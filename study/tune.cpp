@@ -76,6 +76,11 @@ struct Node {
   AdaptiveGainRow start;
   std::vector<OperatingPoint> points;
   std::string id;
+  // between_points: the midpoints, judged with `table` (complete, start values) whose row
+  // `row` is the candidate.
+  std::vector<OperatingPoint> between;
+  std::vector<AdaptiveGainRow> table;
+  std::size_t row = 0;
 };
 
 std::string NodeId(const AdaptiveGainRow& r) {
@@ -113,15 +118,23 @@ Evaluation Evaluate(const Node& node, const Gains& gains, const StudyJob& job,
   sim.metrics = EnvelopeCycleMetrics();
   AdaptiveGainRow row = node.start;
   row.gains = GainsFromArray(gains);
+  ConfigOverride schedule = ScheduleOverride(row);
+  if (!node.between.empty()) {
+    std::vector<AdaptiveGainRow> table = node.table;
+    table[node.row] = row;
+    schedule = ScheduleOverride(table);
+  }
   Evaluation ev;
   double worst = 0.0, mean_sum = 0.0, penalty = 0.0;
-  for (const OperatingPoint& point : node.points) {
+  std::vector<OperatingPoint> points = node.points;
+  points.insert(points.end(), node.between.begin(), node.between.end());
+  for (const OperatingPoint& point : points) {
     StudyJob pj;
     pj.id = PointId(point);
     pj.base = job.base;
     pj.point = point;
     pj.overrides = job.overrides;
-    pj.overrides.push_back(ScheduleOverride(row));
+    pj.overrides.push_back(schedule);
     pj.cycles = o.cycles;
     std::optional<JobRecord> record;
     try {
@@ -155,7 +168,7 @@ Evaluation Evaluate(const Node& node, const Gains& gains, const StudyJob& job,
     }
     ev.points.push_back(std::move(r));
   }
-  ev.objective = worst + mean_sum / static_cast<double>(node.points.size()) + penalty;
+  ev.objective = worst + mean_sum / static_cast<double>(points.size()) + penalty;
   return ev;
 }
 
@@ -245,10 +258,10 @@ TunedNode NodeFromRecord(const Node& node, const JobRecord& record) {
   t.start_objective = NumOf(r, "start_objective");
   t.objective = NumOf(r, "objective");
   const nlohmann::json& pts = r.at("points");
-  for (std::size_t i = 0; i < node.points.size() && i < pts.size(); ++i) {
+  for (std::size_t i = 0; i < node.points.size() + node.between.size() && i < pts.size(); ++i) {
     const nlohmann::json& p = pts[i];
     TunedPointResult q;
-    q.point = node.points[i];
+    q.point = i < node.points.size() ? node.points[i] : node.between[i - node.points.size()];
     q.ran = p.value("ran", false);
     q.error = p.value("error", "");
     q.start_worst_error_m = NumOf(p, "start_worst_error_m");
@@ -258,7 +271,7 @@ TunedNode NodeFromRecord(const Node& node, const JobRecord& record) {
     q.settled_cycles = p.value("settled_cycles", 0);
     q.cycles_unseated = p.value("cycles_unseated", 0);
     q.cycles_passing = p.value("cycles_passing", 0);
-    t.points.push_back(std::move(q));
+    (i < node.points.size() ? t.points : t.between).push_back(std::move(q));
   }
   return t;
 }
@@ -301,6 +314,73 @@ void FillUntunedNodes(std::vector<TunedNode>* nodes) {
   }
 }
 
+// The union of a table axis and the grid's values of that key, sorted.
+std::vector<double> AxisUnion(std::vector<double> table_axis, const std::vector<double>& grid) {
+  for (double v : grid) {
+    if (std::find(table_axis.begin(), table_axis.end(), v) == table_axis.end()) {
+      table_axis.push_back(v);
+    }
+  }
+  std::sort(table_axis.begin(), table_axis.end());
+  return table_axis;
+}
+
+// The midpoints of each node with points to its neighbours along every key (tune.h), and the
+// complete table they are judged with: the start table read at the union of its nodes and the
+// grid's.
+void AddBetweenPoints(const AdaptiveGainTable& start_table, const std::vector<double>& lifts_m,
+                      const std::vector<double>& rpms, const std::vector<double>& dps_pa,
+                      std::vector<Node>* nodes) {
+  const std::vector<double> lift = AxisUnion(start_table.lifts_m(), lifts_m);
+  const std::vector<double> rpm = AxisUnion(start_table.rpms(), rpms);
+  const std::vector<double> dp = AxisUnion(start_table.dp_evos_pa(), dps_pa);
+  std::vector<AdaptiveGainRow> table;
+  for (double l : lift) {
+    for (double r : rpm) {
+      for (double d : dp) {
+        AdaptiveGainRow row;
+        row.lift_m = l;
+        row.rpm = r;
+        row.dp_evo_pa = d;
+        start_table.Lookup(l, r, d, &row.gains);
+        table.push_back(row);
+      }
+    }
+  }
+  for (Node& n : *nodes) {
+    if (n.points.empty()) continue;
+    n.table = table;
+    for (std::size_t i = 0; i < table.size(); ++i) {
+      if (table[i].lift_m == n.start.lift_m && table[i].rpm == n.start.rpm &&
+          table[i].dp_evo_pa == n.start.dp_evo_pa) {
+        n.row = i;
+      }
+    }
+    std::vector<double> supplies;
+    for (const OperatingPoint& p : n.points) supplies.push_back(p.supply_pressure_mpa);
+    std::sort(supplies.begin(), supplies.end());
+    OperatingPoint at;
+    at.lift_mm = n.start.lift_m * 1e3;
+    at.rpm = n.start.rpm;
+    at.dp_evo_mpa = n.start.dp_evo_pa * 1e-6;
+    at.supply_pressure_mpa = supplies[(supplies.size() - 1) / 2];
+    auto add_midpoints = [&](const std::vector<double>& axis, double value, double scale,
+                             double OperatingPoint::*field) {
+      const auto it = std::find(axis.begin(), axis.end(), value);
+      const std::size_t k = static_cast<std::size_t>(it - axis.begin());
+      for (const std::size_t j : {k - 1, k + 1}) {
+        if (k == axis.size() || j >= axis.size()) continue;  // k - 1 wraps at k = 0
+        OperatingPoint p = at;
+        p.*field = 0.5 * (value + axis[j]) * scale;
+        n.between.push_back(p);
+      }
+    };
+    add_midpoints(lift, n.start.lift_m, 1e3, &OperatingPoint::lift_mm);
+    add_midpoints(rpm, n.start.rpm, 1.0, &OperatingPoint::rpm);
+    add_midpoints(dp, n.start.dp_evo_pa, 1e-6, &OperatingPoint::dp_evo_mpa);
+  }
+}
+
 }  // namespace
 
 std::vector<AdaptiveGainRow> StartingSchedule(const ConfigSource& base,
@@ -333,7 +413,17 @@ std::string WithoutGainTable(const std::string& yaml_text, const std::string& na
 }
 
 ConfigOverride ScheduleOverride(const AdaptiveGainRow& row) {
-  return {"controller.schedule", "[" + GainScheduleRowText(row) + "]"};
+  return ScheduleOverride(std::vector<AdaptiveGainRow>{row});
+}
+
+ConfigOverride ScheduleOverride(const std::vector<AdaptiveGainRow>& rows) {
+  std::string text = "[";
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    if (i > 0) text += ", ";
+    text += GainScheduleRowText(rows[i]);
+  }
+  text += ']';
+  return {"controller.schedule", text};
 }
 
 TuneResult TuneGains(const std::shared_ptr<const ConfigSource>& base,
@@ -378,6 +468,7 @@ TuneResult TuneGains(const std::shared_ptr<const ConfigSource>& base,
       }
     }
   }
+  if (o.between_points) AddBetweenPoints(start_table, lifts, rpms, dps, &nodes);
 
   std::vector<StudyJob> jobs;
   std::vector<std::size_t> job_node;
@@ -388,11 +479,14 @@ TuneResult TuneGains(const std::shared_ptr<const ConfigSource>& base,
     job.base = stripped;
     job.overrides = overrides;
     job.cycles = o.cycles;
-    for (const OperatingPoint& p : nodes[i].points) {
+    std::vector<OperatingPoint> points = nodes[i].points;
+    points.insert(points.end(), nodes[i].between.begin(), nodes[i].between.end());
+    for (const OperatingPoint& p : points) {
       job.cost_hint += o.budget * SimulationCostHint(o.cycles, p.rpm);
       StudyJob check = job;
       check.point = p;
-      check.overrides.push_back(ScheduleOverride(nodes[i].start));
+      check.overrides.push_back(nodes[i].between.empty() ? ScheduleOverride(nodes[i].start)
+                                                         : ScheduleOverride(nodes[i].table));
       try {
         BuildJobConfig(check);  // every point's configuration is valid before anything runs
       } catch (const InputError& e) {
@@ -422,7 +516,8 @@ TuneResult TuneGains(const std::shared_ptr<const ConfigSource>& base,
                {"grid", grid.name},
                {"cycles", o.cycles},
                {"settled_cycles", o.settled_cycles},
-               {"budget", o.budget}};
+               {"budget", o.budget},
+               {"between_points", o.between_points}};
   so.ranks = o.ranks;
   so.stop = o.stop;
   so.progress = o.progress;

@@ -22,6 +22,15 @@
 // inverse-square-distance mean of the tuned nodes (keys scaled by their ranges): reported as
 // filled, not tuned.
 //
+// With between_points, each node is also judged between the nodes: at the midpoints to its
+// neighbouring table nodes along each key (lift, rpm, dp_evo; the neighbours of the union of
+// the configuration's table and the grid), at the median supply pressure of its points, run
+// with the whole table in which the node's row is the candidate and every other row its start
+// value. Tuned to its own points alone, a node's gains fit exactly those operating points: with
+// the shipped 3+3 table, 450 and 550 rpm met +-0.5 mm at 6 and 9 of 27 points against 26 of 27
+// at the 400 rpm node. The midpoints enter J like the node's points; nodes are still tuned in
+// parallel against their neighbours' start values (a Jacobi pass: repeat from the result).
+//
 // Each node is one study job (study_runner.h): nodes run in parallel, a finished node is kept in
 // the results folder, and an interrupted tuning resumes with the nodes it had not finished.
 
@@ -44,12 +53,13 @@
 namespace digihyd {
 
 struct TuneOptions {
-  int cycles = 16;          // per closed-loop evaluation
-  int settled_cycles = 8;   // the last K of them are judged
-  int budget = 40;          // closed-loop evaluations (of all the node's points) per node
-  int threads = 0;          // 0: one per core
-  bool resume = false;      // keep the finished nodes in results_dir
-  std::string results_dir;  // required: the study's resumable results
+  int cycles = 16;              // per closed-loop evaluation
+  int settled_cycles = 8;       // the last K of them are judged
+  int budget = 40;              // closed-loop evaluations (of all the node's points) per node
+  int threads = 0;              // 0: one per core
+  bool resume = false;          // keep the finished nodes in results_dir
+  bool between_points = false;  // also judge each node at the midpoints to its neighbours
+  std::string results_dir;      // required: the study's resumable results
   RankGroup* ranks = nullptr;
   StopRequest* stop = nullptr;
   ProgressOptions progress;
@@ -77,6 +87,7 @@ struct TunedNode {
   int evaluations = 0;
   double start_objective = NAN, objective = NAN;
   std::vector<TunedPointResult> points;
+  std::vector<TunedPointResult> between;  // the midpoints (between_points), at the tuned gains
 };
 
 struct TuneResult {
@@ -98,6 +109,8 @@ std::string WithoutGainTable(const std::string& yaml_text, const std::string& na
 
 // The override that sets a constant table of one row.
 ConfigOverride ScheduleOverride(const AdaptiveGainRow& row);
+// The override that sets the whole table.
+ConfigOverride ScheduleOverride(const std::vector<AdaptiveGainRow>& rows);
 
 // Tunes every node of the grid's table. Throws InputError for bad options or configuration
 // (before anything runs), and what RunStudy throws. An interrupted run returns complete = false.

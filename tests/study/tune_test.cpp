@@ -159,6 +159,47 @@ TEST_F(TuneTest, NodesWithoutPointsAreFilledFromTheirNeighbours) {
   EXPECT_NO_THROW(AdaptiveGainTable{r.schedule});
 }
 
+// --between: a node is also judged at the midpoints to its neighbouring table nodes, with the
+// whole table (its row the candidate, the neighbour's its start value): the midpoint's result
+// depends on the neighbour's gains, the node's own points do not.
+TEST_F(TuneTest, BetweenPointsJudgeTheNodeWithItsNeighbourAtTheMidpoints) {
+  OperatingGrid grid;
+  grid.name = "900";
+  grid.points = {{17.0, 900.0, 2.0, 28.0}, {17.0, 900.0, 2.0, 22.0}};
+  grid.origins = {"900 #1", "900 #2"};
+  TuneOptions o = Options(1);  // the start only
+  o.between_points = true;
+  std::vector<TuneResult> results;
+  for (const char* neighbour : {"    - [17, 400, 2, 60, 40, 0.7, 0.7, 0.6]\n",
+                                "    - [17, 400, 2, 400, 300, 0.9, 0.85, 0.2]\n"}) {
+    auto base = std::make_shared<ConfigSource>(*PoorlyTuned());
+    const std::string row = "    - [17, 900, 2, 60, 40, 0.7, 0.7, 0.6]\n";
+    base->yaml_text.replace(base->yaml_text.find(row), row.size(), neighbour + row);
+    fs::remove_all(dir_);
+    results.push_back(TuneGains(base, {}, grid, o));
+    const TuneResult& r = results.back();
+    ASSERT_TRUE(r.complete);
+    ASSERT_EQ(r.nodes.size(), 1u);  // the grid's node; 400 rpm is the table's neighbour
+    const TunedNode& n = r.nodes[0];
+    ASSERT_TRUE(n.tuned_here);
+    ASSERT_EQ(n.points.size(), 2u);
+    ASSERT_EQ(n.between.size(), 1u);  // rpm only: lift and dp_evo have one node each
+    const TunedPointResult& mid = n.between[0];
+    EXPECT_EQ(mid.point.rpm, 650.0);
+    EXPECT_EQ(mid.point.lift_mm, 17.0);
+    EXPECT_EQ(mid.point.dp_evo_mpa, 2.0);
+    EXPECT_EQ(mid.point.supply_pressure_mpa, 22.0);  // the lower median of the node's points
+    ASSERT_TRUE(mid.ran) << mid.error;
+    EXPECT_EQ(mid.settled_cycles, 2);
+    EXPECT_DOUBLE_EQ(n.objective, n.start_objective);
+  }
+  const TunedNode &a = results[0].nodes[0], &b = results[1].nodes[0];
+  for (std::size_t i = 0; i < a.points.size(); ++i) {
+    EXPECT_EQ(a.points[i].worst_error_m, b.points[i].worst_error_m) << i;
+  }
+  EXPECT_NE(a.between[0].worst_error_m, b.between[0].worst_error_m);
+}
+
 TEST(TuneYamlTest, TunedControllerSectionReplacesTheTable) {
   ConfigSource base;
   base.name = "c.yaml";
