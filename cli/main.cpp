@@ -157,9 +157,10 @@ int main(int argc, char** argv) {
       "envelope", "Run a configuration over an operating grid and judge every settled cycle");
   envelope->add_option("--config", env.config_path, "YAML run configuration")->required();
   envelope
-      ->add_option("--grid", env.grid,
-                   "Operating points: default (81), small (4) or a CSV file with columns "
-                   "lift_mm,rpm,dp_evo_mpa,supply_pressure_mpa")
+      ->add_option(
+          "--grid", env.grid,
+          "Operating points: default (81), small (4), between (159) or a CSV file with columns "
+          "lift_mm,rpm,dp_evo_mpa,supply_pressure_mpa")
       ->capture_default_str();
   envelope->add_option("--cycles", env.cycles, "Engine cycles per point")
       ->check(CLI::Range(1, 100000))
@@ -213,7 +214,9 @@ int main(int argc, char** argv) {
                        "File of available ratings, L/min one per line (default: R20 1-40)");
   size_cmd->add_option("--evaluate", size.evaluate,
                        "Judge one bank without search: \"P=2.5,5,10;T=4.5,9,18\"");
-  size_cmd->add_option("--grid", size.grid, "Operating points: default (81), small (4) or a CSV")
+  size_cmd
+      ->add_option("--grid", size.grid,
+                   "Operating points: default (81), small (4), between (159) or a CSV")
       ->capture_default_str();
   size_cmd->add_option("--faults", size.faults, "none, stuck-closed or all (also stuck open)")
       ->check(CLI::IsMember({"none", "stuck-closed", "all"}))
@@ -267,7 +270,8 @@ int main(int argc, char** argv) {
       "tune", "Fill the MBC/MBDC gain table over an operating grid by closed-loop search");
   tune_cmd->add_option("--config", tune.config_path, "YAML run configuration")->required();
   tune_cmd
-      ->add_option("--grid", tune.grid, "Operating points: default (81), small (4) or a CSV file")
+      ->add_option("--grid", tune.grid,
+                   "Operating points: default (81), small (4), between (159) or a CSV file")
       ->capture_default_str();
   tune_cmd->add_option("--budget", tune.budget, "Closed-loop evaluations per table node")
       ->check(CLI::Range(1, 100000))

@@ -80,6 +80,30 @@ OperatingGrid SmallGrid() {
   return g;
 }
 
+OperatingGrid BetweenGrid() {
+  OperatingGrid g;
+  g.name = "between";
+  auto add = [&g](double lift, double rpm, double dp, double supply) {
+    g.points.push_back({lift, rpm, dp, supply});
+    g.origins.push_back(fmt::format("grid between #{}", g.points.size()));
+  };
+  for (double lift : {8.5, 12.5, 17.0}) {
+    for (double rpm : {450.0, 550.0, 650.0, 750.0, 860.0}) {
+      for (double dp : {0.0, 1.4, 2.8}) {
+        for (double supply : {22.0, 25.0, 28.0}) add(lift, rpm, dp, supply);
+      }
+    }
+  }
+  for (double lift : {10.5, 14.75}) {
+    for (double rpm : {400.0, 820.0, 900.0}) {
+      for (double dp : {0.7, 2.1}) {
+        for (double supply : {22.0, 28.0}) add(lift, rpm, dp, supply);
+      }
+    }
+  }
+  return g;
+}
+
 OperatingGrid ReadGridFile(const std::string& path) {
   const CsvTable t = ReadCsvFile(path);
   std::vector<int> col(std::size(kColumns), -1);
@@ -145,6 +169,7 @@ OperatingGrid ReadGridFile(const std::string& path) {
 OperatingGrid LoadGrid(const std::string& spec) {
   if (spec == "default") return DefaultGrid();
   if (spec == "small") return SmallGrid();
+  if (spec == "between") return BetweenGrid();
   return ReadGridFile(spec);
 }
 

@@ -16,6 +16,11 @@
 //   17 mm   400 rpm  0.0 MPa  28 MPa      high lift, low load
 //   17 mm   900 rpm  2.8 MPa  22 MPa      high lift, high load (the hardest corner)
 //
+// `between` = 159 points between the default grid's values, where no table node is (a schedule
+// tuned on the default grid is judged there on what it interpolates): rpm 450/550/650/750/860 x
+// the default lifts, dp_evo and supplies (135), and lift 10.5/14.75 mm x rpm 400/820/900 x
+// dp_evo 0.7/2.1 MPa x supply 22/28 MPa (24).
+//
 // A grid FILE is a CSV with the header lift_mm,rpm,dp_evo_mpa,supply_pressure_mpa (any column
 // order, no other columns) and one point per line; errors name file, line and column.
 
@@ -43,17 +48,18 @@ std::string PointLabel(const OperatingPoint& p);
 std::vector<ConfigOverride> PointOverrides(const OperatingPoint& p);
 
 struct OperatingGrid {
-  std::string name;  // "default", "small" or the file
+  std::string name;  // "default", "small", "between" or the file
   std::vector<OperatingPoint> points;
   std::vector<std::string> origins;  // per point: "grid default #3" or "points.csv:4"
 };
 
 OperatingGrid DefaultGrid();
 OperatingGrid SmallGrid();
+OperatingGrid BetweenGrid();
 // Throws InputError (FILE:LINE: column J (name): ...) for a missing or unknown column, a value
 // that is not a number or out of range, a repeated point, or a file without points.
 OperatingGrid ReadGridFile(const std::string& path);
-// "default", "small" or a file name.
+// "default", "small", "between" or a file name.
 OperatingGrid LoadGrid(const std::string& spec);
 
 // Throws InputError unless the configuration's profile and load are of the kinds whose keys a

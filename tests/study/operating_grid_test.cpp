@@ -71,6 +71,30 @@ TEST(OperatingGridTest, SmallSpansEachFactorAtBothEnds) {
   EXPECT_EQ(lift_load.size(), 4u);
 }
 
+TEST(OperatingGridTest, BetweenLiesBetweenTheDefaultGridsValues) {
+  const OperatingGrid g = LoadGrid("between");
+  ASSERT_EQ(g.points.size(), 159u);
+  ASSERT_EQ(g.origins.size(), 159u);
+  const OperatingGrid d = DefaultGrid();
+  std::set<std::string> ids;
+  for (const OperatingPoint& p : g.points) {
+    ids.insert(PointId(p));
+    // Off the default grid's nodes: either the rpm or both lift and dp_evo between its values,
+    // every key within its range.
+    const bool rpm_node = p.rpm == 400.0 || p.rpm == 820.0 || p.rpm == 900.0;
+    const bool lift_node = p.lift_mm == 8.5 || p.lift_mm == 12.5 || p.lift_mm == 17.0;
+    const bool dp_node = p.dp_evo_mpa == 0.0 || p.dp_evo_mpa == 1.4 || p.dp_evo_mpa == 2.8;
+    EXPECT_TRUE(!rpm_node || (!lift_node && !dp_node)) << PointLabel(p);
+    EXPECT_GE(p.lift_mm, 8.5);
+    EXPECT_LE(p.lift_mm, 17.0);
+    EXPECT_GT(p.rpm, 400.0 - 1e-9);
+    EXPECT_LT(p.rpm, 900.0 + 1e-9);
+    EXPECT_LE(p.dp_evo_mpa, 2.8);
+    for (const OperatingPoint& q : d.points) EXPECT_NE(PointId(p), PointId(q));
+  }
+  EXPECT_EQ(ids.size(), 159u);
+}
+
 TEST(OperatingGridTest, IdLabelAndOverrides) {
   const OperatingPoint p{8.5, 400.0, 0.0, 22.0};
   EXPECT_EQ(PointId(p), "lift_mm=8.5,rpm=400,dp_evo_mpa=0,supply_pressure_mpa=22");
