@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <optional>
 
 #include <fmt/format.h>
@@ -150,12 +151,15 @@ class Runner final : public StepObserver {
         double t_next = std::min(static_cast<double>(k_ctrl) * tc, t_end);
         if (banks_) {
           ApplyFaults(t, &r);
-          t_next = std::min({t_next, supply_->NextKinkTime(t, supply_state_),
-                             tank_->NextKinkTime(t, tank_state_),
+          t_next = std::min({t_next, BankNextKink(*supply_, supply_state_, t, &supply_rest_),
+                             BankNextKink(*tank_, tank_state_, t, &tank_rest_),
                              supply_->NextScheduledFaultTime(supply_state_),
                              tank_->NextScheduledFaultTime(tank_state_)});
           if (t_next <= t) t_next = t + 1e-9;
-          FillBankInput(t, &u);
+          BankEdgeValues p, q;
+          BankValues(*supply_, supply_state_, t, supply_rest_, &p);
+          BankValues(*tank_, tank_state_, t, tank_rest_, &q);
+          SetBankInput(p, q, &u);
         }
         u.t0_s = t;
         // Wrapped: the cylinder-pressure lookup then needs no wrap inside the segment (the
@@ -209,6 +213,7 @@ class Runner final : public StepObserver {
              ""});
       }
       refgen_.SetAdvance(delay_comp_.Advance());
+      reference_cache_t_ = std::numeric_limits<double>::quiet_NaN();
       r.cycles.push_back(std::move(rep));
     }
     if (const auto* ilc = dynamic_cast<const IlcController*>(controller_.get());
@@ -239,8 +244,7 @@ class Runner final : public StepObserver {
     if (ke < step_.ke_prev) step_.recoverable += step_.ke_prev - ke;
     event_meter_.Add(t, x);
     step_.ke_prev = ke;
-    ReferenceSample ref;
-    refgen_.SampleAtTime(t, clock_, &ref);
+    const ReferenceSample& ref = ReferenceAt(t);
     CycleSample s;
     s.t_s = t;
     s.theta_deg = clock_.AngleDeg(t);
@@ -293,6 +297,16 @@ class Runner final : public StepObserver {
     step_.x_prev = x;
   }
 
+  // The reference at time t. A step that ends on a control instant and the control step there
+  // ask for the same t: sampled once (the generator changes only at SetAdvance, which clears it).
+  const ReferenceSample& ReferenceAt(double t) {
+    if (!(t == reference_cache_t_)) {
+      refgen_.SampleAtTime(t, clock_, &reference_cache_);
+      reference_cache_t_ = t;
+    }
+    return reference_cache_;
+  }
+
   static void InterpolateState(double t0, const StateVector& x0, double t1, const StateVector& x1,
                                double tau, StateVector* out) {
     const double h = t1 - t0;
@@ -333,17 +347,24 @@ class Runner final : public StepObserver {
       if (faults_->crank_lost() || faults_->reference_delay_deg() > 0.0) {
         refgen_.Sample(m.crank_deg - faults_->reference_delay_deg(), m.rpm, &ref);
       } else {
-        refgen_.SampleAtTime(t, clock_, &ref);
+        ref = ReferenceAt(t);
       }
     } else {
-      refgen_.SampleAtTime(t, clock_, &ref);
+      ref = ReferenceAt(t);
     }
     if (opt_.controller_inputs != nullptr) opt_.controller_inputs->push_back({m, ref});
     controller_->Step(m, ref, cmd);
     if (supervisor_ != nullptr) LogSupervisorEvents();
     if (banks_) {
-      supply_->ApplyCode(cmd->supply_code, t, &supply_state_);
-      tank_->ApplyCode(cmd->tank_code, t, &tank_state_);
+      // An unchanged code commands no valve (ApplyCode would leave the state as it is).
+      if (cmd->supply_code != supply_state_.code &&
+          supply_->ApplyCode(cmd->supply_code, t, &supply_state_) > 0) {
+        supply_rest_.at_rest = false;
+      }
+      if (cmd->tank_code != tank_state_.code &&
+          tank_->ApplyCode(cmd->tank_code, t, &tank_state_) > 0) {
+        tank_rest_.at_rest = false;
+      }
       const std::uint32_t full_p = supply_->code_count() - 1;
       const std::uint32_t full_t = tank_->code_count() - 1;
       flow_limited_ = cmd->supply_code == full_p || cmd->tank_code == full_t;
@@ -370,6 +391,7 @@ class Runner final : public StepObserver {
                                   : ValveFault::kStuckClosed;
         (supply ? *supply_ : *tank_)
             .SetFault(f.valve, vf, 1.0, t, supply ? &supply_state_ : &tank_state_);
+        (supply ? supply_rest_ : tank_rest_).at_rest = false;
         if (f.told) controller_->OnValveFault(f.edge, f.valve, vf, 1.0);
         detail += fmt::format(": {} valve {} ({})", supply ? "supply" : "tank", f.valve + 1,
                               f.told ? "controller told" : "controller not told");
@@ -398,9 +420,11 @@ class Runner final : public StepObserver {
   }
 
   void ApplyFaults(double t, RunResult* r) {
-    auto apply = [&](const ValveBank& bank, ValveBankState* st, ValveEdge edge, const char* nm) {
+    auto apply = [&](const ValveBank& bank, ValveBankState* st, BankRest* rest, ValveEdge edge,
+                     const char* nm) {
       const int before = st->next_scheduled_fault;
       if (!bank.ApplyScheduledFaults(t, st)) return;
+      rest->at_rest = false;
       for (int i = before; i < st->next_scheduled_fault; ++i) {
         const ScheduledValveFault& f = bank.fault_schedule()[i];
         controller_->OnValveFault(edge, f.valve, f.kind, f.factor);
@@ -409,14 +433,47 @@ class Runner final : public StepObserver {
                              ""});
       }
     };
-    apply(*supply_, &supply_state_, ValveEdge::kSupply, "supply");
-    apply(*tank_, &tank_state_, ValveEdge::kTank, "tank");
+    apply(*supply_, &supply_state_, &supply_rest_, ValveEdge::kSupply, "supply");
+    apply(*tank_, &tank_state_, &tank_rest_, ValveEdge::kTank, "tank");
+  }
+
+  // A bank at rest: every valve at an end of its stroke with no edge pending (NextKinkTime
+  // gave +infinity) and its state unchanged since (a command edge or a fault clears at_rest).
+  // Its edge values are then constants, evaluated once.
+  struct BankRest {
+    bool at_rest = false;
+    BankEdgeValues values;
+  };
+
+  // The bank's next kink after t (+infinity for a bank at rest, which *rest then records).
+  static double BankNextKink(const ValveBank& bank, const ValveBankState& st, double t,
+                             BankRest* rest) {
+    if (rest->at_rest) return std::numeric_limits<double>::infinity();
+    const double next = bank.NextKinkTime(t, st);
+    if (next == std::numeric_limits<double>::infinity()) {
+      bank.Evaluate(t, st, &rest->values);
+      rest->at_rest = true;
+    }
+    return next;
+  }
+
+  static void BankValues(const ValveBank& bank, const ValveBankState& st, double t,
+                         const BankRest& rest, BankEdgeValues* out) {
+    if (rest.at_rest) {
+      *out = rest.values;
+    } else {
+      bank.Evaluate(t, st, out);
+    }
   }
 
   void FillBankInput(double t, PlantInput* u) const {
     BankEdgeValues p, q;
     supply_->Evaluate(t, supply_state_, &p);
     tank_->Evaluate(t, tank_state_, &q);
+    SetBankInput(p, q, u);
+  }
+
+  static void SetBankInput(const BankEdgeValues& p, const BankEdgeValues& q, PlantInput* u) {
     u->k_supply_edge = p.k_sum;
     u->dk_supply_edge_dt = p.dk_sum_dt;
     u->leak_supply_edge = p.leak_conductance;
@@ -521,6 +578,8 @@ class Runner final : public StepObserver {
   } step_;
   ValveCommand cmd_;
   ReferenceGenerator refgen_;
+  ReferenceSample reference_cache_;  // ReferenceAt's last sample, at reference_cache_t_
+  double reference_cache_t_ = std::numeric_limits<double>::quiet_NaN();
   DelayCompensation delay_comp_;
   FlankLagMeter lag_meter_;
   CrankClock clock_;
@@ -530,6 +589,7 @@ class Runner final : public StepObserver {
   bool banks_ = false;
   std::optional<ValveBank> supply_, tank_;
   ValveBankState supply_state_{}, tank_state_{};
+  BankRest supply_rest_, tank_rest_;
   double cycle_s_ = 0.0;
   std::optional<CycleMetricsRecorder> metrics_;
   std::vector<std::string> trace_names_;
