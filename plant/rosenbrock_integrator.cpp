@@ -224,9 +224,11 @@ std::uint32_t RosenbrockIntegrator::ActiveSet(double t, const StateVector& x, co
 
 void RosenbrockIntegrator::EvaluateJacobian(double t, const StateVector& x, const PlantInput& u,
                                             std::uint32_t active_set) {
-  using Jet = ceres::Jet<double, kN>;
-  StateVectorT<Jet> xj, dj;
-  for (int i = 0; i < kStateSize; ++i) xj[i] = Jet(x[i]);
+  // The Jet vectors are members, built once: the derivative reads and writes only the dynamic
+  // states (y_a .. spool_v), so only those are set here (the accumulators stay zero).
+  JetStateVector& xj = jet_x_;
+  JetStateVector& dj = jet_dx_;
+  for (int i = 0; i < kD; ++i) xj[i] = JacobianJet(x[i]);
   for (int k = 0; k < kN; ++k) xj[kImplicitStates[k]].v[k] = 1.0;
   plant_.DynamicsDerivative(t, xj, u, &dj);  // (J reads the implicit rows only)
   for (int r = 0; r < kN; ++r) {

@@ -49,6 +49,8 @@
 #include <string>
 #include <string_view>
 
+#include <ceres/jet.h>
+
 #include "plant/actuator_plant.h"
 #include "plant/plant_integrator.h"
 
@@ -198,6 +200,9 @@ class RosenbrockIntegrator final : public PlantIntegrator {
   WMatrix w_;                          // of tableau_
   WMatrix w_quiet_;                    // of quiet_tableau_ (ROS2)
   DynamicVector stage_u_[kMaxStages];  // u_i (dynamic states)
+  using JacobianJet = ceres::Jet<double, kImplicitSize>;
+  using JetStateVector = StateVectorT<JacobianJet>;
+  JetStateVector jet_x_, jet_dx_;  // EvaluateJacobian's argument and derivative
   PlantEvaluation<double> last_stage_eval_;
   IntegratorStats stats_;
 };
