@@ -66,7 +66,10 @@ int ValveBank::ApplyCode(std::uint32_t code, double t, ValveBankState* state) co
   }
   int switched = 0;
   for (int i = 0; i < valve_count(); ++i) {
-    if (valves_[i].Command(((code >> i) & 1u) != 0, t, &state->valves[i])) ++switched;
+    const bool open = ((code >> i) & 1u) != 0;
+    // An unchanged command is no edge: Command would return false and leave the state as is.
+    if (open == state->valves[i].commanded_open) continue;
+    if (valves_[i].Command(open, t, &state->valves[i])) ++switched;
   }
   state->code = code;
   return switched;
