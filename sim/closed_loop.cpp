@@ -9,6 +9,7 @@
 #include <fmt/format.h>
 
 #include "core/crank_angle.h"
+#include "core/units.h"
 #include "mbdc/delay_compensation.h"
 #include "mbdc/ilc.h"
 #include "mbdc/mbdc_controller.h"
@@ -174,6 +175,7 @@ class Runner final : public StepObserver {
         t = t_next;
       }
       // End of cycle: metrics, energy, switches, delay compensation.
+      min_clearance_so_far_ = std::numeric_limits<double>::infinity();
       metrics_->Finish(cycle, t_start, clock_.AngleDeg(t_start), &rep.metrics,
                        r.cycles.empty() ? nullptr : &r.cycles.back().metrics);
       const FlankLags lags = lag_meter_.Lags();
@@ -252,7 +254,7 @@ class Runner final : public StepObserver {
     s.position_m = x[kYa];
     s.valve_lift_m = x[kYv];
     s.valve_velocity_m_s = x[kVv];
-    s.piston_curve_m = PistonCurveM(cfg_.engine.geometry, s.theta_deg);
+    s.piston_curve_m = PistonCurveForMetrics(s.theta_deg, s.valve_lift_m);
     s.valve_seated = x[kYv] <= 0.0;
     // Lumped: one rigid body, never separated.
     s.yoke_contact =
@@ -305,6 +307,24 @@ class Runner final : public StepObserver {
       reference_cache_t_ = t;
     }
     return reference_cache_;
+  }
+
+  // The metrics take only the cycle's minimum of curve - lift from the piston curve
+  // (CycleMetricsRecorder::Finish). c(theta) >= c_TDC + r (phi^2/2 - phi^4/24), phi the angle
+  // from the nearest TDC (1 - cos x >= x^2/2 - x^4/24 for every x; the rod term is >= 0): a
+  // sample whose bound (less 1e-9 m for rounding) minus its lift lies above the lowest clearance
+  // of the cycle so far cannot be the minimum and keeps the bound instead of c(theta).
+  double PistonCurveForMetrics(double theta_deg, double lift_m) {
+    const EngineGeometry& g = cfg_.engine.geometry;
+    const double turns = std::floor(theta_deg / 360.0 + 0.5);
+    const double phi = (theta_deg - 360.0 * turns) * (units::kPi / 180.0);
+    const double phi2 = phi * phi;
+    const double bound =
+        g.valve_clearance_at_tdc_m + 0.5 * g.stroke_m * (0.5 * phi2 - phi2 * phi2 / 24.0) - 1e-9;
+    if (bound - lift_m > min_clearance_so_far_) return bound;
+    const double curve = PistonCurveM(g, theta_deg);
+    min_clearance_so_far_ = std::min(min_clearance_so_far_, curve - lift_m);
+    return curve;
   }
 
   static void InterpolateState(double t0, const StateVector& x0, double t1, const StateVector& x1,
@@ -591,6 +611,8 @@ class Runner final : public StepObserver {
   ValveBankState supply_state_{}, tank_state_{};
   BankRest supply_rest_, tank_rest_;
   double cycle_s_ = 0.0;
+  // The lowest curve - lift of this cycle's samples so far (PistonCurveForMetrics).
+  double min_clearance_so_far_ = std::numeric_limits<double>::infinity();
   std::optional<CycleMetricsRecorder> metrics_;
   std::vector<std::string> trace_names_;
   bool flow_limited_ = false;

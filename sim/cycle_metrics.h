@@ -30,7 +30,10 @@ struct CycleSample {
   double position_m = 0.0;    // actuator position (LVDT)
   double valve_lift_m = 0.0;  // GEV (valve-train) position
   double valve_velocity_m_s = 0.0;
-  double piston_curve_m = 0.0;  // piston in valve-lift coordinates
+  // Piston in valve-lift coordinates. Only the minimum clearance (piston_curve_m - valve_lift_m)
+  // is taken from it: the closed loop stores a lower bound of the curve for a sample that
+  // cannot set that minimum.
+  double piston_curve_m = 0.0;
   bool valve_seated = true;
   bool yoke_contact = true;
   bool flow_limited = false;  // every valve of the active edge open / spool saturated
