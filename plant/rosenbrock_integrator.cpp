@@ -449,6 +449,13 @@ double RosenbrockIntegrator::SwitchFraction(const StateVector& a, const StateVec
   SwitchingFunctions(b, gb);
   double fraction = 1.0;
   for (int i = 0; i < kSwitchCount; ++i) {
+    // A sign change with more than the tolerated overshoot at the step end: aim the end at half
+    // that overshoot past the switch, along the straight line between the two states. (Tested
+    // first: most steps cross nothing, and the conditions below only exclude.)
+    const double tol = switch_tolerance_[i];
+    const bool crossed_up = ga[i] <= 0.0 && gb[i] > tol;
+    const bool crossed_down = ga[i] >= 0.0 && gb[i] < -tol;
+    if (!crossed_up && !crossed_down) continue;
     // Contacts are located only when they close or open at speed (an impact or a lift-off);
     // a contact that creeps through zero under a slowly changing load (the resting valve train
     // under the firing pressure) has a continuous force and is stepped over.
@@ -456,12 +463,6 @@ double RosenbrockIntegrator::SwitchFraction(const StateVector& a, const StateVec
     // Friction branches matter while the valve is off its seat (the dwell, the stop before
     // landing); on the seat the bodies only creep by micrometres of contact deflection.
     if ((i == 4 || i == 5) && !(ValveOffSeat(a) && ValveOffSeat(b))) continue;
-    // A sign change with more than the tolerated overshoot at the step end: aim the end at half
-    // that overshoot past the switch, along the straight line between the two states.
-    const double tol = switch_tolerance_[i];
-    const bool crossed_up = ga[i] <= 0.0 && gb[i] > tol;
-    const bool crossed_down = ga[i] >= 0.0 && gb[i] < -tol;
-    if (!crossed_up && !crossed_down) continue;
     const double target = crossed_up ? 0.5 * tol : -0.5 * tol;
     fraction = std::min(fraction, (target - ga[i]) / (gb[i] - ga[i]));
   }
@@ -533,6 +534,8 @@ double RosenbrockIntegrator::StickSwitchFraction(const StateVector& a,
   // Inside its stick band a body either sticks (|f_applied| < F_s) or breaks away; the friction
   // law has a kink where |f_applied| = F_s. Located on the applied force, linearly between the
   // step start and the last stage (at t + h, within one stage increment of the step end).
+  // Valve held on its seat: the bodies only creep by contact deflection, nothing is located.
+  if (!ValveOffSeat(a) || !ValveOffSeat(b)) return 1.0;
   const PlantParams& p = plant_.params();
   const bool lumped = p.mode == PlantMode::kLumped;
   const double fs_a =
@@ -557,7 +560,6 @@ double RosenbrockIntegrator::StickSwitchFraction(const StateVector& a,
   const bool actuator_on_stop = ea.inner_stop.force > 0.0 || ea.outer_stop.force > 0.0 ||
                                 eb.inner_stop.force > 0.0 || eb.outer_stop.force > 0.0 ||
                                 (lumped && (ea.seat.force > 0.0 || eb.seat.force > 0.0));
-  if (!ValveOffSeat(a) || !ValveOffSeat(b)) return 1.0;
   const bool valve_on_seat = ea.seat.force > 0.0 || eb.seat.force > 0.0;
   if (!actuator_on_stop) check(a[kVa], b[kVa], band_a, ea.f_applied_a_n, eb.f_applied_a_n, fs_a);
   if (!lumped && !valve_on_seat) {
