@@ -166,6 +166,7 @@ class Runner final : public StepObserver {
         // Wrapped: the cylinder-pressure lookup then needs no wrap inside the segment (the
         // plant's crank angle only feeds that periodic table).
         u.theta0_deg = clock_.WrappedAngleDeg(t);
+        next_control_s_ = static_cast<double>(k_ctrl) * tc;
         const IntegrationReport ir = integrator_->Advance(t, t_next, u, &x, this);
         if (!ir.ok()) {
           throw SimulationDiverged(DescribeDivergence(ir,
@@ -246,11 +247,16 @@ class Runner final : public StepObserver {
     if (ke < step_.ke_prev) step_.recoverable += step_.ke_prev - ke;
     event_meter_.Add(t, x);
     step_.ke_prev = ke;
-    const ReferenceSample& ref = ReferenceAt(t);
+    // The target only (the lift profile at the crank angle, as ReferenceGenerator::SampleAtTime
+    // gives it), except on a control instant, whose control step takes the full sample.
+    const double target_m =
+        t == next_control_s_
+            ? ReferenceAt(t).target_m
+            : refgen_.profile().Sample(clock_.theta0_deg + CrankRateDegPerS(clock_.rpm) * t).lift_m;
     CycleSample s;
     s.t_s = t;
     s.theta_deg = clock_.AngleDeg(t);
-    s.target_m = ref.target_m;
+    s.target_m = target_m;
     s.position_m = x[kYa];
     s.valve_lift_m = x[kYv];
     s.valve_velocity_m_s = x[kVv];
@@ -267,7 +273,7 @@ class Runner final : public StepObserver {
       refgen_.Sample(s.theta_deg - faults_->reference_delay_deg(), cfg_.engine.rpm, &late);
       lag_meter_.Add(t, late.target_m, x[kYa]);
     } else {
-      lag_meter_.Add(t, ref.target_m, x[kYa]);
+      lag_meter_.Add(t, target_m, x[kYa]);
     }
     const bool separated = !s.yoke_contact && s.valve_lift_m > 5e-5;
     if (separated && !step_.was_separated && contact_losses_logged_ < kMaxLoggedContactLosses) {
@@ -600,6 +606,7 @@ class Runner final : public StepObserver {
   ReferenceGenerator refgen_;
   ReferenceSample reference_cache_;  // ReferenceAt's last sample, at reference_cache_t_
   double reference_cache_t_ = std::numeric_limits<double>::quiet_NaN();
+  double next_control_s_ = 0.0;  // the control instant at or after the current segment's end
   DelayCompensation delay_comp_;
   FlankLagMeter lag_meter_;
   CrankClock clock_;

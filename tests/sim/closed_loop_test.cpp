@@ -10,6 +10,8 @@
 
 #include <gtest/gtest.h>
 
+#include "core/crank_angle.h"
+#include "mbdc/reference_generator.h"
 #include "mbdc/velocity_request.h"
 #include "sim/requirements.h"
 #include "sim/run_config.h"
@@ -30,6 +32,25 @@ RunResult RunP(int cycles, const std::string& extra = "") {
   RunOptions o;
   o.cycles = cycles;
   return RunClosedLoop(c, o);
+}
+
+// The runner's metrics take the tracking target as the lift profile at the step's crank angle
+// (sim/closed_loop.cpp, OnStep): the reference generator's target, whatever its advances.
+TEST(ClosedLoopTest, TheTrackingTargetIsTheLiftProfileAtTheCrankAngle) {
+  const RunConfig c = LoadRunConfig(Configs() + "w20-exhaust-3p3.yaml");
+  const ReferenceGenerator refgen(c.profile, {1.0e-3, 0.4e-3});
+  const CrankClock clock{c.engine.rpm, 0.0};
+  const double cycle = CycleDurationS(c.engine.rpm);
+  int lifted = 0;
+  for (double t = 0.0; t < 2.0 * cycle; t += 17e-6) {
+    ReferenceSample ref;
+    refgen.SampleAtTime(t, clock, &ref);
+    const double lift =
+        refgen.profile().Sample(clock.theta0_deg + CrankRateDegPerS(clock.rpm) * t).lift_m;
+    ASSERT_EQ(ref.target_m, lift) << "t = " << t;
+    if (lift > 1e-3) ++lifted;
+  }
+  EXPECT_GT(lifted, 1000);
 }
 
 TEST(ClosedLoopTest, ProportionalValveOpensToFullLiftAndEnergyBalanceCloses) {
