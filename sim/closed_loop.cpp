@@ -3,11 +3,13 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <optional>
 
 #include <fmt/format.h>
 
 #include "core/crank_angle.h"
+#include "core/units.h"
 #include "mbdc/delay_compensation.h"
 #include "mbdc/ilc.h"
 #include "mbdc/mbdc_controller.h"
@@ -150,17 +152,21 @@ class Runner final : public StepObserver {
         double t_next = std::min(static_cast<double>(k_ctrl) * tc, t_end);
         if (banks_) {
           ApplyFaults(t, &r);
-          t_next = std::min({t_next, supply_->NextKinkTime(t, supply_state_),
-                             tank_->NextKinkTime(t, tank_state_),
+          t_next = std::min({t_next, BankNextKink(*supply_, supply_state_, t, &supply_rest_),
+                             BankNextKink(*tank_, tank_state_, t, &tank_rest_),
                              supply_->NextScheduledFaultTime(supply_state_),
                              tank_->NextScheduledFaultTime(tank_state_)});
           if (t_next <= t) t_next = t + 1e-9;
-          FillBankInput(t, &u);
+          BankEdgeValues p, q;
+          BankValues(*supply_, supply_state_, t, supply_rest_, &p);
+          BankValues(*tank_, tank_state_, t, tank_rest_, &q);
+          SetBankInput(p, q, &u);
         }
         u.t0_s = t;
         // Wrapped: the cylinder-pressure lookup then needs no wrap inside the segment (the
         // plant's crank angle only feeds that periodic table).
         u.theta0_deg = clock_.WrappedAngleDeg(t);
+        next_control_s_ = static_cast<double>(k_ctrl) * tc;
         const IntegrationReport ir = integrator_->Advance(t, t_next, u, &x, this);
         if (!ir.ok()) {
           throw SimulationDiverged(DescribeDivergence(ir,
@@ -170,6 +176,7 @@ class Runner final : public StepObserver {
         t = t_next;
       }
       // End of cycle: metrics, energy, switches, delay compensation.
+      min_clearance_so_far_ = std::numeric_limits<double>::infinity();
       metrics_->Finish(cycle, t_start, clock_.AngleDeg(t_start), &rep.metrics,
                        r.cycles.empty() ? nullptr : &r.cycles.back().metrics);
       const FlankLags lags = lag_meter_.Lags();
@@ -209,6 +216,7 @@ class Runner final : public StepObserver {
              ""});
       }
       refgen_.SetAdvance(delay_comp_.Advance());
+      reference_cache_t_ = std::numeric_limits<double>::quiet_NaN();
       r.cycles.push_back(std::move(rep));
     }
     if (const auto* ilc = dynamic_cast<const IlcController*>(controller_.get());
@@ -239,16 +247,20 @@ class Runner final : public StepObserver {
     if (ke < step_.ke_prev) step_.recoverable += step_.ke_prev - ke;
     event_meter_.Add(t, x);
     step_.ke_prev = ke;
-    ReferenceSample ref;
-    refgen_.SampleAtTime(t, clock_, &ref);
+    // The target only (the lift profile at the crank angle, as ReferenceGenerator::SampleAtTime
+    // gives it), except on a control instant, whose control step takes the full sample.
+    const double target_m =
+        t == next_control_s_
+            ? ReferenceAt(t).target_m
+            : refgen_.profile().Sample(clock_.theta0_deg + CrankRateDegPerS(clock_.rpm) * t).lift_m;
     CycleSample s;
     s.t_s = t;
     s.theta_deg = clock_.AngleDeg(t);
-    s.target_m = ref.target_m;
+    s.target_m = target_m;
     s.position_m = x[kYa];
     s.valve_lift_m = x[kYv];
     s.valve_velocity_m_s = x[kVv];
-    s.piston_curve_m = PistonCurveM(cfg_.engine.geometry, s.theta_deg);
+    s.piston_curve_m = PistonCurveForMetrics(s.theta_deg, s.valve_lift_m);
     s.valve_seated = x[kYv] <= 0.0;
     // Lumped: one rigid body, never separated.
     s.yoke_contact =
@@ -261,7 +273,7 @@ class Runner final : public StepObserver {
       refgen_.Sample(s.theta_deg - faults_->reference_delay_deg(), cfg_.engine.rpm, &late);
       lag_meter_.Add(t, late.target_m, x[kYa]);
     } else {
-      lag_meter_.Add(t, ref.target_m, x[kYa]);
+      lag_meter_.Add(t, target_m, x[kYa]);
     }
     const bool separated = !s.yoke_contact && s.valve_lift_m > 5e-5;
     if (separated && !step_.was_separated && contact_losses_logged_ < kMaxLoggedContactLosses) {
@@ -291,6 +303,34 @@ class Runner final : public StepObserver {
     }
     step_.t_prev = t;
     step_.x_prev = x;
+  }
+
+  // The reference at time t. A step that ends on a control instant and the control step there
+  // ask for the same t: sampled once (the generator changes only at SetAdvance, which clears it).
+  const ReferenceSample& ReferenceAt(double t) {
+    if (!(t == reference_cache_t_)) {
+      refgen_.SampleAtTime(t, clock_, &reference_cache_);
+      reference_cache_t_ = t;
+    }
+    return reference_cache_;
+  }
+
+  // The metrics take only the cycle's minimum of curve - lift from the piston curve
+  // (CycleMetricsRecorder::Finish). c(theta) >= c_TDC + r (phi^2/2 - phi^4/24), phi the angle
+  // from the nearest TDC (1 - cos x >= x^2/2 - x^4/24 for every x; the rod term is >= 0): a
+  // sample whose bound (less 1e-9 m for rounding) minus its lift lies above the lowest clearance
+  // of the cycle so far cannot be the minimum and keeps the bound instead of c(theta).
+  double PistonCurveForMetrics(double theta_deg, double lift_m) {
+    const EngineGeometry& g = cfg_.engine.geometry;
+    const double turns = std::floor(theta_deg / 360.0 + 0.5);
+    const double phi = (theta_deg - 360.0 * turns) * (units::kPi / 180.0);
+    const double phi2 = phi * phi;
+    const double bound =
+        g.valve_clearance_at_tdc_m + 0.5 * g.stroke_m * (0.5 * phi2 - phi2 * phi2 / 24.0) - 1e-9;
+    if (bound - lift_m > min_clearance_so_far_) return bound;
+    const double curve = PistonCurveM(g, theta_deg);
+    min_clearance_so_far_ = std::min(min_clearance_so_far_, curve - lift_m);
+    return curve;
   }
 
   static void InterpolateState(double t0, const StateVector& x0, double t1, const StateVector& x1,
@@ -333,17 +373,24 @@ class Runner final : public StepObserver {
       if (faults_->crank_lost() || faults_->reference_delay_deg() > 0.0) {
         refgen_.Sample(m.crank_deg - faults_->reference_delay_deg(), m.rpm, &ref);
       } else {
-        refgen_.SampleAtTime(t, clock_, &ref);
+        ref = ReferenceAt(t);
       }
     } else {
-      refgen_.SampleAtTime(t, clock_, &ref);
+      ref = ReferenceAt(t);
     }
     if (opt_.controller_inputs != nullptr) opt_.controller_inputs->push_back({m, ref});
     controller_->Step(m, ref, cmd);
     if (supervisor_ != nullptr) LogSupervisorEvents();
     if (banks_) {
-      supply_->ApplyCode(cmd->supply_code, t, &supply_state_);
-      tank_->ApplyCode(cmd->tank_code, t, &tank_state_);
+      // An unchanged code commands no valve (ApplyCode would leave the state as it is).
+      if (cmd->supply_code != supply_state_.code &&
+          supply_->ApplyCode(cmd->supply_code, t, &supply_state_) > 0) {
+        supply_rest_.at_rest = false;
+      }
+      if (cmd->tank_code != tank_state_.code &&
+          tank_->ApplyCode(cmd->tank_code, t, &tank_state_) > 0) {
+        tank_rest_.at_rest = false;
+      }
       const std::uint32_t full_p = supply_->code_count() - 1;
       const std::uint32_t full_t = tank_->code_count() - 1;
       flow_limited_ = cmd->supply_code == full_p || cmd->tank_code == full_t;
@@ -370,6 +417,7 @@ class Runner final : public StepObserver {
                                   : ValveFault::kStuckClosed;
         (supply ? *supply_ : *tank_)
             .SetFault(f.valve, vf, 1.0, t, supply ? &supply_state_ : &tank_state_);
+        (supply ? supply_rest_ : tank_rest_).at_rest = false;
         if (f.told) controller_->OnValveFault(f.edge, f.valve, vf, 1.0);
         detail += fmt::format(": {} valve {} ({})", supply ? "supply" : "tank", f.valve + 1,
                               f.told ? "controller told" : "controller not told");
@@ -398,9 +446,11 @@ class Runner final : public StepObserver {
   }
 
   void ApplyFaults(double t, RunResult* r) {
-    auto apply = [&](const ValveBank& bank, ValveBankState* st, ValveEdge edge, const char* nm) {
+    auto apply = [&](const ValveBank& bank, ValveBankState* st, BankRest* rest, ValveEdge edge,
+                     const char* nm) {
       const int before = st->next_scheduled_fault;
       if (!bank.ApplyScheduledFaults(t, st)) return;
+      rest->at_rest = false;
       for (int i = before; i < st->next_scheduled_fault; ++i) {
         const ScheduledValveFault& f = bank.fault_schedule()[i];
         controller_->OnValveFault(edge, f.valve, f.kind, f.factor);
@@ -409,14 +459,47 @@ class Runner final : public StepObserver {
                              ""});
       }
     };
-    apply(*supply_, &supply_state_, ValveEdge::kSupply, "supply");
-    apply(*tank_, &tank_state_, ValveEdge::kTank, "tank");
+    apply(*supply_, &supply_state_, &supply_rest_, ValveEdge::kSupply, "supply");
+    apply(*tank_, &tank_state_, &tank_rest_, ValveEdge::kTank, "tank");
+  }
+
+  // A bank at rest: every valve at an end of its stroke with no edge pending (NextKinkTime
+  // gave +infinity) and its state unchanged since (a command edge or a fault clears at_rest).
+  // Its edge values are then constants, evaluated once.
+  struct BankRest {
+    bool at_rest = false;
+    BankEdgeValues values;
+  };
+
+  // The bank's next kink after t (+infinity for a bank at rest, which *rest then records).
+  static double BankNextKink(const ValveBank& bank, const ValveBankState& st, double t,
+                             BankRest* rest) {
+    if (rest->at_rest) return std::numeric_limits<double>::infinity();
+    const double next = bank.NextKinkTime(t, st);
+    if (next == std::numeric_limits<double>::infinity()) {
+      bank.Evaluate(t, st, &rest->values);
+      rest->at_rest = true;
+    }
+    return next;
+  }
+
+  static void BankValues(const ValveBank& bank, const ValveBankState& st, double t,
+                         const BankRest& rest, BankEdgeValues* out) {
+    if (rest.at_rest) {
+      *out = rest.values;
+    } else {
+      bank.Evaluate(t, st, out);
+    }
   }
 
   void FillBankInput(double t, PlantInput* u) const {
     BankEdgeValues p, q;
     supply_->Evaluate(t, supply_state_, &p);
     tank_->Evaluate(t, tank_state_, &q);
+    SetBankInput(p, q, u);
+  }
+
+  static void SetBankInput(const BankEdgeValues& p, const BankEdgeValues& q, PlantInput* u) {
     u->k_supply_edge = p.k_sum;
     u->dk_supply_edge_dt = p.dk_sum_dt;
     u->leak_supply_edge = p.leak_conductance;
@@ -521,6 +604,9 @@ class Runner final : public StepObserver {
   } step_;
   ValveCommand cmd_;
   ReferenceGenerator refgen_;
+  ReferenceSample reference_cache_;  // ReferenceAt's last sample, at reference_cache_t_
+  double reference_cache_t_ = std::numeric_limits<double>::quiet_NaN();
+  double next_control_s_ = 0.0;  // the control instant at or after the current segment's end
   DelayCompensation delay_comp_;
   FlankLagMeter lag_meter_;
   CrankClock clock_;
@@ -530,7 +616,10 @@ class Runner final : public StepObserver {
   bool banks_ = false;
   std::optional<ValveBank> supply_, tank_;
   ValveBankState supply_state_{}, tank_state_{};
+  BankRest supply_rest_, tank_rest_;
   double cycle_s_ = 0.0;
+  // The lowest curve - lift of this cycle's samples so far (PistonCurveForMetrics).
+  double min_clearance_so_far_ = std::numeric_limits<double>::infinity();
   std::optional<CycleMetricsRecorder> metrics_;
   std::vector<std::string> trace_names_;
   bool flow_limited_ = false;
