@@ -147,6 +147,10 @@ MbdcController::MbdcController(const MbdcParams& params, const ValveBank& supply
   velocity_per_flow_ = sqrt_wv_ / params_.area_a_m2;
   exhaustive_kernel_ = SelectExhaustiveKernel(has_pressure_, 1 << n_p_);
   fill_kernel_ = SelectFillKernel();
+  if (params_.search == MbdcSearch::kExhaustive && settled_prediction_ &&
+      !(params_.min_on_s > 0.0 || params_.min_off_s > 0.0) && !has_pressure_) {
+    fused_kernel_ = SelectFusedExhaustiveKernel(1 << n_p_, 1 << n_t_);
+  }
 
   // Neighbourhood: every XOR mask of weight 1 .. d over the nP + nT bits.
   const std::uint32_t all = (1u << n) - 1u;
@@ -562,6 +566,8 @@ void MbdcController::Step(const Measurements& m, const ReferenceSample& ref, Val
   const ModelBasedGains& g = gains_;
   double v_req;
   const double tau = request_lead_s_;
+  double g_p = 0.0, g_t = 0.0;
+  bool have_g = false;
   if (tau > 0.0) {
     // Dead-time compensation: the code chosen now acts from about t + tau. Request for that
     // time: the reference extrapolated with its analytic derivatives, the position predicted
@@ -569,10 +575,9 @@ void MbdcController::Step(const Measurements& m, const ReferenceSample& ref, Val
     ReferenceSample ahead = ref;
     ahead.position_m = ref.position_m + tau * (ref.velocity_m_s + 0.5 * tau * ref.accel_m_s2);
     ahead.velocity_m_s = ref.velocity_m_s + tau * ref.accel_m_s2;
-    OrificeGPair(m.p_supply_pa - m.p_a_pa, m.p_a_pa - m.p_tank_pa, params_.transition_dp_pa,
-                 &s_.g_p, &s_.g_t);
-    const double g_p = s_.g_p, g_t = s_.g_t;
-    s_.g_valid = true;
+    OrificeGPair(m.p_supply_pa - m.p_a_pa, m.p_a_pa - m.p_tank_pa, params_.transition_dp_pa, &g_p,
+                 &g_t);
+    have_g = true;
     const double t0 = m.time_s, t1 = m.time_s + tau;
     const double k_p = paths_p_.Mean(bank_p_, state_p_, t0, t1);
     const double k_t = paths_t_.Mean(bank_t_, state_t_, t0, t1);
@@ -585,15 +590,26 @@ void MbdcController::Step(const Measurements& m, const ReferenceSample& ref, Val
   v_req = boost_.Apply(v_req, g.start_velocity_m_s, ref.phase, m.position_m);
   last_v_req_ = v_req;
 
-  MbdcSearchInput in;
-  in.time_s = m.time_s;
-  in.v_req_m_s = v_req;
-  in.v_ref_m_s = ref.velocity_m_s;
-  in.p_supply_pa = m.p_supply_pa;
-  in.p_a_pa = m.p_a_pa;
-  in.p_tank_pa = m.p_tank_pa;
   std::uint32_t cp = 0, ct = 0;
-  Search(in, params_.search, &cp, &ct);
+  if (fused_kernel_ != nullptr && (stuck_p_ | stuck_t_) == 0) {
+    if (!have_g) {
+      OrificeGPair(m.p_supply_pa - m.p_a_pa, m.p_a_pa - m.p_tank_pa, params_.transition_dp_pa, &g_p,
+                   &g_t);
+    }
+    FusedExhaustive(v_req, g_p, g_t, &cp, &ct);
+  } else {
+    s_.g_p = g_p;
+    s_.g_t = g_t;
+    s_.g_valid = have_g;  // (Prepare() computes them otherwise)
+    MbdcSearchInput in;
+    in.time_s = m.time_s;
+    in.v_req_m_s = v_req;
+    in.v_ref_m_s = ref.velocity_m_s;
+    in.p_supply_pa = m.p_supply_pa;
+    in.p_a_pa = m.p_a_pa;
+    in.p_tank_pa = m.p_tank_pa;
+    Search(in, params_.search, &cp, &ct);
+  }
   if (params_.seat_drain_lift_m > 0.0 && ref.phase == ProfilePhase::kClosed && cp == 0 && ct == 0 &&
       m.position_m > params_.seat_drain_lift_m && table_t_.entries().size() > 1) {
     ct = table_t_.entries()[1].code & ~stuck_t_;  // smallest flow state above "all closed"
@@ -611,6 +627,40 @@ void MbdcController::Step(const Measurements& m, const ReferenceSample& ref, Val
   out->spool_demand = 0.0;
   out->supply_code = cp;
   out->tank_code = ct;
+}
+
+void MbdcController::FusedExhaustive(double v_req, double g_p, double g_t, std::uint32_t* cp,
+                                     std::uint32_t* ct) {
+  // Prepare() and Exhaustive() for the settled prediction with every bit free: the same terms
+  // (the tables' K_sum times g), the same J and the same code.
+  Scratch& s = s_;
+  s.v_req = v_req;
+  s.g_p = g_p;
+  s.g_t = g_t;
+  s.g_valid = false;
+  CostScales k;
+  k.velocity_per_flow = velocity_per_flow_;
+  k.velocity_offset = sqrt_wv_ * v_req;
+  k.cross_per_flow = sqrt_wx_;
+  k.switching = ws_;
+  k.with_pressure = false;
+  FusedExhaustiveArgs a;
+  a.scales = &k;
+  a.code_k_p = k_sum_p_.data();
+  a.code_k_t = k_sum_t_.data();
+  a.g_p = g_p;
+  a.g_t = g_t;
+  a.previous_p = prev_p_;
+  a.previous_t = prev_t_;
+  a.q_p = s.q_p.data();
+  a.q_t = s.q_t.data();
+  a.terms_p = &s.terms_p;
+  a.terms_t = &s.terms_t;
+  a.j_buffer = s.j_buffer.data();
+  const int np = 1 << n_p_;
+  DecodeSearchKey(fused_kernel_(a), np, cp, ct);
+  s.evaluated = np << n_t_;
+  last_evaluated_ = s.evaluated;
 }
 
 }  // namespace digihyd

@@ -231,6 +231,8 @@ class MbdcController final : public Controller {
   void RefreshFaultData();
   void Prepare(const MbdcSearchInput& in) const;
   void RunSearch(MbdcSearch mode, std::uint32_t* cp, std::uint32_t* ct) const;
+  // Step()'s search through fused_kernel_ (every bit free), from the orifice functions.
+  void FusedExhaustive(double v_req, double g_p, double g_t, std::uint32_t* cp, std::uint32_t* ct);
   double CostOf(std::uint32_t cp, std::uint32_t ct) const;
   void Exhaustive(std::uint32_t* cp, std::uint32_t* ct) const;
   void CrossFree(std::uint32_t* cp, std::uint32_t* ct) const;
@@ -255,7 +257,10 @@ class MbdcController final : public Controller {
   std::vector<std::uint32_t> flips_;  // neighbourhood: XOR masks of weight 1..d
   SearchKeyFn exhaustive_kernel_ = nullptr;  // the exhaustive search's kernel for this CPU
   FillFn fill_kernel_ = nullptr;             // FillEdgeCostTerms' kernel for this CPU
-  double velocity_per_flow_ = 0.0;           // sqrt(w_v) / A_A
+  // Fill and exhaustive search in one kernel (mbdc_cost.h), where the configuration allows it
+  // (exhaustive, settled prediction, no minimum on/off times, w_p = 0) and the CPU has one.
+  FusedSearchFn fused_kernel_ = nullptr;
+  double velocity_per_flow_ = 0.0;  // sqrt(w_v) / A_A
 
   // Model state.
   ValveBankState state_p_, state_t_;

@@ -299,6 +299,72 @@ template <int kLanes>
   }
 }
 
+// Tie-break keys of every (c_P, c_T) of an np x nt search (index c_T * np + c_P): open valves
+// * 2^16 + combined code c_P | c_T << nP, the key SearchKey() builds (exact integers).
+template <int kNp, int kNt>
+constexpr std::array<double, kNp * kNt> kCodeKeys = [] {
+  std::array<double, kNp * kNt> a{};
+  for (int ct = 0; ct < kNt; ++ct) {
+    for (int cp = 0; cp < kNp; ++cp) {
+      a[ct * kNp + cp] =
+          (std::popcount(static_cast<unsigned>(cp)) + std::popcount(static_cast<unsigned>(ct))) *
+              65536.0 +
+          (cp + ct * kNp);
+    }
+  }
+  return a;
+}();
+
+// FusedSearchFn for np = kNp (a multiple of 4) and nt = kNt codes, 4 lanes. Pass 1: J of every
+// code, the supply codes in the lanes (kNp / 4 vectors of CodeCost() per tank code, its terms
+// broadcast), into j_buffer, and the minimum J* (codes with NaN J never win, as in
+// RowMinima()). Pass 2: the smallest key among the codes with J == J*, from the key table:
+// the code SearchKey() chooses. No branches.
+template <int kNp, int kNt>
+[[gnu::always_inline]] inline double FusedSearch(const FusedExhaustiveArgs& a) {
+  using V = typename LanesOf<4>::type;
+  static_assert(kNp % 4 == 0 && kNp <= 8);
+  constexpr int kVectors = kNp / 4;
+  FillLanes<4>(*a.scales, true, a.code_k_p, a.g_p, kNp, a.previous_p, a.q_p, a.terms_p);
+  if constexpr (kNt >= 4) {
+    FillLanes<4>(*a.scales, false, a.code_k_t, a.g_t, kNt, a.previous_t, a.q_t, a.terms_t);
+  } else {
+    FillLanes<2>(*a.scales, false, a.code_k_t, a.g_t, kNt, a.previous_t, a.q_t, a.terms_t);
+  }
+  const EdgeCostTerms& p = *a.terms_p;
+  const EdgeCostTerms& t = *a.terms_t;
+  V u[kVectors], x[kVectors], s[kVectors], m[kVectors];
+  for (int v = 0; v < kVectors; ++v) {
+    u[v] = Load<4>(p.velocity, 4 * v);
+    x[v] = Load<4>(p.cross_flow, 4 * v);
+    s[v] = Load<4>(p.switching, 4 * v);
+    m[v] = Broadcast<4>(kInf);
+  }
+  double* jb = a.j_buffer;
+  for (int ct = 0; ct < kNt; ++ct) {
+    const TankCodeTerms<V> row{Broadcast<4>(t.velocity[ct]), Broadcast<4>(t.cross_flow[ct]), V{},
+                               Broadcast<4>(t.switching[ct])};
+    for (int v = 0; v < kVectors; ++v) {
+      const V j = CodeCost<false>(row, u[v], x[v], V{}, s[v]);
+      StoreVector<V>(jb + ct * kNp + 4 * v, j);
+      m[v] = j < m[v] ? j : m[v];
+    }
+  }
+  V overall = m[0];
+  for (int v = 1; v < kVectors; ++v) overall = m[v] < overall ? m[v] : overall;
+  const V jm = Broadcast<4>(LaneMin<4>(overall)), none = Broadcast<4>(kInf);
+  const double* keys = kCodeKeys<kNp, kNt>.data();
+  V best0 = none, best1 = none;
+  for (int k = 0; k < kNp * kNt; k += 8) {
+    const V k0 = LoadVector<V>(keys + k), k1 = LoadVector<V>(keys + k + 4);
+    const V c0 = LoadVector<V>(jb + k) == jm ? k0 : none;
+    const V c1 = LoadVector<V>(jb + k + 4) == jm ? k1 : none;
+    best0 = c0 < best0 ? c0 : best0;
+    best1 = c1 < best1 ? c1 : best1;
+  }
+  return LaneMin<4>(best1 < best0 ? best1 : best0);
+}
+
 using CrossFreeKeyFn = double (*)(const EdgeCostTerms&, int, const EdgeCostTerms&, int);
 
 // The kernels for one lane width, built for the instruction set it needs.
@@ -331,6 +397,12 @@ DIGIHYD_FILL_KERNEL(2, )
 DIGIHYD_SEARCH_KERNELS(4, __attribute__((target("avx2"))))
 DIGIHYD_FILL_KERNEL(4, __attribute__((target("avx2"))))
 DIGIHYD_SEARCH_KERNELS(8, __attribute__((target("avx512f"))))
+__attribute__((target("avx2"))) double Fused8x8(const FusedExhaustiveArgs& a) {
+  return FusedSearch<8, 8>(a);
+}
+__attribute__((target("avx2"))) double Fused4x4(const FusedExhaustiveArgs& a) {
+  return FusedSearch<4, 4>(a);
+}
 #endif
 #undef DIGIHYD_SEARCH_KERNELS
 #undef DIGIHYD_FILL_KERNEL
@@ -378,6 +450,18 @@ FillFn SelectFillKernel() {
   if (LanesHere() >= 4) return &Fill4;
 #endif
   return &Fill2;
+}
+
+FusedSearchFn SelectFusedExhaustiveKernel(int np, int nt) {
+#if defined(__x86_64__) && defined(__GNUC__)
+  if (LanesHere() >= 4) {
+    if (np == 8 && nt == 8) return &Fused8x8;
+    if (np == 4 && nt == 4) return &Fused4x4;
+  }
+#endif
+  (void)np;
+  (void)nt;
+  return nullptr;
 }
 
 namespace {

@@ -142,6 +142,28 @@ inline void DecodeSearchKey(double key, int np, std::uint32_t* best_p, std::uint
   *best_t = combined >> std::countr_zero(static_cast<unsigned>(np));
 }
 
+// The exhaustive search fused with the fill of both edges, for the common step: every bit
+// free (nothing stuck or held), the settled prediction (code_k = the tables' K_sum) and no
+// pressure term. Fills q and the terms of both edges as FillEdgeCostTerms() does (the same
+// operations: the arrays are valid afterwards), then evaluates J of every code with the supply
+// codes in the lanes and returns the key of the best code as SearchKeyFn does (same J, same
+// tie-break: the same code). j_buffer holds np * nt values.
+struct FusedExhaustiveArgs {
+  const CostScales* scales = nullptr;  // with_pressure must be false
+  const double* code_k_p = nullptr;
+  const double* code_k_t = nullptr;
+  double g_p = 0.0, g_t = 0.0;
+  std::uint32_t previous_p = 0, previous_t = 0;
+  double* q_p = nullptr;
+  double* q_t = nullptr;
+  EdgeCostTerms* terms_p = nullptr;
+  EdgeCostTerms* terms_t = nullptr;
+  double* j_buffer = nullptr;
+};
+using FusedSearchFn = double (*)(const FusedExhaustiveArgs& args);
+// The fused kernel for np x nt codes on this CPU, or null (sizes without one, no AVX2).
+FusedSearchFn SelectFusedExhaustiveKernel(int np, int nt);
+
 // Crossfree search with every bit free: (c_P, 0) for every c_P and (0, c_T) for every c_T,
 // 2^nP + 2^nT - 1 codes, the same tie-break.
 template <bool kPressure>

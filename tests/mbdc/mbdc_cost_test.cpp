@@ -108,6 +108,80 @@ TEST(MbdcCostTest, ExhaustiveSearchBreaksExactTiesByOpenValvesThenCode) {
               ExhaustiveSearchLanes() == 8);
 }
 
+// The fused fill + search kernel (2+2, 3+3 with AVX2) fills the terms FillEdgeCostTerms()
+// fills, bit for bit, and picks the code of the plain loop, also with exact ties and with
+// negative flows (a pressure difference against the edge).
+TEST(MbdcCostTest, FusedExhaustiveFillsTheSameTermsAndPicksTheBruteForceCode) {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  for (const int n : {2, 3}) {
+    const FusedSearchFn fused = SelectFusedExhaustiveKernel(1 << n, 1 << n);
+    if (fused == nullptr) GTEST_SKIP() << "no fused kernel on this CPU";
+    for (int trial = 0; trial < 400; ++trial) {
+      const double quantum = trial % 2 == 0 ? 2e-8 : 0.0;
+      std::array<double, kMaxBankCodes> kp{}, kt{};
+      for (int c = 0; c < (1 << n); ++c) {
+        double a = 0.0, b = 0.0;
+        for (int i = 0; i < n; ++i) {
+          if ((c >> i) & 1) {
+            a += (1 << i) * 1e-8 * (0.9 + 0.2 * u(rng));
+            b += (1 << i) * 1.8e-8 * (0.9 + 0.2 * u(rng));
+          }
+        }
+        kp[c] = quantum > 0.0 ? std::round(a / quantum) * quantum : a;
+        kt[c] = quantum > 0.0 ? std::round(b / quantum) * quantum : b;
+      }
+      CostScales k;
+      k.velocity_per_flow = 1.0 / 7.07e-4 * 10.0;
+      k.velocity_offset = 10.0 * (u(rng) * 6.0 - 3.0);
+      k.cross_per_flow = trial % 3 == 0 ? 0.0 : std::sqrt(1000.0) / (7.07e-4 * 0.1);
+      k.switching = trial % 4 == 0 ? 0.0 : 0.02;
+      const double g_p = 4000.0 * (u(rng) - 0.1), g_t = 3000.0 * (u(rng) - 0.1);
+      const auto prev_p = static_cast<std::uint32_t>(rng() % (1u << n));
+      const auto prev_t = static_cast<std::uint32_t>(rng() % (1u << n));
+      Terms want, got;
+      PadEdgeCostTerms(1 << n, &want.p);
+      PadEdgeCostTerms(1 << n, &want.t);
+      PadEdgeCostTerms(1 << n, &got.p);
+      PadEdgeCostTerms(1 << n, &got.t);
+      FillEdgeCostTerms(k, true, kp.data(), g_p, 1 << n, prev_p, want.q_p.data(), &want.p);
+      FillEdgeCostTerms(k, false, kt.data(), g_t, 1 << n, prev_t, want.q_t.data(), &want.t);
+      std::array<double, kMaxBankCodes> buffer{};
+      FusedExhaustiveArgs a;
+      a.scales = &k;
+      a.code_k_p = kp.data();
+      a.code_k_t = kt.data();
+      a.g_p = g_p;
+      a.g_t = g_t;
+      a.previous_p = prev_p;
+      a.previous_t = prev_t;
+      a.q_p = got.q_p.data();
+      a.q_t = got.q_t.data();
+      a.terms_p = &got.p;
+      a.terms_t = &got.t;
+      a.j_buffer = buffer.data();
+      std::uint32_t fp, ft, bp, bt;
+      DecodeSearchKey(fused(a), 1 << n, &fp, &ft);
+      for (int c = 0; c < (1 << n); ++c) {
+        ASSERT_EQ(std::bit_cast<std::uint64_t>(got.q_p[c]),
+                  std::bit_cast<std::uint64_t>(want.q_p[c]));
+        ASSERT_EQ(std::bit_cast<std::uint64_t>(got.q_t[c]),
+                  std::bit_cast<std::uint64_t>(want.q_t[c]));
+        for (const auto member :
+             {&EdgeCostTerms::velocity, &EdgeCostTerms::cross_flow, &EdgeCostTerms::switching}) {
+          ASSERT_EQ(std::bit_cast<std::uint64_t>((got.p.*member)[c]),
+                    std::bit_cast<std::uint64_t>((want.p.*member)[c]));
+          ASSERT_EQ(std::bit_cast<std::uint64_t>((got.t.*member)[c]),
+                    std::bit_cast<std::uint64_t>((want.t.*member)[c]));
+        }
+      }
+      BruteForce<false>(want, n, n, &bp, &bt);
+      ASSERT_EQ(fp, bp) << n << "+" << n << " trial " << trial;
+      ASSERT_EQ(ft, bt) << n << "+" << n << " trial " << trial;
+    }
+  }
+}
+
 // Crossfree over the codes with c_P = 0 or c_T = 0, against a plain loop, with and without
 // exact ties.
 TEST(MbdcCostTest, CrossFreeSearchEqualsBruteForceOverItsCodes) {
