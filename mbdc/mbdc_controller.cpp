@@ -191,6 +191,13 @@ void MbdcController::RefreshFaultData() {
                    std::span<const double>(k_closed_t_.data(), n_t_), 0.0);
   for (std::uint32_t c = 0; c < (1u << n_p_); ++c) k_sum_p_[c] = table_p_.KSum(c);
   for (std::uint32_t c = 0; c < (1u << n_t_); ++c) k_sum_t_[c] = table_t_.KSum(c);
+  k_sum_nonnegative_ = true;
+  for (std::uint32_t c = 0; c < (1u << n_p_); ++c) {
+    k_sum_nonnegative_ = k_sum_nonnegative_ && std::isfinite(k_sum_p_[c]) && k_sum_p_[c] >= 0.0;
+  }
+  for (std::uint32_t c = 0; c < (1u << n_t_); ++c) {
+    k_sum_nonnegative_ = k_sum_nonnegative_ && std::isfinite(k_sum_t_[c]) && k_sum_t_[c] >= 0.0;
+  }
   stuck_p_ = stuck_t_ = 0;
   for (int i = 0; i < n_p_; ++i) {
     if (IsStuck(state_p_.valves[i].fault)) stuck_p_ |= 1u << i;
@@ -657,6 +664,8 @@ void MbdcController::FusedExhaustive(double v_req, double g_p, double g_t, std::
   a.terms_p = &s.terms_p;
   a.terms_t = &s.terms_t;
   a.j_buffer = s.j_buffer.data();
+  // (sqrt_wv_, sqrt_wx_, ws_ are finite and >= 0 by the validated weights and scales.)
+  a.flows_nonnegative = k_sum_nonnegative_ && g_p >= 0.0 && g_t >= 0.0;
   const int np = 1 << n_p_;
   DecodeSearchKey(fused_kernel_(a), np, cp, ct);
   s.evaluated = np << n_t_;

@@ -269,7 +269,8 @@ class MbdcController final : public Controller {
   double last_time_s_ = 0.0;
   FlowStateTable table_p_, table_t_;
   std::array<double, kMaxBankValves> k_open_p_{}, k_closed_p_{}, k_open_t_{}, k_closed_t_{};
-  std::uint32_t stuck_p_ = 0, stuck_t_ = 0;                  // bits held 0
+  std::uint32_t stuck_p_ = 0, stuck_t_ = 0;  // bits held 0
+  bool k_sum_nonnegative_ = false;           // every K_sum finite and >= 0 (FusedExhaustiveArgs)
   std::array<double, kMaxBankCodes> k_sum_p_{}, k_sum_t_{};  // K_sum of every code (faults in)
   std::array<std::uint8_t, kMaxBankCodes> open_count_{};     // commanded-open valves of a code
   bool has_min_times_ = false;

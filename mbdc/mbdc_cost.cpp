@@ -320,7 +320,7 @@ constexpr std::array<double, kNp * kNt> kCodeKeys = [] {
 // broadcast), into j_buffer, and the minimum J* (codes with NaN J never win, as in
 // RowMinima()). Pass 2: the smallest key among the codes with J == J*, from the key table:
 // the code SearchKey() chooses. No branches.
-template <int kNp, int kNt>
+template <int kNp, int kNt, bool kClamp>
 [[gnu::always_inline]] inline double FusedSearch(const FusedExhaustiveArgs& a) {
   using V = typename LanesOf<4>::type;
   static_assert(kNp % 4 == 0 && kNp <= 8);
@@ -345,7 +345,15 @@ template <int kNp, int kNt>
     const TankCodeTerms<V> row{Broadcast<4>(t.velocity[ct]), Broadcast<4>(t.cross_flow[ct]), V{},
                                Broadcast<4>(t.switching[ct])};
     for (int v = 0; v < kVectors; ++v) {
-      const V j = CodeCost<false>(row, u[v], x[v], V{}, s[v]);
+      V j;
+      if constexpr (kClamp) {
+        j = CodeCost<false>(row, u[v], x[v], V{}, s[v]);
+      } else {
+        // CodeCost<false>() without the clamp at 0 (flows_nonnegative), same operations else.
+        const V e = row.a - u[v];
+        const V m = x[v] < row.x ? x[v] : row.x;
+        j = (e * e + m * m) + (s[v] + row.s);
+      }
       StoreVector<V>(jb + ct * kNp + 4 * v, j);
       m[v] = j < m[v] ? j : m[v];
     }
@@ -398,10 +406,10 @@ DIGIHYD_SEARCH_KERNELS(4, __attribute__((target("avx2"))))
 DIGIHYD_FILL_KERNEL(4, __attribute__((target("avx2"))))
 DIGIHYD_SEARCH_KERNELS(8, __attribute__((target("avx512f"))))
 __attribute__((target("avx2"))) double Fused8x8(const FusedExhaustiveArgs& a) {
-  return FusedSearch<8, 8>(a);
+  return a.flows_nonnegative ? FusedSearch<8, 8, false>(a) : FusedSearch<8, 8, true>(a);
 }
 __attribute__((target("avx2"))) double Fused4x4(const FusedExhaustiveArgs& a) {
-  return FusedSearch<4, 4>(a);
+  return a.flows_nonnegative ? FusedSearch<4, 4, false>(a) : FusedSearch<4, 4, true>(a);
 }
 #endif
 #undef DIGIHYD_SEARCH_KERNELS

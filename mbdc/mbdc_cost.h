@@ -159,6 +159,10 @@ struct FusedExhaustiveArgs {
   EdgeCostTerms* terms_p = nullptr;
   EdgeCostTerms* terms_t = nullptr;
   double* j_buffer = nullptr;
+  // Every code_k finite and >= 0, g_p, g_t >= 0 and the scales finite and >= 0: no flow is
+  // negative or NaN, so max(0, min(x_P, x_T)) = min(x_P, x_T) up to the sign of a zero, which
+  // the square drops (the cross-flow term is bit-equal without the clamp).
+  bool flows_nonnegative = false;
 };
 using FusedSearchFn = double (*)(const FusedExhaustiveArgs& args);
 // The fused kernel for np x nt codes on this CPU, or null (sizes without one, no AVX2).

@@ -160,6 +160,9 @@ TEST(MbdcCostTest, FusedExhaustiveFillsTheSameTermsAndPicksTheBruteForceCode) {
       a.terms_p = &got.p;
       a.terms_t = &got.t;
       a.j_buffer = buffer.data();
+      // Both forms of the cross-flow term: the clamp at 0, and without it where no flow is
+      // negative.
+      a.flows_nonnegative = trial % 5 != 0 && g_p >= 0.0 && g_t >= 0.0;
       std::uint32_t fp, ft, bp, bt;
       DecodeSearchKey(fused(a), 1 << n, &fp, &ft);
       for (int c = 0; c < (1 << n); ++c) {
