@@ -176,7 +176,9 @@ void BankOpeningPaths::RebuildValve(const ValveBank& bank, const ValveBankState&
   RebuildMotion(s, i);
 }
 
-void BankOpeningPaths::RebuildMotion(const OnOffValveState& s, int i) {
+// (Inlined into ApplyCode(), the step's valve-model update: one call less per switching valve.)
+[[gnu::always_inline]] inline void BankOpeningPaths::RebuildMotion(const OnOffValveState& s,
+                                                                   int i) {
   // The motion in force: from (t0, x0) toward its end at the rate of a full stroke per
   // transition, ending at t0 + transition * |stroke| (the expression OnOffValve::MotionEnd
   // uses).
@@ -263,16 +265,14 @@ void BankOpeningPaths::RefreshRest() {
   rest_from_ = rest_from;
 }
 
-double BankOpeningPaths::Mean(const ValveBank& bank, const ValveBankState& state, double a,
-                              double b) const {
+double BankOpeningPaths::MeanOther(const ValveBank& bank, const ValveBankState& state, double a,
+                                   double b) const {
   if (!linear_) {
     double k = 0.0;
     for (int i = 0; i < n_; ++i) k += MeanConductance(bank.valve(i), state.valves[i], a, b);
     return k;
   }
   if (a >= rest_from_) return rest_k_;  // every valve at rest over the window
-  // (Null before the kernels are chosen at static initialisation, or without AVX2.)
-  if (const SumFn sum = n_ <= 4 ? kSum4 : kSum8; sum != nullptr) return sum(*this, a, b) / (b - a);
   const V va = Splat(a), vb = Splat(b);
   V sum = Splat(0.0);
   const int lanes = (n_ + kCostLanes - 1) / kCostLanes;

@@ -36,10 +36,22 @@ class BankOpeningPaths {
   // the path is built from what it leaves.
   void ApplyCode(const ValveBank& bank, std::uint32_t code, double t, ValveBankState* state);
   // K_mean(a, b) [m^3/s/sqrt(Pa)], b > a.
-  double Mean(const ValveBank& bank, const ValveBankState& state, double a, double b) const;
+  // (The common case inline, in the controller's step: linear ramps, at rest or the AVX2 sum.)
+  double Mean(const ValveBank& bank, const ValveBankState& state, double a, double b) const {
+    if (linear_) {
+      if (a >= rest_from_) return rest_k_;  // every valve at rest over the window
+      // (Null before the kernels are chosen at static initialisation, or without AVX2.)
+      if (const SumFn sum = n_ <= 4 ? kSum4 : kSum8; sum != nullptr) {
+        return sum(*this, a, b) / (b - a);
+      }
+    }
+    return MeanOther(bank, state, a, b);
+  }
 
  private:
   void RebuildValve(const ValveBank& bank, const ValveBankState& state, int i);
+  // Mean() of smooth ramps or without the AVX2 kernels.
+  double MeanOther(const ValveBank& bank, const ValveBankState& state, double a, double b) const;
 
  public:
   // (Implementation detail, public for the kernels' definitions.) sum_i K_i * integral_a^b x_i

@@ -14,10 +14,12 @@
 // dp_evo 2 and 2.8 MPa, 400 and 900 rpm) every threshold tried (0.1, 0.3, 0.5, 1 mm) made the
 // rise overshoot, e.g. max error 0.64 mm without and 0.87 .. 1.27 mm with a boost at 900 rpm.
 
+#include <algorithm>
 #include <vector>
 
 #include "core/lift_profile.h"
 #include "mbdc/controller.h"
+#include "mbdc/direction.h"
 #include "mbdc/gain_schedule.h"
 
 namespace digihyd {
@@ -27,8 +29,32 @@ class StartBoost {
   explicit StartBoost(double threshold_lift_m);  // threshold >= 0 (0 disables the boost)
   void Reset();
   // Returns max(v_req, start_velocity) while the boost is active, else v_req.
+  // (Inline: the controllers' step calls it every period.)
   double Apply(double v_req_m_s, double start_velocity_m_s, ProfilePhase phase,
-               double measured_lift_m);
+               double measured_lift_m) {
+    switch (phase) {
+      case ProfilePhase::kClosed:
+      case ProfilePhase::kClosing:
+        armed_ = true;
+        active_ = false;
+        break;
+      case ProfilePhase::kOpening:
+        // threshold_m_ > 0: a threshold of 0 disables the boost, also when the seated actuator
+        // reads a lift slightly below 0 (seat-contact penetration).
+        if (armed_ && threshold_m_ > 0.0 && measured_lift_m < threshold_m_) {
+          active_ = true;
+        } else {
+          armed_ = false;
+          active_ = false;
+        }
+        break;
+      case ProfilePhase::kDwell:
+        armed_ = false;
+        active_ = false;
+        break;
+    }
+    return active_ ? std::max(v_req_m_s, start_velocity_m_s) : v_req_m_s;
+  }
   bool active() const { return active_; }
   double threshold_lift_m() const { return threshold_m_; }
 
@@ -39,7 +65,13 @@ class StartBoost {
 };
 
 // v_req without the boost, gains chosen by the reference's direction.
-double VelocityRequest(const ModelBasedGains& gains, const ReferenceSample& ref,
-                       double measured_position_m);
+// (Inline: the controllers' step calls it every period.)
+inline double VelocityRequest(const ModelBasedGains& g, const ReferenceSample& ref,
+                              double measured_position_m) {
+  const bool falling = ReferenceFalling(ref.phase);
+  const double kff = falling ? g.kff_close : g.kff_open;
+  const double kp = falling ? g.kp_close_per_s : g.kp_open_per_s;
+  return kff * ref.velocity_m_s + kp * (ref.position_m - measured_position_m);
+}
 
 }  // namespace digihyd
