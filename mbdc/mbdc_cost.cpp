@@ -271,7 +271,8 @@ template <class V>
   std::memcpy(a, &v, sizeof(V));
 }
 
-template <int kLanes>
+// kNoPressure: the caller knows k.with_pressure is false (the fused search).
+template <int kLanes, bool kNoPressure = false>
 [[gnu::always_inline]] inline void FillLanes(const CostScales& k, bool supply_edge,
                                              const double* code_k, double g, int count,
                                              std::uint32_t prev, double* q, EdgeCostTerms* out) {
@@ -293,7 +294,9 @@ template <int kLanes>
     StoreVector<V>(q + c, qc);
     StoreVector<V>(out->velocity.data() + c, v0 + kv * qc);
     StoreVector<V>(out->cross_flow.data() + c, kx * qc);
-    if (k.with_pressure) StoreVector<V>(out->pressure.data() + c, p0 + kp * qc);
+    if (!kNoPressure && k.with_pressure) {
+      StoreVector<V>(out->pressure.data() + c, p0 + kp * qc);
+    }
     const V pop = Broadcast<kLanes>(kPopCount[static_cast<std::uint32_t>(c) ^ high]) + pattern;
     StoreVector<V>(out->switching.data() + c, ks * pop);
   }
@@ -325,11 +328,11 @@ template <int kNp, int kNt, bool kClamp>
   using V = typename LanesOf<4>::type;
   static_assert(kNp % 4 == 0 && kNp <= 8);
   constexpr int kVectors = kNp / 4;
-  FillLanes<4>(*a.scales, true, a.code_k_p, a.g_p, kNp, a.previous_p, a.q_p, a.terms_p);
+  FillLanes<4, true>(*a.scales, true, a.code_k_p, a.g_p, kNp, a.previous_p, a.q_p, a.terms_p);
   if constexpr (kNt >= 4) {
-    FillLanes<4>(*a.scales, false, a.code_k_t, a.g_t, kNt, a.previous_t, a.q_t, a.terms_t);
+    FillLanes<4, true>(*a.scales, false, a.code_k_t, a.g_t, kNt, a.previous_t, a.q_t, a.terms_t);
   } else {
-    FillLanes<2>(*a.scales, false, a.code_k_t, a.g_t, kNt, a.previous_t, a.q_t, a.terms_t);
+    FillLanes<2, true>(*a.scales, false, a.code_k_t, a.g_t, kNt, a.previous_t, a.q_t, a.terms_t);
   }
   const EdgeCostTerms& p = *a.terms_p;
   const EdgeCostTerms& t = *a.terms_t;
@@ -341,6 +344,7 @@ template <int kNp, int kNt, bool kClamp>
     m[v] = Broadcast<4>(kInf);
   }
   double* jb = a.j_buffer;
+#pragma GCC unroll 8
   for (int ct = 0; ct < kNt; ++ct) {
     const TankCodeTerms<V> row{Broadcast<4>(t.velocity[ct]), Broadcast<4>(t.cross_flow[ct]), V{},
                                Broadcast<4>(t.switching[ct])};
@@ -351,8 +355,8 @@ template <int kNp, int kNt, bool kClamp>
       } else {
         // CodeCost<false>() without the clamp at 0 (flows_nonnegative), same operations else.
         const V e = row.a - u[v];
-        const V m = x[v] < row.x ? x[v] : row.x;
-        j = (e * e + m * m) + (s[v] + row.s);
+        const V cross = x[v] < row.x ? x[v] : row.x;
+        j = (e * e + cross * cross) + (s[v] + row.s);
       }
       StoreVector<V>(jb + ct * kNp + 4 * v, j);
       m[v] = j < m[v] ? j : m[v];
