@@ -326,7 +326,7 @@ constexpr std::array<double, kNp * kNt> kCodeKeys = [] {
 template <int kNp, int kNt, bool kClamp>
 [[gnu::always_inline]] inline double FusedSearch(const FusedExhaustiveArgs& a) {
   using V = typename LanesOf<4>::type;
-  static_assert(kNp % 4 == 0 && kNp <= 8);
+  static_assert(kNp % 4 == 0 && kNp <= 16);
   constexpr int kVectors = kNp / 4;
   FillLanes<4, true>(*a.scales, true, a.code_k_p, a.g_p, kNp, a.previous_p, a.q_p, a.terms_p);
   if constexpr (kNt >= 4) {
@@ -412,6 +412,9 @@ DIGIHYD_SEARCH_KERNELS(8, __attribute__((target("avx512f"))))
 __attribute__((target("avx2"))) double Fused8x8(const FusedExhaustiveArgs& a) {
   return a.flows_nonnegative ? FusedSearch<8, 8, false>(a) : FusedSearch<8, 8, true>(a);
 }
+__attribute__((target("avx2"))) double Fused16x16(const FusedExhaustiveArgs& a) {
+  return a.flows_nonnegative ? FusedSearch<16, 16, false>(a) : FusedSearch<16, 16, true>(a);
+}
 __attribute__((target("avx2"))) double Fused4x4(const FusedExhaustiveArgs& a) {
   return a.flows_nonnegative ? FusedSearch<4, 4, false>(a) : FusedSearch<4, 4, true>(a);
 }
@@ -469,6 +472,7 @@ FusedSearchFn SelectFusedExhaustiveKernel(int np, int nt) {
   if (LanesHere() >= 4) {
     if (np == 8 && nt == 8) return &Fused8x8;
     if (np == 4 && nt == 4) return &Fused4x4;
+    if (np == 16 && nt == 16) return &Fused16x16;
   }
 #endif
   (void)np;

@@ -108,13 +108,13 @@ TEST(MbdcCostTest, ExhaustiveSearchBreaksExactTiesByOpenValvesThenCode) {
               ExhaustiveSearchLanes() == 8);
 }
 
-// The fused fill + search kernel (2+2, 3+3 with AVX2) fills the terms FillEdgeCostTerms()
+// The fused fill + search kernel (2+2, 3+3, 4+4 with AVX2) fills the terms FillEdgeCostTerms()
 // fills, bit for bit, and picks the code of the plain loop, also with exact ties and with
 // negative flows (a pressure difference against the edge).
 TEST(MbdcCostTest, FusedExhaustiveFillsTheSameTermsAndPicksTheBruteForceCode) {
   std::mt19937 rng(7);
   std::uniform_real_distribution<double> u(0.0, 1.0);
-  for (const int n : {2, 3}) {
+  for (const int n : {2, 3, 4}) {
     const FusedSearchFn fused = SelectFusedExhaustiveKernel(1 << n, 1 << n);
     if (fused == nullptr) GTEST_SKIP() << "no fused kernel on this CPU";
     for (int trial = 0; trial < 400; ++trial) {
