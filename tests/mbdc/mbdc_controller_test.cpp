@@ -140,6 +140,55 @@ TEST(MbdcSearchProperty, NeighbourhoodStaysWithinTheDistance) {
 }
 
 // Physics of the choice: the chosen code's flow is the nearest the banks can give.
+// Step() of an exhaustive controller (2+2 .. 4+4: the fused fill + search where the CPU has
+// it) picks, step after step on random inputs with the dead-time compensation on, the code
+// Search() of a copy taken before the step picks (Prepare() and the plain exhaustive kernel),
+// also with pressures reversed across an edge (negative flows) and a degraded valve.
+TEST(MbdcControllerTest, StepPicksTheCodeOfTheExhaustiveSearch) {
+  std::mt19937 rng(21);
+  std::uniform_real_distribution<double> y(0.0, 0.017), e(-1e-3, 1e-3), v(-3.0, 3.0),
+      ps(22e6, 28e6), pa(0.1e6, 27e6), pt(0.1e6, 0.6e6);
+  std::uniform_int_distribution<int> phase(0, 3);
+  for (int n = 2; n <= 4; ++n) {
+    for (const bool degraded : {false, true}) {
+      MbdcParams p;
+      Rig rig(p, n, n);
+      MbdcController& c = rig.controller;
+      if (degraded) c.SetValveFault(ValveEdge::kTank, 1, ValveFault::kDegraded, 0.6);
+      ValveCommand out;
+      for (int k = 0; k < 1500; ++k) {
+        Measurements m;
+        m.time_s = k * p.period_s;
+        m.rpm = 900.0;
+        m.position_m = y(rng);
+        m.p_supply_pa = ps(rng);
+        m.p_a_pa = pa(rng);
+        m.p_tank_pa = pt(rng);
+        ReferenceSample r;
+        r.position_m = m.position_m + e(rng);
+        r.target_m = r.position_m;
+        r.velocity_m_s = v(rng);
+        r.phase = static_cast<ProfilePhase>(phase(rng));
+        r.max_lift_m = 0.017;
+        const MbdcController before = c;
+        c.Step(m, r, &out);
+        MbdcSearchInput in;
+        in.time_s = m.time_s;
+        in.v_req_m_s = c.last_velocity_request_m_s();
+        in.v_ref_m_s = r.velocity_m_s;
+        in.p_supply_pa = m.p_supply_pa;
+        in.p_a_pa = m.p_a_pa;
+        in.p_tank_pa = m.p_tank_pa;
+        std::uint32_t sp = 0, st = 0;
+        before.Search(in, MbdcSearch::kExhaustive, &sp, &st);
+        ASSERT_EQ(out.supply_code, sp) << n << "+" << n << " step " << k;
+        ASSERT_EQ(out.tank_code, st) << n << "+" << n << " step " << k;
+        ASSERT_EQ(c.last_evaluated_codes(), 1 << (2 * n));
+      }
+    }
+  }
+}
+
 TEST(MbdcControllerTest, ChosenFlowTracksTheRequestWithinHalfAStep) {
   MbdcParams p;
   Rig rig(p, 3, 3);
