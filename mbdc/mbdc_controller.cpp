@@ -548,8 +548,7 @@ double MbdcController::PredictedFlow(const MbdcSearchInput& in, std::uint32_t cp
 void MbdcController::FollowCommand(const Measurements& m, const ReferenceSample&,
                                    const ValveCommand& applied) {
   const double t_apply = m.time_s + params_.command_latency_s;
-  bank_p_.ApplyCode(applied.supply_code, t_apply, &state_p_);
-  bank_t_.ApplyCode(applied.tank_code, t_apply, &state_t_);
+  ApplyToModel(applied.supply_code, applied.tank_code, t_apply);  // the states and their paths
   prev_p_ = applied.supply_code;
   prev_t_ = applied.tank_code;
   last_time_s_ = t_apply;

@@ -642,8 +642,8 @@ TEST(MbdcSearchProperty, ModesBreakExactTiesAlike) {
 }
 
 // The dead-time compensation's prediction of the flow already commanded, kept incrementally
-// through steps, faults and resets, is the valve model's mean conductance of the controller's
-// own bank states.
+// through steps, followed commands (the closed phase's vent and pre-fill), faults and resets, is
+// the valve model's mean conductance of the controller's own bank states.
 TEST(MbdcControllerTest, IssuedFlowFollowsTheOwnValveModel) {
   MbdcParams p;
   Rig rig(p, 3, 3);
@@ -674,7 +674,15 @@ TEST(MbdcControllerTest, IssuedFlowFollowsTheOwnValveModel) {
     r.position_m = m.position_m + 1e-3 * v(rng);
     r.velocity_m_s = v(rng);
     r.phase = ProfilePhase::kOpening;
-    c.Step(m, r, &out);
+    if (k >= 300 && k < 600 && k % 3 != 0) {
+      // Another controller's command, followed (FollowCommand once left the paths behind).
+      ValveCommand applied;
+      applied.supply_code = static_cast<std::uint32_t>(k * 5) & 7u;
+      applied.tank_code = static_cast<std::uint32_t>(k * 3) & 7u;
+      c.FollowCommand(m, r, applied);
+    } else {
+      c.Step(m, r, &out);
+    }
     for (const ValveEdge edge : {ValveEdge::kSupply, ValveEdge::kTank}) {
       const double a = m.time_s + p.period_s, b = a + c.request_lead_s();
       ASSERT_NEAR(c.IssuedMeanConductance(edge, a, b), reference(edge, a, b), 1e-12 * k_all)
