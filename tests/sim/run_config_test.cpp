@@ -28,6 +28,13 @@ TEST(RunConfigTest, ShippedConfigsLoad) {
   EXPECT_EQ(banks.plant.valve_kind, ValveKind::kBanks);
   EXPECT_EQ(banks.banks.supply_bank.valves.size(), 3u);
   EXPECT_EQ(banks.controller.kind, ControllerKind::kMbdc);
+  // The 4+4 design alternative: four valves per edge, the smallest halved, a complete schedule.
+  const RunConfig four = LoadRunConfig(Configs() + "w20-exhaust-4p4.yaml");
+  ASSERT_EQ(four.banks.supply_bank.valves.size(), 4u);
+  ASSERT_EQ(four.banks.tank_bank.valves.size(), 4u);
+  EXPECT_NEAR(four.banks.supply_bank.valves[0].rating_m3s,
+              0.5 * banks.banks.supply_bank.valves[0].rating_m3s, 1e-12);
+  EXPECT_EQ(four.controller.mbc.gain_rows.size(), 27u);
 }
 
 TEST(RunConfigTest, EmptyFileIsTheDefaultProportionalRun) {
