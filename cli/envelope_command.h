@@ -1,5 +1,5 @@
 #pragma once
-// `digihyd envelope --config FILE [--grid default|small|FILE] [--cycles 20] [--settled 10]
+// `digihyd envelope --config FILE [--grid default|small|between|FILE] [--cycles 20] [--settled 10]
 //                   [--set KEY=VALUE ...] [--jobs N] [--resume] [--no-progress] --out DIR`
 //
 // Runs the configuration at every point of the grid (study/operating_grid.h) on every core

@@ -1,5 +1,5 @@
 #pragma once
-// `digihyd tune --config FILE [--grid default|small|FILE] [--budget 40] [--cycles 16]
+// `digihyd tune --config FILE [--grid default|small|between|FILE] [--budget 40] [--cycles 16]
 //               [--settled 8] [--set KEY=VALUE ...] [--jobs N] [--resume] [--no-progress]
 //               [--between] [--evaluate] --out DIR`
 //
