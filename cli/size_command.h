@@ -1,7 +1,7 @@
 #pragma once
 // `digihyd size --config FILE --bank 3+3 [--coding binary|fibonacci|equal|free]
-//               [--catalogue FILE] [--grid default|small|between|FILE] [--faults none|stuck-closed|all]
-//               [--search optimizer|exhaustive] [--budget N] [--cycles 12] [--settled 5]
+//               [--catalogue FILE] [--grid default|small|between|FILE]
+//               [--faults none|stuck-closed|all] [--search optimizer|exhaustive] [--budget N] [--cycles 12] [--settled 5]
 //               [--gains rule|config] [--jobs N] [--resume] [--no-progress] --out DIR`
 // `digihyd size --config FILE --evaluate "P=2.5,5,10;T=4.5,9,18" [...] --out DIR`
 //
