@@ -2,7 +2,8 @@
 // `digihyd size --config FILE --bank 3+3 [--coding binary|fibonacci|equal|free]
 //               [--catalogue FILE] [--grid default|small|between|FILE]
 //               [--faults none|stuck-closed|all] [--search optimizer|exhaustive] [--budget N]
-//               [--cycles 12] [--settled 5] [--gains rule|config] [--jobs N] [--resume] [--no-progress] --out DIR`
+//               [--cycles 12] [--settled 5] [--gains rule|config] [--jobs N] [--resume]
+//               [--no-progress] --out DIR`
 // `digihyd size --config FILE --evaluate "P=2.5,5,10;T=4.5,9,18" [...] --out DIR`
 //
 // Sizes the nP+nT valve banks of the configuration (size/): each candidate judged over the grid,
