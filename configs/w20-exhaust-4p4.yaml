@@ -3,9 +3,8 @@
 # (w20-exhaust-3p3.yaml) with each bank's smallest valve halved and a fourth valve added (about
 # the same capacity: 18.75 / 33.75 L/min at 0.5 MPa against 17.5 / 31.5), and its gain schedule
 # with the 900 rpm rows and the 17 mm / 820 rpm rows re-tuned (history 8 and 9 below). A design
-# alternative beside the shipped 3+3, not a replacement: it meets +-0.5 mm between the 3+3's grid
-# nodes, but closing takes 30-34 ms at three default-grid points (the tuner does not judge the
-# durations).
+# alternative beside the shipped 3+3: it meets +-0.5 mm between the 3+3's grid nodes too, at the
+# price of two more valves and twice the switching of the smallest ones.
 #
 # Why: at 400-650 rpm the 3+3's flank velocities (0.44-1.06 m/s) lie at the first steps of its
 # velocity quantum (the 2.5 L/min valve passes about 0.33 m/s of A_A at 16 MPa), so the search
@@ -117,6 +116,13 @@ controller:
   #    17 / 900 / 1.4 / 28, 0.54-0.56 mm at 17 / 900 / 2.8 / 22-25); between grid 154 of 159
   #    (every requirement 141), seating below 0.5 m/s everywhere on both (worst 0.370 m/s); the
   #    default point's cycles 10-39 at most 0.442 mm, seating at most 0.294 m/s.
+  # 10. with the tuner's duration term (J + 0.2 per ms of opening or closing beyond 14 ms), the
+  #    nodes 17 / 820 / 0, 12.5 / 900 / 0, 12.5 / 900 / 1.4 and 17 / 900 / 1.4 re-tuned as in 8
+  #    (12.5 / 900 / 0 kept its gains): default grid 79 of 81 within 0.5 mm, every requirement
+  #    71 -> 78 of 81 (left: 17 / 900 / 2.8 / 22-25 at 0.54-0.56 mm, flow-limited, and
+  #    12.5 / 900 / 0 / 28 in 3 of 10 cycles); between grid 154 of 159, every requirement 144;
+  #    with the default noise 72 of 81; the default point's cycles 10-39 at most 0.422 mm,
+  #    seating at most 0.345 m/s, closing at most 12.7 ms.
   schedule:
     # [lift_mm, rpm, dp_evo_mpa, kp_open, kp_close, kff_open, kff_close, start_velocity_m_s]
     - [8.5, 400, 0, 521.78, 330.41, 0.9, 0.85, 0.075]
@@ -135,16 +141,16 @@ controller:
     - [12.5, 820, 1.4, 175.47, 487.57, 0.9, 0.85, 0.3168]
     - [12.5, 820, 2.8, 51.382, 347.9, 0.9, 0.85, 0.4224]
     - [12.5, 900, 0, 132.44, 325.8, 0.9512, 0.8406, 0.3]
-    - [12.5, 900, 1.4, 187.48, 250.59, 0.82, 0.85, 0.36]
+    - [12.5, 900, 1.4, 194.64, 307.99, 0.88, 0.88, 0.36]
     - [12.5, 900, 2.8, 104.56, 569.63, 0.8488, 0.545, 0.48]
     - [17, 400, 0, 633.84, 310.89, 0.9, 0.85, 0.075]
     - [17, 400, 1.4, 555.88, 540, 0.9, 0.85, 0.15]
     - [17, 400, 2.8, 398.38, 354.49, 0.7798, 0.815, 0.2301]
-    - [17, 820, 0, 205.05, 359.5, 0.9, 0.85, 0.264]
+    - [17, 820, 0, 312.66, 283.06, 0.9, 0.85, 0.264]
     - [17, 820, 1.4, 185.68, 328.88, 0.9, 0.85, 0.528]
     - [17, 820, 2.8, 58.935, 292.51, 0.9, 0.85, 0.528]
     - [17, 900, 0, 357.78, 261.38, 0.84, 0.89, 0.3]
-    - [17, 900, 1.4, 269.43, 249.9, 0.825, 0.89, 0.6]
+    - [17, 900, 1.4, 309.84, 206.18, 0.825, 0.89, 0.6]
     - [17, 900, 2.8, 460.83, 184.27, 0.9, 0.9, 0.6]
   mbc:
     start_boost_lift_mm: 0.3  # fill chamber A (0.6 m/s request) until the valve has cracked

@@ -32,6 +32,8 @@ double NumOf(const nlohmann::json& j, const char* key) {
 constexpr double kSeatingMarginMPerS = 0.45;
 constexpr double kSeatingPenaltyPerMPerS = 20.0;
 constexpr double kUnseatedPenalty = 2.0;
+constexpr double kDurationMarginS = 14e-3;      // the requirement is 15 ms
+constexpr double kDurationPenaltyPerS = 200.0;  // 0.2 per ms beyond the margin
 constexpr double kFailedRunPenalty = 100.0;
 
 // The search coordinates of the five gains (tune.h): log-scaled Kp, plain Kff and start
@@ -104,9 +106,34 @@ nlohmann::json TunedPointJson(const TunedPointResult& p) {
           {"worst_error_m", Num(p.worst_error_m)},
           {"mean_error_m", Num(p.mean_error_m)},
           {"worst_seating_m_s", Num(p.worst_seating_m_s)},
+          {"worst_opening_duration_s", Num(p.worst_opening_duration_s)},
+          {"worst_closing_duration_s", Num(p.worst_closing_duration_s)},
           {"settled_cycles", p.settled_cycles},
           {"cycles_unseated", p.cycles_unseated},
           {"cycles_passing", p.cycles_passing}};
+}
+
+double TuningObjective(const std::vector<TunedPointResult>& points) {
+  double worst = 0.0, mean_sum = 0.0, penalty = 0.0;
+  for (const TunedPointResult& r : points) {
+    if (!r.ran) {
+      penalty += kFailedRunPenalty;
+      continue;
+    }
+    worst = std::max(worst, r.worst_error_m * 1e3);
+    mean_sum += r.mean_error_m * 1e3;
+    const double seat = std::isfinite(r.worst_seating_m_s) ? r.worst_seating_m_s : 1.0;
+    penalty += kSeatingPenaltyPerMPerS * std::max(0.0, seat - kSeatingMarginMPerS);
+    if (r.settled_cycles > 0) {
+      penalty += kUnseatedPenalty * r.cycles_unseated / static_cast<double>(r.settled_cycles);
+    }
+    // A duration not measured (the valve never got there) counts as far beyond the limit.
+    for (const double d : {r.worst_opening_duration_s, r.worst_closing_duration_s}) {
+      const double duration = std::isfinite(d) ? d : 2.0 * kDurationMarginS;
+      penalty += kDurationPenaltyPerS * std::max(0.0, duration - kDurationMarginS);
+    }
+  }
+  return points.empty() ? 0.0 : worst + mean_sum / static_cast<double>(points.size()) + penalty;
 }
 
 namespace {
@@ -125,7 +152,6 @@ Evaluation Evaluate(const Node& node, const Gains& gains, const StudyJob& job,
     schedule = ScheduleOverride(table);
   }
   Evaluation ev;
-  double worst = 0.0, mean_sum = 0.0, penalty = 0.0;
   std::vector<OperatingPoint> points = node.points;
   points.insert(points.end(), node.between.begin(), node.between.end());
   for (const OperatingPoint& point : points) {
@@ -152,23 +178,14 @@ Evaluation Evaluate(const Node& node, const Gains& gains, const StudyJob& job,
     r.worst_error_m = ep.worst_max_abs_error_m;
     r.mean_error_m = ep.mean_max_abs_error_m;
     r.worst_seating_m_s = ep.worst_seating_velocity_m_s;
+    r.worst_opening_duration_s = ep.worst_opening_duration_s;
+    r.worst_closing_duration_s = ep.worst_closing_duration_s;
     r.settled_cycles = ep.settled_cycles;
     r.cycles_unseated = ep.cycles_unseated;
     r.cycles_passing = ep.cycles_passing;
-    if (!r.ran) {
-      penalty += kFailedRunPenalty;
-    } else {
-      worst = std::max(worst, r.worst_error_m * 1e3);
-      mean_sum += r.mean_error_m * 1e3;
-      const double seat = std::isfinite(r.worst_seating_m_s) ? r.worst_seating_m_s : 1.0;
-      penalty += kSeatingPenaltyPerMPerS * std::max(0.0, seat - kSeatingMarginMPerS);
-      if (r.settled_cycles > 0) {
-        penalty += kUnseatedPenalty * r.cycles_unseated / static_cast<double>(r.settled_cycles);
-      }
-    }
     ev.points.push_back(std::move(r));
   }
-  ev.objective = worst + mean_sum / static_cast<double>(points.size()) + penalty;
+  ev.objective = TuningObjective(ev.points);
   return ev;
 }
 
@@ -268,6 +285,8 @@ TunedNode NodeFromRecord(const Node& node, const JobRecord& record) {
     q.worst_error_m = NumOf(p, "worst_error_m");
     q.mean_error_m = NumOf(p, "mean_error_m");
     q.worst_seating_m_s = NumOf(p, "worst_seating_m_s");
+    q.worst_opening_duration_s = NumOf(p, "worst_opening_duration_s");
+    q.worst_closing_duration_s = NumOf(p, "worst_closing_duration_s");
     q.settled_cycles = p.value("settled_cycles", 0);
     q.cycles_unseated = p.value("cycles_unseated", 0);
     q.cycles_passing = p.value("cycles_passing", 0);

@@ -11,6 +11,7 @@
 //   J(x) = max_points worst_e + mean_points mean_e                        [mm]
 //        + 20 * max(0, v_seat - 0.45 m/s) / (m/s)                         seating (< 0.5 m/s)
 //        + 2 * (share of settled cycles not seated between events)         seated
+//        + 0.2 * max(0, t_open - 14 ms) / ms + the same for t_close        durations (<= 15 ms)
 //        + 100 per point whose run failed
 //
 // with worst_e / mean_e the worst and mean max |e| over EVERY settled cycle (the last K of the
@@ -74,8 +75,12 @@ struct TunedPointResult {
   double start_worst_error_m = NAN;  // at the starting gains
   double worst_error_m = NAN, mean_error_m = NAN;
   double worst_seating_m_s = NAN;
+  double worst_opening_duration_s = NAN, worst_closing_duration_s = NAN;  // 2-98 %, settled
   int settled_cycles = 0, cycles_unseated = 0, cycles_passing = 0;
 };
+
+// J of a node's evaluated points (the formula above).
+double TuningObjective(const std::vector<TunedPointResult>& points);
 
 // The point as a tuning job stores it (NaN as null).
 nlohmann::json TunedPointJson(const TunedPointResult& p);

@@ -200,6 +200,37 @@ TEST_F(TuneTest, BetweenPointsJudgeTheNodeWithItsNeighbourAtTheMidpoints) {
   EXPECT_NE(a.between[0].worst_error_m, b.between[0].worst_error_m);
 }
 
+// J (tune.h): worst plus mean error in mm, and penalties for seating, unseated cycles, the
+// opening and closing durations beyond 14 ms (the requirement is 15 ms) and failed runs.
+TEST(TuningObjectiveTest, PenalisesSlowEventsBeyondTheMargin) {
+  TunedPointResult a;
+  a.ran = true;
+  a.worst_error_m = 0.4e-3;
+  a.mean_error_m = 0.3e-3;
+  a.worst_seating_m_s = 0.3;
+  a.worst_opening_duration_s = 10e-3;
+  a.worst_closing_duration_s = 11e-3;
+  a.settled_cycles = 10;
+  TunedPointResult b = a;
+  b.worst_error_m = 0.2e-3;
+  b.mean_error_m = 0.1e-3;
+  EXPECT_NEAR(TuningObjective({a, b}), 0.4 + 0.2, 1e-12);  // max worst + mean of means
+  TunedPointResult slow = a;
+  slow.worst_closing_duration_s = 30e-3;  // a valve creeping onto its seat
+  EXPECT_NEAR(TuningObjective({slow}), 0.4 + 0.3 + 0.2 * 16.0, 1e-9);
+  slow.worst_closing_duration_s = 14e-3;  // within the margin: no penalty
+  EXPECT_NEAR(TuningObjective({slow}), 0.7, 1e-12);
+  TunedPointResult never = a;
+  never.worst_opening_duration_s = NAN;  // never opened: as if 28 ms
+  EXPECT_NEAR(TuningObjective({never}), 0.7 + 0.2 * 14.0, 1e-9);
+  TunedPointResult seat = a;
+  seat.worst_seating_m_s = 0.55;
+  seat.cycles_unseated = 5;
+  EXPECT_NEAR(TuningObjective({seat}), 0.7 + 20.0 * 0.1 + 2.0 * 0.5, 1e-9);
+  TunedPointResult failed;
+  EXPECT_NEAR(TuningObjective({a, failed}), 0.4 + 0.3 / 2.0 + 100.0, 1e-9);
+}
+
 TEST(TuneYamlTest, TunedControllerSectionReplacesTheTable) {
   ConfigSource base;
   base.name = "c.yaml";
