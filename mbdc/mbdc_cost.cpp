@@ -349,15 +349,7 @@ template <int kNp, int kNt, bool kClamp>
     const TankCodeTerms<V> row{Broadcast<4>(t.velocity[ct]), Broadcast<4>(t.cross_flow[ct]), V{},
                                Broadcast<4>(t.switching[ct])};
     for (int v = 0; v < kVectors; ++v) {
-      V j;
-      if constexpr (kClamp) {
-        j = CodeCost<false>(row, u[v], x[v], V{}, s[v]);
-      } else {
-        // CodeCost<false>() without the clamp at 0 (flows_nonnegative), same operations else.
-        const V e = row.a - u[v];
-        const V cross = x[v] < row.x ? x[v] : row.x;
-        j = (e * e + cross * cross) + (s[v] + row.s);
-      }
+      const V j = CodeCost<false, kClamp>(row, u[v], x[v], V{}, s[v]);
       StoreVector<V>(jb + ct * kNp + 4 * v, j);
       m[v] = j < m[v] ? j : m[v];
     }

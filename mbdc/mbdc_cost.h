@@ -62,13 +62,15 @@ struct CodeCostParts {
 
 // J of (c_P, c_T) from the supply terms u, x, z, s of c_P and the tank terms of c_T. Without
 // kPressure the pressure term is left out (it is 0 when w_p = 0, and J is then bit-equal).
-template <bool kPressure, class T>
+// Without kClampCross the cross-flow term's clamp at 0 is left out: bit-equal where no flow is
+// negative or NaN (the fused search checks that per step).
+template <bool kPressure, bool kClampCross = true, class T>
 [[gnu::always_inline]] inline T CodeCost(const TankCodeTerms<T>& tank, T u, T x, T z, T s,
                                          CodeCostParts<T>* parts = nullptr) {
   const T e = tank.a - u;
   const T velocity = e * e;
   T m = x < tank.x ? x : tank.x;
-  m = m > T{} ? m : T{};
+  if constexpr (kClampCross) m = m > T{} ? m : T{};
   const T cross_flow = m * m;
   T j = velocity + cross_flow;
   T pressure{};
