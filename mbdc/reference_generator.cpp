@@ -132,7 +132,7 @@ void ReferenceGenerator::Sample(double theta_deg, double rpm, ReferenceSample* o
 
 void ReferenceGenerator::SampleAtTime(double t_s, const CrankClock& clock,
                                       ReferenceSample* out) const {
-  Sample(clock.theta0_deg + CrankRateDegPerS(clock.rpm) * t_s, clock.rpm, out);
+  Sample(AngleAtTime(t_s, clock), clock.rpm, out);
 }
 
 }  // namespace digihyd

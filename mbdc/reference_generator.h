@@ -47,6 +47,11 @@ class ReferenceGenerator {
   void Sample(double theta_deg, double rpm, ReferenceSample* out) const;
   // Same at time t of a constant-speed crank clock.
   void SampleAtTime(double t_s, const CrankClock& clock, ReferenceSample* out) const;
+  // The tracking target alone at time t (SampleAtTime's target_m: the lift profile at the
+  // clock's angle, without the advanced reference, its derivatives and the blend).
+  double TargetAtTime(double t_s, const CrankClock& clock) const {
+    return profile_.Sample(AngleAtTime(t_s, clock)).lift_m;
+  }
 
   // Blend weight w(theta) of the closing advance and its derivatives per degree (exposed for
   // tests and traces).
@@ -54,6 +59,10 @@ class ReferenceGenerator {
                    double* d2w_ddeg2) const;
 
  private:
+  static double AngleAtTime(double t_s, const CrankClock& clock) {
+    return clock.theta0_deg + CrankRateDegPerS(clock.rpm) * t_s;
+  }
+
   LiftProfile profile_;
   ReferenceAdvance advance_;
   // Event angles made increasing from open_start (unwrapped, degrees).

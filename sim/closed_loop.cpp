@@ -250,9 +250,7 @@ class Runner final : public StepObserver {
     // The target only (the lift profile at the crank angle, as ReferenceGenerator::SampleAtTime
     // gives it), except on a control instant, whose control step takes the full sample.
     const double target_m =
-        t == next_control_s_
-            ? ReferenceAt(t).target_m
-            : refgen_.profile().Sample(clock_.theta0_deg + CrankRateDegPerS(clock_.rpm) * t).lift_m;
+        t == next_control_s_ ? ReferenceAt(t).target_m : refgen_.TargetAtTime(t, clock_);
     CycleSample s;
     s.t_s = t;
     s.theta_deg = clock_.AngleDeg(t);
