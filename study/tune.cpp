@@ -78,16 +78,35 @@ struct Node {
   AdaptiveGainRow start;
   std::vector<OperatingPoint> points;
   std::string id;
-  // between_points: the midpoints, judged with `table` (complete, start values) whose row
-  // `row` is the candidate.
+  // between_points: the midpoints, judged with `table` (complete, start values; one for every
+  // node) whose row `row` is the candidate.
   std::vector<OperatingPoint> between;
-  std::vector<AdaptiveGainRow> table;
+  std::shared_ptr<const std::vector<AdaptiveGainRow>> table;
   std::size_t row = 0;
+
+  // The tuning set: the node's points, then the midpoints.
+  std::vector<OperatingPoint> AllPoints() const {
+    std::vector<OperatingPoint> all = points;
+    all.insert(all.end(), between.begin(), between.end());
+    return all;
+  }
+  // The schedule override of a run at `gains`: a constant table, or with midpoints the whole
+  // table with the node's row at `gains`.
+  ConfigOverride Schedule(const ModelBasedGains& gains) const;
 };
 
 std::string NodeId(const AdaptiveGainRow& r) {
   return fmt::format("node lift_mm={},rpm={},dp_evo_mpa={}", r.lift_m * 1e3, r.rpm,
                      r.dp_evo_pa * 1e-6);
+}
+
+ConfigOverride Node::Schedule(const ModelBasedGains& gains) const {
+  AdaptiveGainRow r = start;
+  r.gains = gains;
+  if (between.empty()) return ScheduleOverride(r);
+  std::vector<AdaptiveGainRow> rows = *table;
+  rows[row] = r;
+  return ScheduleOverride(rows);
 }
 
 // One evaluation of a node's gains: every point of its tuning set.
@@ -143,18 +162,9 @@ Evaluation Evaluate(const Node& node, const Gains& gains, const StudyJob& job,
   SimulationJobOptions sim;
   sim.recorded_cycles = o.settled_cycles;
   sim.metrics = EnvelopeCycleMetrics();
-  AdaptiveGainRow row = node.start;
-  row.gains = GainsFromArray(gains);
-  ConfigOverride schedule = ScheduleOverride(row);
-  if (!node.between.empty()) {
-    std::vector<AdaptiveGainRow> table = node.table;
-    table[node.row] = row;
-    schedule = ScheduleOverride(table);
-  }
+  const ConfigOverride schedule = node.Schedule(GainsFromArray(gains));
   Evaluation ev;
-  std::vector<OperatingPoint> points = node.points;
-  points.insert(points.end(), node.between.begin(), node.between.end());
-  for (const OperatingPoint& point : points) {
+  for (const OperatingPoint& point : node.AllPoints()) {
     StudyJob pj;
     pj.id = PointId(point);
     pj.base = job.base;
@@ -353,7 +363,7 @@ void AddBetweenPoints(const AdaptiveGainTable& start_table, const std::vector<do
   const std::vector<double> lift = AxisUnion(start_table.lifts_m(), lifts_m);
   const std::vector<double> rpm = AxisUnion(start_table.rpms(), rpms);
   const std::vector<double> dp = AxisUnion(start_table.dp_evos_pa(), dps_pa);
-  std::vector<AdaptiveGainRow> table;
+  auto table = std::make_shared<std::vector<AdaptiveGainRow>>();
   for (double l : lift) {
     for (double r : rpm) {
       for (double d : dp) {
@@ -362,16 +372,16 @@ void AddBetweenPoints(const AdaptiveGainTable& start_table, const std::vector<do
         row.rpm = r;
         row.dp_evo_pa = d;
         start_table.Lookup(l, r, d, &row.gains);
-        table.push_back(row);
+        table->push_back(row);
       }
     }
   }
   for (Node& n : *nodes) {
     if (n.points.empty()) continue;
     n.table = table;
-    for (std::size_t i = 0; i < table.size(); ++i) {
-      if (table[i].lift_m == n.start.lift_m && table[i].rpm == n.start.rpm &&
-          table[i].dp_evo_pa == n.start.dp_evo_pa) {
+    for (std::size_t i = 0; i < table->size(); ++i) {
+      const AdaptiveGainRow& r = (*table)[i];
+      if (r.lift_m == n.start.lift_m && r.rpm == n.start.rpm && r.dp_evo_pa == n.start.dp_evo_pa) {
         n.row = i;
       }
     }
@@ -498,14 +508,11 @@ TuneResult TuneGains(const std::shared_ptr<const ConfigSource>& base,
     job.base = stripped;
     job.overrides = overrides;
     job.cycles = o.cycles;
-    std::vector<OperatingPoint> points = nodes[i].points;
-    points.insert(points.end(), nodes[i].between.begin(), nodes[i].between.end());
-    for (const OperatingPoint& p : points) {
+    for (const OperatingPoint& p : nodes[i].AllPoints()) {
       job.cost_hint += o.budget * SimulationCostHint(o.cycles, p.rpm);
       StudyJob check = job;
       check.point = p;
-      check.overrides.push_back(nodes[i].between.empty() ? ScheduleOverride(nodes[i].start)
-                                                         : ScheduleOverride(nodes[i].table));
+      check.overrides.push_back(nodes[i].Schedule(nodes[i].start.gains));
       try {
         BuildJobConfig(check);  // every point's configuration is valid before anything runs
       } catch (const InputError& e) {
