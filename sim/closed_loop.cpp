@@ -380,15 +380,11 @@ class Runner final : public StepObserver {
     controller_->Step(m, ref, cmd);
     if (supervisor_ != nullptr) LogSupervisorEvents();
     if (banks_) {
-      // An unchanged code commands no valve (ApplyCode would leave the state as it is).
-      if (cmd->supply_code != supply_state_.code &&
-          supply_->ApplyCode(cmd->supply_code, t, &supply_state_) > 0) {
+      // A valve that switched ends the bank's rest (an unchanged code switches none).
+      if (supply_->ApplyCode(cmd->supply_code, t, &supply_state_) > 0) {
         supply_rest_.at_rest = false;
       }
-      if (cmd->tank_code != tank_state_.code &&
-          tank_->ApplyCode(cmd->tank_code, t, &tank_state_) > 0) {
-        tank_rest_.at_rest = false;
-      }
+      if (tank_->ApplyCode(cmd->tank_code, t, &tank_state_) > 0) tank_rest_.at_rest = false;
       const std::uint32_t full_p = supply_->code_count() - 1;
       const std::uint32_t full_t = tank_->code_count() - 1;
       flow_limited_ = cmd->supply_code == full_p || cmd->tank_code == full_t;
