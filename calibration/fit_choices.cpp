@@ -4,6 +4,7 @@
 #include <thread>
 
 #include "core/config.h"
+#include "core/named_choice.h"
 
 namespace digihyd {
 namespace {
@@ -21,34 +22,19 @@ std::string NameOf(const std::string& argument, ChoiceSpelling spelling) {
 FitOptions FitOptionsFromChoices(const FitChoices& c, ChoiceSpelling spelling) {
   auto named = [spelling](const char* argument) { return NameOf(argument, spelling); };
   FitOptions fo;
-  if (c.loss == "huber") {
-    fo.loss = FitLoss::kHuber;
-  } else if (c.loss == "cauchy") {
-    fo.loss = FitLoss::kCauchy;
-  } else if (c.loss == "none") {
-    fo.loss = FitLoss::kNone;
-  } else {
-    throw InputError("fit: " + named("loss") + " must be huber, cauchy or none, got '" + c.loss +
-                     "'");
-  }
+  fo.loss = NamedChoice<FitLoss>(
+      "fit: " + named("loss"), c.loss,
+      {{"huber", FitLoss::kHuber}, {"cauchy", FitLoss::kCauchy}, {"none", FitLoss::kNone}});
   fo.loss_scale = c.loss_scale;
   fo.fit_dead_volume = c.fit_dead_volume;
   fo.fit_transition_pressure = c.fit_transition_pressure;
   fo.fit_sensor_lag = !c.ideal_sensor;
   using Shape = FitOptions::OpeningShape;
-  if (c.opening_shape == "select") {
-    fo.opening_shape = Shape::kSelect;
-  } else if (c.opening_shape == "linear") {
-    fo.opening_shape = Shape::kLinear;
-  } else if (c.opening_shape == "smooth") {
-    fo.opening_shape = Shape::kSmooth;
-  } else if (c.opening_shape == "configured") {
-    fo.opening_shape = Shape::kConfigured;
-  } else {
-    throw InputError("fit: " + named("opening_shape") +
-                     " must be select, linear, smooth or configured, got '" + c.opening_shape +
-                     "'");
-  }
+  fo.opening_shape = NamedChoice<Shape>("fit: " + named("opening_shape"), c.opening_shape,
+                                        {{"select", Shape::kSelect},
+                                         {"linear", Shape::kLinear},
+                                         {"smooth", Shape::kSmooth},
+                                         {"configured", Shape::kConfigured}});
   fo.output_error = !c.equation_error_only;
   if (c.threads < 0) {
     throw InputError("fit: " + named("threads") + " must be >= 0 (0: every core), got " +

@@ -12,6 +12,7 @@
 #include "calibration/rig_log.h"
 #include "calibration/rig_log_synthesis.h"
 #include "core/config.h"
+#include "core/named_choice.h"
 #include "core/units.h"
 #include "sim/run_config.h"
 
@@ -19,16 +20,10 @@ namespace digihyd {
 
 int RunRigLog(const RigLogOptions& o) {
   RigLogSynthesisOptions so;
-  if (o.excitation == "pulses") {
-    so.excitation = RigExcitation::kPulses;
-  } else if (o.excitation == "tracking") {
-    so.excitation = RigExcitation::kTracking;
-  } else if (o.excitation == "both") {
-    so.excitation = RigExcitation::kBoth;
-  } else {
-    throw InputError("rig-log: --excitation must be pulses, tracking or both, got '" +
-                     o.excitation + "'");
-  }
+  so.excitation = NamedChoice<RigExcitation>("rig-log: --excitation", o.excitation,
+                                             {{"pulses", RigExcitation::kPulses},
+                                              {"tracking", RigExcitation::kTracking},
+                                              {"both", RigExcitation::kBoth}});
   if (!(o.noise_level >= 0.0) || o.noise_level > 100.0) {
     throw InputError("rig-log: --noise must be in [0, 100] (1 = 1 um, 20 kPa)");
   }
