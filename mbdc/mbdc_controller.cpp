@@ -77,8 +77,6 @@ void OrificeGPair(double dp_supply, double dp_tank, double dp_t, double* g_suppl
 #endif
 }
 
-bool IsStuck(ValveFault f) { return f == ValveFault::kStuckClosed || f == ValveFault::kStuckOpen; }
-
 }  // namespace
 
 std::string_view MbdcSearchName(MbdcSearch search) {
@@ -198,13 +196,8 @@ void MbdcController::RefreshFaultData() {
   for (std::uint32_t c = 0; c < (1u << n_t_); ++c) {
     k_sum_nonnegative_ = k_sum_nonnegative_ && std::isfinite(k_sum_t_[c]) && k_sum_t_[c] >= 0.0;
   }
-  stuck_p_ = stuck_t_ = 0;
-  for (int i = 0; i < n_p_; ++i) {
-    if (IsStuck(state_p_.valves[i].fault)) stuck_p_ |= 1u << i;
-  }
-  for (int i = 0; i < n_t_; ++i) {
-    if (IsStuck(state_t_.valves[i].fault)) stuck_t_ |= 1u << i;
-  }
+  stuck_p_ = bank_p_.StuckValves(state_p_);
+  stuck_t_ = bank_t_.StuckValves(state_t_);
   paths_p_.Rebuild(bank_p_, state_p_);
   paths_t_.Rebuild(bank_t_, state_t_);
 }

@@ -385,9 +385,12 @@ class Runner final : public StepObserver {
         supply_rest_.at_rest = false;
       }
       if (tank_->ApplyCode(cmd->tank_code, t, &tank_state_) > 0) tank_rest_.at_rest = false;
+      // Flow-limited: every valve of an edge that a command can move is commanded open (a
+      // stuck valve passes what it passes whatever the command).
       const std::uint32_t full_p = supply_->code_count() - 1;
       const std::uint32_t full_t = tank_->code_count() - 1;
-      flow_limited_ = cmd->supply_code == full_p || cmd->tank_code == full_t;
+      flow_limited_ = (cmd->supply_code | supply_->StuckValves(supply_state_)) == full_p ||
+                      (cmd->tank_code | tank_->StuckValves(tank_state_)) == full_t;
     } else {
       u->spool_demand = cmd->spool_demand;
       flow_limited_ = std::abs(cmd->spool_demand) >= 0.999;

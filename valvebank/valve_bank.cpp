@@ -141,6 +141,15 @@ std::uint64_t ValveBank::TotalSwitchCount(const ValveBankState& state) const {
   return total;
 }
 
+std::uint32_t ValveBank::StuckValves(const ValveBankState& state) const {
+  std::uint32_t stuck = 0;
+  for (int i = 0; i < valve_count(); ++i) {
+    const ValveFault f = state.valves[i].fault;
+    if (f == ValveFault::kStuckClosed || f == ValveFault::kStuckOpen) stuck |= 1u << i;
+  }
+  return stuck;
+}
+
 void ValveBank::TableCoefficients(const ValveBankState& state,
                                   std::array<double, kMaxBankValves>* k_open,
                                   std::array<double, kMaxBankValves>* k_closed) const {

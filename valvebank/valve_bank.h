@@ -95,6 +95,9 @@ class ValveBank {
   double NextScheduledFaultTime(const ValveBankState& state) const;
 
   std::uint64_t TotalSwitchCount(const ValveBankState& state) const;
+  // Bit i set for each valve stuck closed or stuck open in `state`: valves a command cannot
+  // move.
+  std::uint32_t StuckValves(const ValveBankState& state) const;
 
   // Table of the healthy bank (built at construction).
   const FlowStateTable& healthy_table() const { return healthy_table_; }

@@ -96,6 +96,24 @@ TEST(SizingStudyTest, BankThatCannotOpenIsAFailingPointNotACrash) {
   EXPECT_TRUE(p.worst_flow_limited);  // every supply valve open at the peak
 }
 
+// The same bank with its larger supply valve stuck closed: the controller opens the one valve
+// left, and a peak with every valve that can move open is flow-limited (it was reported
+// controller-limited, as if the stuck valve could still have been opened).
+TEST(SizingStudyTest, PeakWithEveryWorkingValveOpenIsFlowLimitedUnderAFault) {
+  const SizingSettings s =
+      Settings({OperatingPoint{17, 900, 2.8, 22}}, FaultSet::kStuckClosed, 3, 2);
+  const BankCandidate tiny{{0.1, 0.2}, {4.5, 9, 18}};
+  const std::vector<StudyJob> jobs = CandidateJobs(s, tiny);
+  ASSERT_EQ(jobs.size(), 6u);
+  ASSERT_NE(jobs[2].id.find("P2 stuck closed"), std::string::npos);
+  const nlohmann::json result = SizingJobFunction(2)(jobs[2], JobContext{});
+  ASSERT_EQ(result.at("per_cycle").size(), 2u);
+  for (const nlohmann::json& cycle : result.at("per_cycle")) {
+    EXPECT_GT(cycle.at("max_abs_tracking_error_m").get<double>(), 2e-3);
+    EXPECT_TRUE(cycle.at("flow_limited").get<bool>());
+  }
+}
+
 TEST(SizingStudyTest, FailedRunRanksWorstAndRankingIsLexicographic) {
   const SizingSettings s = Settings({OperatingPoint{}}, FaultSet::kNone, 3, 2);
   const BankCandidate c{{2.5}, {4.5}};

@@ -190,6 +190,18 @@ TEST(ValveBankTest, FaultsChangeTheEdgeAndTheFaultyTable) {
   EXPECT_THROW(bank.SetFault(3, ValveFault::kStuckOpen, 1.0, 0.0, &s), std::out_of_range);
 }
 
+TEST(ValveBankTest, StuckValvesAreTheOnesACommandCannotMove) {
+  const ValveBank bank(BinaryBank(3));
+  ValveBankState s = bank.InitialState();
+  EXPECT_EQ(bank.StuckValves(s), 0u);
+  bank.SetFault(0, ValveFault::kStuckOpen, 1.0, 0.0, &s);
+  bank.SetFault(1, ValveFault::kDegraded, 0.5, 0.0, &s);  // degraded still moves
+  bank.SetFault(2, ValveFault::kStuckClosed, 1.0, 0.0, &s);
+  EXPECT_EQ(bank.StuckValves(s), 0b101u);
+  bank.SetFault(0, ValveFault::kHealthy, 1.0, 0.01, &s);
+  EXPECT_EQ(bank.StuckValves(s), 0b100u);
+}
+
 TEST(ValveBankTest, PerStepFunctionsAllocateNothing) {
   ValveBankParams p = BinaryBank(8);
   p.scheduled_faults = {{3, ValveFault::kStuckClosed, 1.0, 1e-3}};
