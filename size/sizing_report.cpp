@@ -226,6 +226,8 @@ std::string ParetoScript(const std::vector<CandidateScore>& ranking, int best,
                    GnuplotQuote(title));
   s += "set xlabel 'pump energy per cycle [J]'\nset ylabel 'worst-case max |e| [mm]' noenhanced\n"
        "set grid\nset key top right\n";
+  // From 0, so that the 0.5 mm requirement line shows also when every candidate misses it.
+  s += "set yrange [0:*]\n";
   s += "$all << EOD\n";
   for (const CandidateScore& c : ranking) {
     if (std::isfinite(c.worst_case_error_m) && std::isfinite(c.pump_energy_j)) {
@@ -248,7 +250,7 @@ std::string ParetoScript(const std::vector<CandidateScore>& ranking, int best,
   s += "plot $all using 1:2 with points pt 7 ps 0.8 lc rgb '#888888' title 'candidates', "
        "$front using 1:2 with linespoints pt 7 lw 2 lc rgb '#1f77b4' title 'Pareto front', "
        "$best using 1:2 with points pt 9 ps 2 lc rgb '#d62728' title 'best', "
-       "$best using 1:2:3 with labels offset 0,1.2 font ',8' notitle noenhanced, "
+       "$best using 1:2:3 with labels left offset 1.5,-0.8 font ',8' notitle noenhanced, "
        "0.5 with lines dt 2 lc rgb '#2ca02c' title '0.5 mm requirement'\n";
   return s;
 }
