@@ -78,8 +78,16 @@ int RunSimulate(const SimulateOptions& o) {
     }
     fmt::print("  contact losses        {} ({})\n", m.contact_loss_count,
                Ms(m.contact_loss_duration_s));
-    fmt::print("  pump energy           {:.1f} J   (balance residual {:.3f} %)\n",
-               c.energy.balance.pump_j, 100.0 * c.energy.balance.relative_residual);
+    const EnergyBalance& balance = c.energy.balance;
+    if (std::abs(balance.pump_j) >= 1.0) {
+      fmt::print("  pump energy           {:.1f} J   (balance residual {:.3f} %)\n", balance.pump_j,
+                 100.0 * balance.relative_residual);
+    } else {
+      // A cycle without pump work (the valve held shut after a shutdown): a share of ~0 J
+      // says nothing, the residual itself does.
+      fmt::print("  pump energy           {:.1f} J   (balance residual {:.4f} J)\n", balance.pump_j,
+                 balance.residual_j);
+    }
     for (const EventEnergy* e : {&c.events.opening, &c.events.closing}) {
       const bool open = e == &c.events.opening;
       const std::string b_edges =

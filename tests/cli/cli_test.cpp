@@ -112,6 +112,21 @@ TEST_F(CliTest, DivergenceNamesTimeCrankAngleAndState) {
   EXPECT_FALSE(fs::exists(out));
 }
 
+// After the supervisor's fast shutdown the valve is held shut: the last cycle draws no pump
+// energy, and its balance is shown as a residual in joules, not as a share of ~0 J (which read
+// 38078 %).
+TEST_F(CliTest, ACycleWithoutPumpEnergyShowsItsResidualInJoules) {
+  const Result r = Run("simulate --config " + Config("w20-exhaust-3p3-faults.yaml") +
+                       " --cycles 4 --out " + (dir_ / "o").string());
+  ASSERT_EQ(r.status, 0) << r.err;
+  ASSERT_NE(r.out.find("fast_shutdown"), std::string::npos) << r.out;
+  const std::size_t at = r.out.find("pump energy           0.0 J   (balance residual ");
+  ASSERT_NE(at, std::string::npos) << r.out;
+  const std::string line = r.out.substr(at, r.out.find('\n', at) - at);
+  EXPECT_NE(line.find(" J)"), std::string::npos) << line;
+  EXPECT_EQ(line.find('%'), std::string::npos) << line;
+}
+
 TEST_F(CliTest, SimulateWritesTraceSummaryAndJson) {
   const fs::path out = dir_ / "out";
   const Result r = Run("simulate --config " + Config("w20-exhaust-p.yaml") +
