@@ -389,8 +389,8 @@ class Runner final : public StepObserver {
       // stuck valve passes what it passes whatever the command).
       const std::uint32_t full_p = supply_->code_count() - 1;
       const std::uint32_t full_t = tank_->code_count() - 1;
-      flow_limited_ = (cmd->supply_code | supply_->StuckValves(supply_state_)) == full_p ||
-                      (cmd->tank_code | tank_->StuckValves(tank_state_)) == full_t;
+      flow_limited_ =
+          (cmd->supply_code | supply_stuck_) == full_p || (cmd->tank_code | tank_stuck_) == full_t;
     } else {
       u->spool_demand = cmd->spool_demand;
       flow_limited_ = std::abs(cmd->spool_demand) >= 0.999;
@@ -415,6 +415,7 @@ class Runner final : public StepObserver {
         (supply ? *supply_ : *tank_)
             .SetFault(f.valve, vf, 1.0, t, supply ? &supply_state_ : &tank_state_);
         (supply ? supply_rest_ : tank_rest_).at_rest = false;
+        RefreshStuckValves();
         if (f.told) controller_->OnValveFault(f.edge, f.valve, vf, 1.0);
         detail += fmt::format(": {} valve {} ({})", supply ? "supply" : "tank", f.valve + 1,
                               f.told ? "controller told" : "controller not told");
@@ -442,12 +443,18 @@ class Runner final : public StepObserver {
     supervisor_->ClearEvents();
   }
 
+  void RefreshStuckValves() {
+    supply_stuck_ = supply_->StuckValves(supply_state_);
+    tank_stuck_ = tank_->StuckValves(tank_state_);
+  }
+
   void ApplyFaults(double t, RunResult* r) {
     auto apply = [&](const ValveBank& bank, ValveBankState* st, BankRest* rest, ValveEdge edge,
                      const char* nm) {
       const int before = st->next_scheduled_fault;
       if (!bank.ApplyScheduledFaults(t, st)) return;
       rest->at_rest = false;
+      RefreshStuckValves();
       for (int i = before; i < st->next_scheduled_fault; ++i) {
         const ScheduledValveFault& f = bank.fault_schedule()[i];
         controller_->OnValveFault(edge, f.valve, f.kind, f.factor);
@@ -620,6 +627,8 @@ class Runner final : public StepObserver {
   std::optional<CycleMetricsRecorder> metrics_;
   std::vector<std::string> trace_names_;
   bool flow_limited_ = false;
+  // The banks' stuck valves (ValveBank::StuckValves), refreshed where a fault starts or ends.
+  std::uint32_t supply_stuck_ = 0, tank_stuck_ = 0;
   int contact_losses_logged_ = 0;
   RunVariability variability_;  // sensor noise, load and supply variation (sim/variability.h)
   EventEnergyMeter event_meter_;
