@@ -150,9 +150,11 @@ TEST(RigLogSynthesisTest, SensorNoiseQuantizationAndGlitchesHaveTheRequestedStat
       ++ny;
     }
   }
-  EXPECT_NEAR(sum / n, 0.0, 3e3);
-  EXPECT_NEAR(std::sqrt(sum_sq / n), o.noise.pressure_sigma_pa, 0.1 * o.noise.pressure_sigma_pa);
-  EXPECT_NEAR(std::sqrt(y_sq / ny), o.noise.position_sigma_m, 0.15 * o.noise.position_sigma_m);
+  const double samples = static_cast<double>(n), kept = static_cast<double>(ny);
+  EXPECT_NEAR(sum / samples, 0.0, 3e3);
+  EXPECT_NEAR(std::sqrt(sum_sq / samples), o.noise.pressure_sigma_pa,
+              0.1 * o.noise.pressure_sigma_pa);
+  EXPECT_NEAR(std::sqrt(y_sq / kept), o.noise.position_sigma_m, 0.15 * o.noise.position_sigma_m);
   EXPECT_GT(noisy.pressure_spikes, 0u);
   EXPECT_GT(noisy.position_dropouts, 0u);
   EXPECT_LE(big, noisy.pressure_spikes);
