@@ -36,7 +36,7 @@ struct CycleSample {
   double piston_curve_m = 0.0;
   bool valve_seated = true;
   bool yoke_contact = true;
-  bool flow_limited = false;  // every valve of the active edge open / spool saturated
+  bool flow_limited = false;  // every valve of the active edge open or stuck / spool saturated
 };
 
 // The closed phase after one event (metrics.md "Seated between events").
