@@ -165,7 +165,7 @@ void BankOpeningPaths::Update(const ValveBank& bank, const ValveBankState& state
 void BankOpeningPaths::RebuildValve(const ValveBank& bank, const ValveBankState& state, int i) {
   const OnOffValveState& s = state.valves[i];
   k_[i] = bank.valve(i).FlowCoefficient(s);
-  if (s.fault == ValveFault::kStuckClosed || s.fault == ValveFault::kStuckOpen) {
+  if (IsStuck(s.fault)) {
     // Constant opening: knots at 0 describe it for any window.
     const double x = s.fault == ValveFault::kStuckOpen ? 1.0 : 0.0;
     t0_[i] = t1_[i] = t2_[i] = t3_[i] = 0.0;
@@ -219,7 +219,7 @@ void BankOpeningPaths::ApplyCode(const ValveBank& bank, std::uint32_t code, doub
     const bool open = ((code >> i) & 1u) != 0;
     const OnOffValve& valve = bank.valve(i);
     OnOffValveState& s = state->valves[i];
-    if (!linear_ || s.fault == ValveFault::kStuckClosed || s.fault == ValveFault::kStuckOpen) {
+    if (!linear_ || IsStuck(s.fault)) {
       valve.Command(open, t, &s);
       RebuildValve(bank, *state, i);
       continue;

@@ -7,6 +7,7 @@
 #include <fmt/format.h>
 
 #include "core/config.h"
+#include "core/named_choice.h"
 #include "sim/closed_loop.h"
 #include "sim/requirements.h"
 #include "size/gain_rule.h"
@@ -77,10 +78,10 @@ PointScore ScorePoint(const StudyJob& job, const std::string& scenario,
 }  // namespace
 
 FaultSet ParseFaultSet(const std::string& name) {
-  if (name == "none") return FaultSet::kNone;
-  if (name == "stuck-closed") return FaultSet::kStuckClosed;
-  if (name == "all") return FaultSet::kAll;
-  throw InputError(fmt::format("--faults '{}': expected none, stuck-closed or all", name));
+  return NamedChoice<FaultSet>("--faults", name,
+                               {{"none", FaultSet::kNone},
+                                {"stuck-closed", FaultSet::kStuckClosed},
+                                {"all", FaultSet::kAll}});
 }
 
 std::vector<FaultScenario> FaultScenarios(FaultSet set, int supply_valves, int tank_valves) {

@@ -140,7 +140,7 @@ double OnOffValve::LeakageConductance(double t, const OnOffValveState& s) const 
 }
 
 double OnOffValve::NextKinkTime(double t, const OnOffValveState& s) const {
-  if (s.fault == ValveFault::kStuckClosed || s.fault == ValveFault::kStuckOpen) return kInf;
+  if (IsStuck(s.fault)) return kInf;
   double next = kInf;
   auto consider = [&](double tk) {
     if (tk > t) next = std::min(next, tk);

@@ -40,6 +40,11 @@ enum class ValveFault { kHealthy, kStuckClosed, kStuckOpen, kDegraded };
 
 std::string_view ValveFaultName(ValveFault fault);  // "healthy", "stuck_closed", ...
 
+// Stuck closed or stuck open: a valve no command moves.
+inline bool IsStuck(ValveFault fault) {
+  return fault == ValveFault::kStuckClosed || fault == ValveFault::kStuckOpen;
+}
+
 struct OnOffValveParams {
   double rating_m3s = units::Lpm(2.5);    // Q_N
   double rating_dp_pa = units::MPa(0.5);  // dp_N

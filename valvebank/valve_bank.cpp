@@ -144,8 +144,7 @@ std::uint64_t ValveBank::TotalSwitchCount(const ValveBankState& state) const {
 std::uint32_t ValveBank::StuckValves(const ValveBankState& state) const {
   std::uint32_t stuck = 0;
   for (int i = 0; i < valve_count(); ++i) {
-    const ValveFault f = state.valves[i].fault;
-    if (f == ValveFault::kStuckClosed || f == ValveFault::kStuckOpen) stuck |= 1u << i;
+    if (IsStuck(state.valves[i].fault)) stuck |= 1u << i;
   }
   return stuck;
 }
