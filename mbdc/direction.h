@@ -9,7 +9,15 @@
 namespace digihyd {
 
 inline bool ReferenceFalling(ProfilePhase phase) {
-  return phase == ProfilePhase::kClosing || phase == ProfilePhase::kClosed;
+  // kClosed = 0b00 and kClosing = 0b11 are the phases whose two bits are equal: one
+  // expression, no branch (GCC branches on the two compares; the controllers' step calls this
+  // every period).
+  static_assert(static_cast<int>(ProfilePhase::kClosed) == 0 &&
+                static_cast<int>(ProfilePhase::kOpening) == 1 &&
+                static_cast<int>(ProfilePhase::kDwell) == 2 &&
+                static_cast<int>(ProfilePhase::kClosing) == 3);
+  const unsigned bits = static_cast<unsigned>(phase);
+  return ((bits ^ (bits >> 1)) & 1u) == 0;
 }
 
 }  // namespace digihyd

@@ -234,8 +234,8 @@ void MbdcController::SetSettledCode(std::uint32_t supply_code, std::uint32_t tan
 void MbdcController::ApplyToModel(std::uint32_t cp, std::uint32_t ct, double t_apply) {
   // ValveBank::ApplyCode for the valves whose command changes (the others ignore an unchanged
   // command), and their issued-flow paths.
-  paths_p_.ApplyCode(bank_p_, cp, t_apply, &state_p_);
-  paths_t_.ApplyCode(bank_t_, ct, t_apply, &state_t_);
+  BankOpeningPaths::ApplyCodes(bank_p_, cp, &state_p_, &paths_p_, bank_t_, ct, &state_t_, &paths_t_,
+                               t_apply);
 }
 
 double MbdcController::IssuedMeanConductance(ValveEdge edge, double a, double b) const {
@@ -628,8 +628,9 @@ void MbdcController::Step(const Measurements& m, const ReferenceSample& ref, Val
   out->tank_code = ct;
 }
 
-void MbdcController::FusedExhaustive(double v_req, double g_p, double g_t, std::uint32_t* cp,
-                                     std::uint32_t* ct) {
+[[gnu::always_inline]] inline void MbdcController::FusedExhaustive(double v_req, double g_p,
+                                                                   double g_t, std::uint32_t* cp,
+                                                                   std::uint32_t* ct) {
   // Prepare() and Exhaustive() for the settled prediction with every bit free: the same terms
   // (the tables' K_sum times g), the same J and the same code.
   Scratch& s = s_;

@@ -60,7 +60,17 @@ template <int kLanes>
   if constexpr (kLanes == 2) {
     return typename LanesOf<2>::type{x, x};
   } else if constexpr (kLanes == 4) {
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+    // (Only ever inlined into the AVX2 kernels.) GCC 12 builds a broadcast of a register from
+    // lane shuffles (vunpcklpd, vinsertf128) and one of adjacent loads as a vector load and
+    // vpermpd, all on the shuffle unit: a 3+3 step spent 15 ns of its 128 there (BM_MbdcStep).
+    // Clang emits the one vbroadcastsd by itself.
+    typename LanesOf<4>::type v;
+    asm("vbroadcastsd %1, %0" : "=x"(v) : "xm"(x));
+    return v;
+#else
     return typename LanesOf<4>::type{x, x, x, x};
+#endif
   } else {
     return typename LanesOf<8>::type{x, x, x, x, x, x, x, x};
   }

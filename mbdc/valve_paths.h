@@ -35,6 +35,11 @@ class BankOpeningPaths {
   // valve not stuck the command's switching law (valvebank/valve_switching.h) runs inline and
   // the path is built from what it leaves.
   void ApplyCode(const ValveBank& bank, std::uint32_t code, double t, ValveBankState* state);
+  // ApplyCode() of a supply and a tank edge at the same t, in one pass over both edges'
+  // changed valves (bit-equal to the two calls).
+  static void ApplyCodes(const ValveBank& bank_p, std::uint32_t code_p, ValveBankState* state_p,
+                         BankOpeningPaths* paths_p, const ValveBank& bank_t, std::uint32_t code_t,
+                         ValveBankState* state_t, BankOpeningPaths* paths_t, double t);
   // K_mean(a, b) [m^3/s/sqrt(Pa)], b > a.
   // (The common case inline, in the controller's step: linear ramps, at rest or the AVX2 sum.)
   double Mean(const ValveBank& bank, const ValveBankState& state, double a, double b) const {
@@ -50,6 +55,8 @@ class BankOpeningPaths {
 
  private:
   void RebuildValve(const ValveBank& bank, const ValveBankState& state, int i);
+  // ApplyCode() for valve i, whose bit of `code` differs from state->code.
+  void ApplyEdge(const ValveBank& bank, std::uint32_t code, double t, ValveBankState* state, int i);
   // Mean() of smooth ramps or without the AVX2 kernels.
   double MeanOther(const ValveBank& bank, const ValveBankState& state, double a, double b) const;
 

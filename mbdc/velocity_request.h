@@ -32,27 +32,16 @@ class StartBoost {
   // (Inline: the controllers' step calls it every period.)
   double Apply(double v_req_m_s, double start_velocity_m_s, ProfilePhase phase,
                double measured_lift_m) {
-    switch (phase) {
-      case ProfilePhase::kClosed:
-      case ProfilePhase::kClosing:
-        armed_ = true;
-        active_ = false;
-        break;
-      case ProfilePhase::kOpening:
-        // threshold_m_ > 0: a threshold of 0 disables the boost, also when the seated actuator
-        // reads a lift slightly below 0 (seat-contact penetration).
-        if (armed_ && threshold_m_ > 0.0 && measured_lift_m < threshold_m_) {
-          active_ = true;
-        } else {
-          armed_ = false;
-          active_ = false;
-        }
-        break;
-      case ProfilePhase::kDwell:
-        armed_ = false;
-        active_ = false;
-        break;
-    }
+    // Without branches on the phase (it changes every few steps in the benchmarks' inputs, and
+    // a step of bounded time should not depend on predicting it):
+    //   closed, closing: armed, not active; opening: active while armed and below a threshold
+    //   > 0 (0 disables the boost, also when the seated actuator reads slightly below 0), and
+    //   disarmed for the event once not; dwell: disarmed.
+    const bool rearm = ReferenceFalling(phase);  // closed or closing
+    const bool boost = (phase == ProfilePhase::kOpening) & armed_ & (threshold_m_ > 0.0) &
+                       (measured_lift_m < threshold_m_);
+    armed_ = rearm | boost;
+    active_ = boost;
     return active_ ? std::max(v_req_m_s, start_velocity_m_s) : v_req_m_s;
   }
   bool active() const { return active_; }
@@ -69,8 +58,9 @@ class StartBoost {
 inline double VelocityRequest(const ModelBasedGains& g, const ReferenceSample& ref,
                               double measured_position_m) {
   const bool falling = ReferenceFalling(ref.phase);
-  const double kff = falling ? g.kff_close : g.kff_open;
-  const double kp = falling ? g.kp_close_per_s : g.kp_open_per_s;
+  // (Selected by address: GCC branches on a select of two doubles, integer selects are cmov.)
+  const double& kff = *(falling ? &g.kff_close : &g.kff_open);
+  const double& kp = *(falling ? &g.kp_close_per_s : &g.kp_open_per_s);
   return kff * ref.velocity_m_s + kp * (ref.position_m - measured_position_m);
 }
 

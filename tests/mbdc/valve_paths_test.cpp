@@ -1,6 +1,7 @@
 #include "mbdc/valve_paths.h"
 
 #include <random>
+#include <utility>
 
 #include <gtest/gtest.h>
 
@@ -208,6 +209,69 @@ TEST(BankOpeningPathsTest, ApplyCodeEqualsCommandThenUpdateLinear) {
 
 TEST(BankOpeningPathsTest, ApplyCodeEqualsCommandThenUpdateSmooth) {
   CheckApplyCode(ValveRamp::kSmooth);
+}
+
+// ApplyCodes (both edges in one pass, the controller's step) leaves both edges' states and
+// paths bit-equal to one ApplyCode per edge: random codes at random times, a supply bank of
+// three valves with linear ramps and now and then a fault, a tank bank of six.
+TEST(BankOpeningPathsTest, ApplyCodesEqualsOneApplyCodePerEdge) {
+  const ValveBank supply = Bank(ValveRamp::kLinear);
+  ValveBankParams tp;
+  for (int i = 0; i < 6; ++i) {
+    OnOffValveParams v;
+    v.rating_m3s = units::Lpm(4.5 * (1 << i));
+    v.delay_on_s = (0.3 + 0.1 * i) * 1e-3;
+    v.transition_on_s = (0.2 + 0.15 * i) * 1e-3;
+    tp.valves.push_back(v);
+  }
+  const ValveBank tank(tp);
+  std::mt19937 rng(8);
+  std::uniform_real_distribution<double> step(0.05e-3, 1.5e-3), offset(-1e-3, 2e-3);
+  std::uniform_int_distribution<std::uint32_t> code_p(0, 7), code_t(0, 63);
+  std::uniform_int_distribution<int> valve(0, 2), kind(0, 40);
+  ValveBankState ref_p = supply.InitialState(), ref_t = tank.InitialState();
+  ValveBankState st_p = ref_p, st_t = ref_t;
+  BankOpeningPaths ref_paths_p, ref_paths_t, paths_p, paths_t;
+  ref_paths_p.Rebuild(supply, ref_p);
+  ref_paths_t.Rebuild(tank, ref_t);
+  paths_p.Rebuild(supply, st_p);
+  paths_t.Rebuild(tank, st_t);
+  double t = 0.0;
+  int changed_both = 0;
+  for (int k = 0; k < 4000; ++k) {
+    t += step(rng);
+    if (kind(rng) == 0) {
+      const ValveFault f[] = {ValveFault::kStuckClosed, ValveFault::kDegraded,
+                              ValveFault::kHealthy};
+      const int i = valve(rng);
+      supply.SetFault(i, f[k % 3], 0.5, t, &ref_p);
+      supply.SetFault(i, f[k % 3], 0.5, t, &st_p);
+      ref_paths_p.Rebuild(supply, ref_p);
+      paths_p.Rebuild(supply, st_p);
+    }
+    const std::uint32_t cp = code_p(rng), ct = code_t(rng);
+    changed_both += (cp != ref_p.code && ct != ref_t.code) ? 1 : 0;
+    ref_paths_p.ApplyCode(supply, cp, t, &ref_p);
+    ref_paths_t.ApplyCode(tank, ct, t, &ref_t);
+    BankOpeningPaths::ApplyCodes(supply, cp, &st_p, &paths_p, tank, ct, &st_t, &paths_t, t);
+    ASSERT_EQ(st_p.code, ref_p.code);
+    ASSERT_EQ(st_t.code, ref_t.code);
+    for (const auto& [a, b] : {std::pair{&st_p, &ref_p}, std::pair{&st_t, &ref_t}}) {
+      for (std::size_t i = 0; i < a->valves.size(); ++i) {
+        const OnOffValveState &x = a->valves[i], &y = b->valves[i];
+        ASSERT_EQ(x.commanded_open, y.commanded_open) << "step " << k << " valve " << i;
+        ASSERT_EQ(x.pending, y.pending);
+        ASSERT_EQ(x.pending_effective_s, y.pending_effective_s);
+        ASSERT_EQ(x.motion_start_s, y.motion_start_s);
+        ASSERT_EQ(x.motion_start_x, y.motion_start_x);
+        ASSERT_EQ(x.switch_count, y.switch_count);
+      }
+    }
+    const double a = t + offset(rng), b = a + 0.7e-3;
+    ASSERT_EQ(paths_p.Mean(supply, st_p, a, b), ref_paths_p.Mean(supply, ref_p, a, b)) << k;
+    ASSERT_EQ(paths_t.Mean(tank, st_t, a, b), ref_paths_t.Mean(tank, ref_t, a, b)) << k;
+  }
+  EXPECT_GT(changed_both, 2000);  // both edges changed in one call most of the time
 }
 
 }  // namespace

@@ -1,5 +1,7 @@
 #include "mbdc/velocity_request.h"
 
+#include <utility>
+
 #include <gtest/gtest.h>
 
 #include "core/config.h"
@@ -17,6 +19,25 @@ TEST(VelocityRequestTest, DirectionDependentFeedforwardAndFeedback) {
   r.velocity_m_s = -2.0;
   r.phase = ProfilePhase::kClosing;
   EXPECT_NEAR(VelocityRequest(g, r, 0.011), 1.2 * -2.0 + 95 * -0.001, 1e-12);
+}
+
+// The close gains from the start of the fall through the closed period, the open gains through
+// the rise and the dwell (ReferenceFalling, mbdc/direction.h, for every phase).
+TEST(VelocityRequestTest, GainsOfEveryPhase) {
+  const ModelBasedGains g{130, 95, 0.86, 1.2, 1.2};
+  ReferenceSample r;
+  r.position_m = 0.010;
+  r.velocity_m_s = 2.0;
+  const double open = 0.86 * 2.0 + 130 * 0.001, close = 1.2 * 2.0 + 95 * 0.001;
+  const std::pair<ProfilePhase, double> expected[] = {{ProfilePhase::kClosed, close},
+                                                      {ProfilePhase::kOpening, open},
+                                                      {ProfilePhase::kDwell, open},
+                                                      {ProfilePhase::kClosing, close}};
+  for (const auto& [phase, v] : expected) {
+    r.phase = phase;
+    EXPECT_NEAR(VelocityRequest(g, r, 0.009), v, 1e-12) << static_cast<int>(phase);
+    EXPECT_EQ(ReferenceFalling(phase), v == close);
+  }
 }
 
 TEST(StartBoostTest, ActiveFromTheStartOfTheRiseUntilTheThreshold) {
@@ -43,6 +64,23 @@ TEST(StartBoostTest, ActiveFromTheStartOfTheRiseUntilTheThreshold) {
   EXPECT_EQ(off.Apply(0.1, 1.2, ProfilePhase::kOpening, -2e-5), 0.1);
   EXPECT_FALSE(off.active());
   EXPECT_THROW(StartBoost(-1e-3), InputError);
+}
+
+// The dwell disarms the boost: a rise that follows a dwell without a fall between (a profile
+// edited mid-event) is not boosted, and the fall or the closed period re-arm it.
+TEST(StartBoostTest, DwellDisarmsUntilTheNextFall) {
+  StartBoost b(1e-3);
+  EXPECT_EQ(b.Apply(0.1, 1.2, ProfilePhase::kOpening, 0.0), 1.2);
+  EXPECT_EQ(b.Apply(0.1, 1.2, ProfilePhase::kDwell, 0.0), 0.1);
+  EXPECT_FALSE(b.active());
+  EXPECT_EQ(b.Apply(0.1, 1.2, ProfilePhase::kOpening, 0.0), 0.1);
+  EXPECT_FALSE(b.active());
+  for (ProfilePhase rearm : {ProfilePhase::kClosing, ProfilePhase::kClosed}) {
+    b.Apply(0.1, 1.2, ProfilePhase::kDwell, 0.0);
+    EXPECT_EQ(b.Apply(-0.1, 1.2, rearm, 0.0), -0.1);  // re-armed, not active
+    EXPECT_FALSE(b.active());
+    EXPECT_EQ(b.Apply(0.1, 1.2, ProfilePhase::kOpening, 0.0), 1.2);
+  }
 }
 
 }  // namespace
