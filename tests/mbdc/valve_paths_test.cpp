@@ -147,6 +147,22 @@ TEST(BankOpeningPathsTest, SixValvesEqualTheValvePrediction) {
   }
 }
 
+// Every field of the switching state bit-equal (the fault fields are set alike by the tests).
+::testing::AssertionResult SameValveState(const OnOffValveState& a, const OnOffValveState& b) {
+  if (a.commanded_open != b.commanded_open || a.motion_toward_open != b.motion_toward_open ||
+      a.pending != b.pending || a.motion_start_s != b.motion_start_s ||
+      a.motion_start_x != b.motion_start_x || a.pending_effective_s != b.pending_effective_s ||
+      a.last_edge_s != b.last_edge_s || a.switch_count != b.switch_count) {
+    return ::testing::AssertionFailure()
+           << "commanded " << a.commanded_open << "/" << b.commanded_open << ", pending "
+           << a.pending << "/" << b.pending << " at " << a.pending_effective_s << "/"
+           << b.pending_effective_s << ", motion from " << a.motion_start_s << "/"
+           << b.motion_start_s << " at x " << a.motion_start_x << "/" << b.motion_start_x
+           << ", switches " << a.switch_count << "/" << b.switch_count;
+  }
+  return ::testing::AssertionSuccess();
+}
+
 // ApplyCode (the command and the path in one pass, the controller's step) leaves the valve
 // states and paths bit-equal to commanding every changed valve and then Update(), for random
 // codes at random times (pulses shorter than the delays, reversals mid-stroke) with faults
@@ -185,15 +201,8 @@ void CheckApplyCode(ValveRamp ramp) {
     paths.ApplyCode(bank, c, t, &state);
     ASSERT_EQ(state.code, ref_state.code);
     for (int i = 0; i < 3; ++i) {
-      const OnOffValveState &a = state.valves[i], &b = ref_state.valves[i];
-      ASSERT_EQ(a.commanded_open, b.commanded_open) << "step " << k << " valve " << i;
-      ASSERT_EQ(a.motion_toward_open, b.motion_toward_open);
-      ASSERT_EQ(a.pending, b.pending);
-      ASSERT_EQ(a.motion_start_s, b.motion_start_s);
-      ASSERT_EQ(a.motion_start_x, b.motion_start_x);
-      ASSERT_EQ(a.pending_effective_s, b.pending_effective_s);
-      ASSERT_EQ(a.last_edge_s, b.last_edge_s);
-      ASSERT_EQ(a.switch_count, b.switch_count);
+      ASSERT_TRUE(SameValveState(state.valves[i], ref_state.valves[i]))
+          << "step " << k << " valve " << i;
     }
     for (int w = 0; w < 3; ++w) {
       const double a = t + offset(rng), b = a + 0.7e-3;
@@ -258,13 +267,7 @@ TEST(BankOpeningPathsTest, ApplyCodesEqualsOneApplyCodePerEdge) {
     ASSERT_EQ(st_t.code, ref_t.code);
     for (const auto& [a, b] : {std::pair{&st_p, &ref_p}, std::pair{&st_t, &ref_t}}) {
       for (std::size_t i = 0; i < a->valves.size(); ++i) {
-        const OnOffValveState &x = a->valves[i], &y = b->valves[i];
-        ASSERT_EQ(x.commanded_open, y.commanded_open) << "step " << k << " valve " << i;
-        ASSERT_EQ(x.pending, y.pending);
-        ASSERT_EQ(x.pending_effective_s, y.pending_effective_s);
-        ASSERT_EQ(x.motion_start_s, y.motion_start_s);
-        ASSERT_EQ(x.motion_start_x, y.motion_start_x);
-        ASSERT_EQ(x.switch_count, y.switch_count);
+        ASSERT_TRUE(SameValveState(a->valves[i], b->valves[i])) << "step " << k << " valve " << i;
       }
     }
     const double a = t + offset(rng), b = a + 0.7e-3;
