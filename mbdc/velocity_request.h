@@ -58,9 +58,8 @@ class StartBoost {
 inline double VelocityRequest(const ModelBasedGains& g, const ReferenceSample& ref,
                               double measured_position_m) {
   const bool falling = ReferenceFalling(ref.phase);
-  // (Selected by address: GCC branches on a select of two doubles, integer selects are cmov.)
-  const double& kff = *(falling ? &g.kff_close : &g.kff_open);
-  const double& kp = *(falling ? &g.kp_close_per_s : &g.kp_open_per_s);
+  const double kff = falling ? g.kff_close : g.kff_open;
+  const double kp = falling ? g.kp_close_per_s : g.kp_open_per_s;
   return kff * ref.velocity_m_s + kp * (ref.position_m - measured_position_m);
 }
 
