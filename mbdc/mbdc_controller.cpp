@@ -556,6 +556,43 @@ double MbdcController::LandingLiftM(double rpm) const {
   return params_.landing_lift_m * std::clamp((off - rpm) / (off - full), 0.0, 1.0);
 }
 
+[[gnu::always_inline]] inline void MbdcController::FusedExhaustive(double v_req, double g_p,
+                                                                   double g_t, std::uint32_t* cp,
+                                                                   std::uint32_t* ct) {
+  // Prepare() and Exhaustive() for the settled prediction with every bit free: the same terms
+  // (the tables' K_sum times g), the same J and the same code.
+  Scratch& s = s_;
+  s.v_req = v_req;
+  s.g_p = g_p;
+  s.g_t = g_t;
+  s.g_valid = false;
+  CostScales k;
+  k.velocity_per_flow = velocity_per_flow_;
+  k.velocity_offset = sqrt_wv_ * v_req;
+  k.cross_per_flow = sqrt_wx_;
+  k.switching = ws_;
+  k.with_pressure = false;
+  FusedExhaustiveArgs a;
+  a.scales = &k;
+  a.code_k_p = k_sum_p_.data();
+  a.code_k_t = k_sum_t_.data();
+  a.g_p = g_p;
+  a.g_t = g_t;
+  a.previous_p = prev_p_;
+  a.previous_t = prev_t_;
+  a.q_p = s.q_p.data();
+  a.q_t = s.q_t.data();
+  a.terms_p = &s.terms_p;
+  a.terms_t = &s.terms_t;
+  a.j_buffer = s.j_buffer.data();
+  // (sqrt_wv_, sqrt_wx_, ws_ are finite and >= 0 by the validated weights and scales.)
+  a.flows_nonnegative = k_sum_nonnegative_ && g_p >= 0.0 && g_t >= 0.0;
+  const int np = 1 << n_p_;
+  DecodeSearchKey(fused_kernel_(a), np, cp, ct);
+  s.evaluated = np << n_t_;
+  last_evaluated_ = s.evaluated;
+}
+
 void MbdcController::Step(const Measurements& m, const ReferenceSample& ref, ValveCommand* out) {
   if (ref.max_lift_m != gains_lift_m_ || m.rpm != gains_rpm_) {
     table_gains_.Lookup(ref.max_lift_m, m.rpm, params_.dp_evo_pa, &gains_);
@@ -626,43 +663,6 @@ void MbdcController::Step(const Measurements& m, const ReferenceSample& ref, Val
   out->spool_demand = 0.0;
   out->supply_code = cp;
   out->tank_code = ct;
-}
-
-[[gnu::always_inline]] inline void MbdcController::FusedExhaustive(double v_req, double g_p,
-                                                                   double g_t, std::uint32_t* cp,
-                                                                   std::uint32_t* ct) {
-  // Prepare() and Exhaustive() for the settled prediction with every bit free: the same terms
-  // (the tables' K_sum times g), the same J and the same code.
-  Scratch& s = s_;
-  s.v_req = v_req;
-  s.g_p = g_p;
-  s.g_t = g_t;
-  s.g_valid = false;
-  CostScales k;
-  k.velocity_per_flow = velocity_per_flow_;
-  k.velocity_offset = sqrt_wv_ * v_req;
-  k.cross_per_flow = sqrt_wx_;
-  k.switching = ws_;
-  k.with_pressure = false;
-  FusedExhaustiveArgs a;
-  a.scales = &k;
-  a.code_k_p = k_sum_p_.data();
-  a.code_k_t = k_sum_t_.data();
-  a.g_p = g_p;
-  a.g_t = g_t;
-  a.previous_p = prev_p_;
-  a.previous_t = prev_t_;
-  a.q_p = s.q_p.data();
-  a.q_t = s.q_t.data();
-  a.terms_p = &s.terms_p;
-  a.terms_t = &s.terms_t;
-  a.j_buffer = s.j_buffer.data();
-  // (sqrt_wv_, sqrt_wx_, ws_ are finite and >= 0 by the validated weights and scales.)
-  a.flows_nonnegative = k_sum_nonnegative_ && g_p >= 0.0 && g_t >= 0.0;
-  const int np = 1 << n_p_;
-  DecodeSearchKey(fused_kernel_(a), np, cp, ct);
-  s.evaluated = np << n_t_;
-  last_evaluated_ = s.evaluated;
 }
 
 }  // namespace digihyd

@@ -232,7 +232,9 @@ class MbdcController final : public Controller {
   void Prepare(const MbdcSearchInput& in) const;
   void RunSearch(MbdcSearch mode, std::uint32_t* cp, std::uint32_t* ct) const;
   // Step()'s search through fused_kernel_ (every bit free), from the orifice functions.
-  void FusedExhaustive(double v_req, double g_p, double g_t, std::uint32_t* cp, std::uint32_t* ct);
+  // (Inline: defined in mbdc_controller.cpp, its only user.)
+  inline void FusedExhaustive(double v_req, double g_p, double g_t, std::uint32_t* cp,
+                              std::uint32_t* ct);
   double CostOf(std::uint32_t cp, std::uint32_t ct) const;
   void Exhaustive(std::uint32_t* cp, std::uint32_t* ct) const;
   void CrossFree(std::uint32_t* cp, std::uint32_t* ct) const;

@@ -211,39 +211,6 @@ void BankOpeningPaths::RebuildValve(const ValveBank& bank, const ValveBankState&
   m2_[i] = up2 ? rate_on_[i] : rate_off_[i];
 }
 
-void BankOpeningPaths::ApplyCode(const ValveBank& bank, std::uint32_t code, double t,
-                                 ValveBankState* state) {
-  const std::uint32_t changed = code ^ state->code;
-  for (std::uint32_t bits = changed; bits != 0; bits &= bits - 1) {
-    ApplyEdge(bank, code, t, state, std::countr_zero(bits));
-  }
-  state->code = code;
-  if (changed != 0) RefreshRest();
-}
-
-void BankOpeningPaths::ApplyCodes(const ValveBank& bank_p, std::uint32_t code_p,
-                                  ValveBankState* state_p, BankOpeningPaths* paths_p,
-                                  const ValveBank& bank_t, std::uint32_t code_t,
-                                  ValveBankState* state_t, BankOpeningPaths* paths_t, double t) {
-  // Both edges' changed valves in one loop (bits 0..15 supply, 16..31 tank): the loop's exit
-  // depends on the codes the search chose, and one exit is mispredicted less often than two.
-  static_assert(kMaxBankValves <= 16);
-  const std::uint32_t changed_p = code_p ^ state_p->code, changed_t = code_t ^ state_t->code;
-  const ValveBank* banks[2] = {&bank_p, &bank_t};
-  ValveBankState* states[2] = {state_p, state_t};
-  BankOpeningPaths* paths[2] = {paths_p, paths_t};
-  const std::uint32_t codes[2] = {code_p, code_t};
-  for (std::uint32_t bits = changed_p | changed_t << 16; bits != 0; bits &= bits - 1) {
-    const int bit = std::countr_zero(bits);
-    const int e = bit >> 4;  // (indexed, not branched on)
-    paths[e]->ApplyEdge(*banks[e], codes[e], t, states[e], bit & 15);
-  }
-  state_p->code = code_p;
-  state_t->code = code_t;
-  if (changed_p != 0) paths_p->RefreshRest();
-  if (changed_t != 0) paths_t->RefreshRest();
-}
-
 [[gnu::always_inline]] inline void BankOpeningPaths::ApplyEdge(const ValveBank& bank,
                                                                std::uint32_t code, double t,
                                                                ValveBankState* state, int i) {
@@ -280,6 +247,39 @@ void BankOpeningPaths::ApplyCodes(const ValveBank& bank_p, std::uint32_t code_p,
   const double k = valve.NominalFlowCoefficient();
   k_[i] = s.fault == ValveFault::kDegraded ? s.degrade_factor * k : k;
   RebuildMotion(s, i);
+}
+
+void BankOpeningPaths::ApplyCode(const ValveBank& bank, std::uint32_t code, double t,
+                                 ValveBankState* state) {
+  const std::uint32_t changed = code ^ state->code;
+  for (std::uint32_t bits = changed; bits != 0; bits &= bits - 1) {
+    ApplyEdge(bank, code, t, state, std::countr_zero(bits));
+  }
+  state->code = code;
+  if (changed != 0) RefreshRest();
+}
+
+void BankOpeningPaths::ApplyCodes(const ValveBank& bank_p, std::uint32_t code_p,
+                                  ValveBankState* state_p, BankOpeningPaths* paths_p,
+                                  const ValveBank& bank_t, std::uint32_t code_t,
+                                  ValveBankState* state_t, BankOpeningPaths* paths_t, double t) {
+  // Both edges' changed valves in one loop (bits 0..15 supply, 16..31 tank): the loop's exit
+  // depends on the codes the search chose, and one exit is mispredicted less often than two.
+  static_assert(kMaxBankValves <= 16);
+  const std::uint32_t changed_p = code_p ^ state_p->code, changed_t = code_t ^ state_t->code;
+  const ValveBank* banks[2] = {&bank_p, &bank_t};
+  ValveBankState* states[2] = {state_p, state_t};
+  BankOpeningPaths* paths[2] = {paths_p, paths_t};
+  const std::uint32_t codes[2] = {code_p, code_t};
+  for (std::uint32_t bits = changed_p | changed_t << 16; bits != 0; bits &= bits - 1) {
+    const int bit = std::countr_zero(bits);
+    const int e = bit >> 4;  // (indexed, not branched on)
+    paths[e]->ApplyEdge(*banks[e], codes[e], t, states[e], bit & 15);
+  }
+  state_p->code = code_p;
+  state_t->code = code_t;
+  if (changed_p != 0) paths_p->RefreshRest();
+  if (changed_t != 0) paths_t->RefreshRest();
 }
 
 void BankOpeningPaths::RefreshRest() {

@@ -56,7 +56,9 @@ class BankOpeningPaths {
  private:
   void RebuildValve(const ValveBank& bank, const ValveBankState& state, int i);
   // ApplyCode() for valve i, whose bit of `code` differs from state->code.
-  void ApplyEdge(const ValveBank& bank, std::uint32_t code, double t, ValveBankState* state, int i);
+  // (Inline: defined in valve_paths.cpp, its only user.)
+  inline void ApplyEdge(const ValveBank& bank, std::uint32_t code, double t, ValveBankState* state,
+                        int i);
   // Mean() of smooth ramps or without the AVX2 kernels.
   double MeanOther(const ValveBank& bank, const ValveBankState& state, double a, double b) const;
 
