@@ -133,6 +133,7 @@ MbdcController::MbdcController(const MbdcParams& params, const ValveBank& supply
   dead_time /= valves;
   request_lead_s_ =
       params_.request_lead_s < 0.0 ? params_.command_latency_s + dead_time : params_.request_lead_s;
+  lead_per_area_ = request_lead_s_ / params_.area_a_m2;
 
   // sqrt of the scaled weights w_v / v_s^2, w_x / (A_A v_s)^2, w_p / p_s^2 (mbdc/mbdc_cost.h).
   const double vs = params_.velocity_scale_m_s;
@@ -617,8 +618,8 @@ void MbdcController::Step(const Measurements& m, const ReferenceSample& ref, Val
     const double t0 = m.time_s, t1 = m.time_s + tau;
     const double k_p = paths_p_.Mean(bank_p_, state_p_, t0, t1);
     const double k_t = paths_t_.Mean(bank_t_, state_t_, t0, t1);
-    const double y_ahead = m.position_m + (k_p * g_p - k_t * g_t) * tau / params_.area_a_m2;
-    v_req = VelocityRequest(g, ahead, y_ahead);
+    // y_ahead = y + (k_p g_p - k_t g_t) tau / A_A, folded into the request.
+    v_req = PredictedVelocityRequest(g, ahead, m.position_m, lead_per_area_, k_p * g_p - k_t * g_t);
   } else {
     v_req = VelocityRequest(g, ref, m.position_m);
   }

@@ -251,6 +251,7 @@ class MbdcController final : public Controller {
   PressureDamping damping_;
   double lead_s_ = 0.0;
   double request_lead_s_ = 0.0;
+  double lead_per_area_ = 0.0;      // request_lead_s_ / A_A [s/m^2]
   bool settled_prediction_ = true;  // lead covers every valve's full response
   // Scales of the cost terms (mbdc/mbdc_cost.h): square roots of the scaled weights.
   double sqrt_wv_ = 0.0, sqrt_wx_ = 0.0, ws_ = 0.0, sqrt_wp_ = 0.0;

@@ -1,5 +1,7 @@
 #include "mbdc/velocity_request.h"
 
+#include <cmath>
+#include <random>
 #include <utility>
 
 #include <gtest/gtest.h>
@@ -38,6 +40,34 @@ TEST(VelocityRequestTest, GainsOfEveryPhase) {
     EXPECT_NEAR(VelocityRequest(g, r, 0.009), v, 1e-12) << static_cast<int>(phase);
     EXPECT_EQ(ReferenceFalling(phase), v == close);
   }
+}
+
+// The request for a predicted position y + c dq with dq entering last equals the request for
+// that position up to rounding, in every phase, over the ranges the MBDC sees (lift 0-17 mm,
+// c = tau / A_A with tau 0.2-2 ms and A_A 1e-4-1e-3 m^2, net flow +-5e-4 m^3/s).
+TEST(VelocityRequestTest, PredictedRequestEqualsTheRequestForThePredictedPosition) {
+  const ModelBasedGains g{130, 95, 0.86, 1.2, 1.2};
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> lift(0.0, 0.017), tau(0.2e-3, 2e-3), area(1e-4, 1e-3),
+      flow(-5e-4, 5e-4), v(-3.0, 3.0);
+  for (int k = 0; k < 4000; ++k) {
+    ReferenceSample r;
+    r.position_m = lift(rng);
+    r.velocity_m_s = v(rng);
+    r.phase = static_cast<ProfilePhase>(k % 4);
+    const double y = lift(rng), c = tau(rng) / area(rng), dq = flow(rng);
+    const double direct = VelocityRequest(g, r, y + c * dq);
+    const double folded = PredictedVelocityRequest(g, r, y, c, dq);
+    // Rounding of the terms (|Kp c dq| up to 1.3e3 m/s here): a few ulps of the largest.
+    const double scale = std::abs(g.kp_open_per_s * c * dq) + std::abs(direct) + 1.0;
+    ASSERT_NEAR(folded, direct, 8e-16 * 8 * scale) << "k " << k;
+  }
+  // No prediction (dq = 0): the plain request exactly.
+  ReferenceSample r;
+  r.position_m = 0.010;
+  r.velocity_m_s = 2.0;
+  r.phase = ProfilePhase::kOpening;
+  EXPECT_EQ(PredictedVelocityRequest(g, r, 0.009, 3.0, 0.0), VelocityRequest(g, r, 0.009));
 }
 
 TEST(StartBoostTest, ActiveFromTheStartOfTheRiseUntilTheThreshold) {
