@@ -8,6 +8,10 @@
 
 #include <cmath>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 namespace digihyd {
 
 template <typename T>
@@ -24,6 +28,26 @@ T OrificeGDerivative(const T& dp, const T& dp_t) {
   const T q = sqrt(sqrt(s));  // s^(1/4)
   // d/d(dp) [dp * s^(-1/4)] = s^(-1/4) - dp^2/2 * s^(-5/4) = (s - dp^2/2) / s^(5/4)
   return (s - T(0.5) * dp * dp) / (s * q);
+}
+
+// OrificeG() of two pressure drops at once for the controllers' step, at lower latency: both in
+// one pair of lanes, and g = (dp / r) * sqrt(r) with r = sqrt(dp^2 + dp_t^2), so that the
+// division and the second square root run side by side instead of one after the other (the
+// chained roots and division were the MBDC step's longest latency). Equal to OrificeG() up to
+// rounding: within 4 ulps, 3 seen (tests/core/orifice_test.cpp).
+inline void OrificeGPair(double dp_a, double dp_b, double dp_t, double* g_a, double* g_b) {
+#if defined(__SSE2__)
+  const __m128d dp = _mm_set_pd(dp_b, dp_a);
+  const __m128d t = _mm_set1_pd(dp_t);
+  const __m128d r = _mm_sqrt_pd(_mm_add_pd(_mm_mul_pd(dp, dp), _mm_mul_pd(t, t)));
+  const __m128d g = _mm_mul_pd(_mm_div_pd(dp, r), _mm_sqrt_pd(r));
+  *g_a = _mm_cvtsd_f64(g);
+  *g_b = _mm_cvtsd_f64(_mm_unpackhi_pd(g, g));
+#else
+  const double ra = std::sqrt(dp_a * dp_a + dp_t * dp_t), rb = std::sqrt(dp_b * dp_b + dp_t * dp_t);
+  *g_a = dp_a / ra * std::sqrt(ra);
+  *g_b = dp_b / rb * std::sqrt(rb);
+#endif
 }
 
 // Flow coefficient K [m^3/s/sqrt(Pa)] from a rating "q_n_m3s at dp_n_pa".

@@ -72,8 +72,10 @@ void MbcController::Reset() {
 double MbcController::BestOpening(double v_req, double p_s, double p_a, double p_t) const {
   const double dp_t = params_.transition_dp_pa;
   // Predicted velocity per unit opening on each side: K * g(dp) / A_A.
-  const double c_pos = params_.k_vpa * OrificeG(p_s - p_a, dp_t) / params_.area_a_m2;
-  const double c_neg = params_.k_vpa * OrificeG(p_a - p_t, dp_t) / params_.area_a_m2;
+  double g_pos, g_neg;
+  OrificeGPair(p_s - p_a, p_a - p_t, dp_t, &g_pos, &g_neg);
+  const double c_pos = params_.k_vpa * g_pos / params_.area_a_m2;
+  const double c_neg = params_.k_vpa * g_neg / params_.area_a_m2;
   // J = (v_req - u c(u))^2 of every opening, two at a time (structure of arrays, branch-free),
   // with the smallest J; then the first opening in scan order (increasing |u|) that has it.
   using V = double __attribute__((vector_size(16)));

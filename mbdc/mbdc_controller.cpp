@@ -1,9 +1,5 @@
 #include "mbdc/mbdc_controller.h"
 
-#if defined(__SSE2__)
-#include <emmintrin.h>
-#endif
-
 #include <algorithm>
 #include <bit>
 #include <cmath>
@@ -58,23 +54,6 @@ const MbdcParams& Validated(const MbdcParams& p) {
         "to 0, or use exhaustive, crossfree or neighbourhood");
   }
   return p;
-}
-
-// OrificeG (core/orifice.h) of both edges in one pair of lanes: the two chained square roots
-// and the division are the step's longest latency, and IEEE sqrt and division round the same
-// in every lane, so the values are bit-equal to two scalar calls.
-void OrificeGPair(double dp_supply, double dp_tank, double dp_t, double* g_supply, double* g_tank) {
-#if defined(__SSE2__)
-  const __m128d dp = _mm_set_pd(dp_tank, dp_supply);
-  const __m128d t = _mm_set1_pd(dp_t);
-  const __m128d s = _mm_add_pd(_mm_mul_pd(dp, dp), _mm_mul_pd(t, t));
-  const __m128d g = _mm_div_pd(dp, _mm_sqrt_pd(_mm_sqrt_pd(s)));
-  *g_supply = _mm_cvtsd_f64(g);
-  *g_tank = _mm_cvtsd_f64(_mm_unpackhi_pd(g, g));
-#else
-  *g_supply = OrificeG(dp_supply, dp_t);
-  *g_tank = OrificeG(dp_tank, dp_t);
-#endif
 }
 
 }  // namespace

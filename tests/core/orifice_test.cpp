@@ -2,7 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <random>
 
 #include "core/units.h"
 
@@ -64,6 +66,32 @@ TEST(OrificeTest, ContinuousAndMonotoneThroughZero) {
     EXPECT_LT(g - prev, 50.0 / std::sqrt(kDpT) * 1.0001) << dp;  // slope bounded by g'(0)
     prev = g;
   }
+}
+
+// The controllers' two-lane form: within 4 ulps of OrificeG() (3 seen) from the laminar band to the
+// relief pressure, both signs, zero and both lanes independent of each other.
+TEST(OrificeTest, PairWithinFourUlpsOfOrificeG) {
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> exponent(-2.0, 8.0);  // |dp| 0.01 Pa .. 100 MPa
+  std::bernoulli_distribution negative(0.3);
+  int max_ulps = 0;
+  for (int k = 0; k < 20000; ++k) {
+    double dp[2];
+    for (double& d : dp) d = (negative(rng) ? -1.0 : 1.0) * std::pow(10.0, exponent(rng));
+    if (k == 0) dp[0] = 0.0;
+    double g[2];
+    OrificeGPair(dp[0], dp[1], kDpT, &g[0], &g[1]);
+    for (int i = 0; i < 2; ++i) {
+      const double ref = OrificeG(dp[i], kDpT);
+      ASSERT_EQ(std::signbit(g[i]), std::signbit(ref)) << dp[i];
+      const double ulp = std::nextafter(std::abs(ref), INFINITY) - std::abs(ref);
+      const int ulps = ref == 0.0 ? (g[i] == 0.0 ? 0 : 99)
+                                  : static_cast<int>(std::lround(std::abs(g[i] - ref) / ulp));
+      max_ulps = std::max(max_ulps, ulps);
+      ASSERT_LE(ulps, 4) << "dp " << dp[i] << " g " << g[i] << " OrificeG " << ref;
+    }
+  }
+  RecordProperty("max_ulps", max_ulps);
 }
 
 TEST(OrificeTest, WorksWithFloatTemplateArgument) {
