@@ -67,17 +67,13 @@ inline double VelocityRequest(const ModelBasedGains& g, const ReferenceSample& r
 // compensation: c = tau / A_A, dq the net flow the issued commands pass), rearranged as
 //   v_req = (Kff v_ref + Kp (y_ref - y)) - (Kp c) dq,
 // equal up to rounding. dq enters last, through one multiply and one subtract: it waits for the
-// orifice square roots and the valve prediction, the step's longest chain, and the division
-// by A_A and the three operations after y_ahead sat on that chain (the chain's latency is the
-// step's time: the same arithmetic at lower latency ran 2-4 ns faster).
+// orifice square roots and the valve prediction, the step's longest chain, on which the
+// division by A_A and three more operations sat before (3+3 step 98 -> 94.5 ns).
 inline double PredictedVelocityRequest(const ModelBasedGains& g, const ReferenceSample& ref,
                                        double measured_position_m, double position_per_flow,
                                        double net_flow) {
-  const bool falling = ReferenceFalling(ref.phase);
-  const double kff = falling ? g.kff_close : g.kff_open;
-  const double kp = falling ? g.kp_close_per_s : g.kp_open_per_s;
-  const double known = kff * ref.velocity_m_s + kp * (ref.position_m - measured_position_m);
-  return known - (kp * position_per_flow) * net_flow;
+  const double kp = ReferenceFalling(ref.phase) ? g.kp_close_per_s : g.kp_open_per_s;
+  return VelocityRequest(g, ref, measured_position_m) - (kp * position_per_flow) * net_flow;
 }
 
 }  // namespace digihyd
