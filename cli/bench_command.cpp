@@ -542,7 +542,9 @@ int RunBench(const BenchOptions& o) {
       std::vector<std::string> mode_names;
       for (const MbdcSearch m : modes) mode_names.emplace_back(MbdcSearchName(m));
       std::string error;
-      const std::string title = fmt::format("MBDC step time, {} (control period {})", cfg.source,
+      // (The file's name only: the console and bench.json give the whole path.)
+      const std::string title = fmt::format("MBDC step time, {} (control period {})",
+                                            std::filesystem::path(cfg.source).filename().string(),
                                             Duration(period_s * 1e9));
       if (RunGnuplot(PlotScript(rows, banks, mode_names, title, stage.File("bench.png")), &error)) {
         written.push_back("bench.png");
