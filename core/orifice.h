@@ -44,9 +44,12 @@ inline void OrificeGPair(double dp_a, double dp_b, double dp_t, double* g_a, dou
   *g_a = _mm_cvtsd_f64(g);
   *g_b = _mm_cvtsd_f64(_mm_unpackhi_pd(g, g));
 #else
-  const double ra = std::sqrt(dp_a * dp_a + dp_t * dp_t), rb = std::sqrt(dp_b * dp_b + dp_t * dp_t);
-  *g_a = dp_a / ra * std::sqrt(ra);
-  *g_b = dp_b / rb * std::sqrt(rb);
+  const auto g = [dp_t](double dp) {
+    const double r = std::sqrt(dp * dp + dp_t * dp_t);
+    return dp / r * std::sqrt(r);
+  };
+  *g_a = g(dp_a);
+  *g_b = g(dp_b);
 #endif
 }
 

@@ -582,8 +582,10 @@ void MbdcController::Step(const Measurements& m, const ReferenceSample& ref, Val
   const ModelBasedGains& g = gains_;
   double v_req;
   const double tau = request_lead_s_;
-  double g_p = 0.0, g_t = 0.0;
-  bool have_g = false;
+  // g of both edges: every path below needs it (the prediction, the search's flows).
+  double g_p, g_t;
+  OrificeGPair(m.p_supply_pa - m.p_a_pa, m.p_a_pa - m.p_tank_pa, params_.transition_dp_pa, &g_p,
+               &g_t);
   if (tau > 0.0) {
     // Dead-time compensation: the code chosen now acts from about t + tau. Request for that
     // time: the reference extrapolated with its analytic derivatives, the position predicted
@@ -591,9 +593,6 @@ void MbdcController::Step(const Measurements& m, const ReferenceSample& ref, Val
     ReferenceSample ahead = ref;
     ahead.position_m = ref.position_m + tau * (ref.velocity_m_s + 0.5 * tau * ref.accel_m_s2);
     ahead.velocity_m_s = ref.velocity_m_s + tau * ref.accel_m_s2;
-    OrificeGPair(m.p_supply_pa - m.p_a_pa, m.p_a_pa - m.p_tank_pa, params_.transition_dp_pa, &g_p,
-                 &g_t);
-    have_g = true;
     const double t0 = m.time_s, t1 = m.time_s + tau;
     const double k_p = paths_p_.Mean(bank_p_, state_p_, t0, t1);
     const double k_t = paths_t_.Mean(bank_t_, state_t_, t0, t1);
@@ -608,15 +607,11 @@ void MbdcController::Step(const Measurements& m, const ReferenceSample& ref, Val
 
   std::uint32_t cp = 0, ct = 0;
   if (fused_kernel_ != nullptr && (stuck_p_ | stuck_t_) == 0) {
-    if (!have_g) {
-      OrificeGPair(m.p_supply_pa - m.p_a_pa, m.p_a_pa - m.p_tank_pa, params_.transition_dp_pa, &g_p,
-                   &g_t);
-    }
     FusedExhaustive(v_req, g_p, g_t, &cp, &ct);
   } else {
     s_.g_p = g_p;
     s_.g_t = g_t;
-    s_.g_valid = have_g;  // (Prepare() computes them otherwise)
+    s_.g_valid = true;  // (Prepare() need not compute them again)
     MbdcSearchInput in;
     in.time_s = m.time_s;
     in.v_req_m_s = v_req;
